@@ -1,0 +1,215 @@
+//! Quadrilateral shape functions, Gauss quadrature and the per-element values
+//! (shape gradients in the reference configuration, integration weights) computed once
+//! per mesh and reused by every assembly.
+
+use crate::mesh::{Mesh, Order};
+
+/// Gauss–Legendre points and weights on [−1, 1].
+pub fn gauss_1d(n: usize) -> (Vec<f64>, Vec<f64>) {
+    match n {
+        1 => (vec![0.0], vec![2.0]),
+        2 => {
+            let a = 1.0 / 3f64.sqrt();
+            (vec![-a, a], vec![1.0, 1.0])
+        }
+        3 => {
+            let a = (0.6f64).sqrt();
+            (vec![-a, 0.0, a], vec![5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
+        }
+        _ => {
+            let a = ((3.0 - 2.0 * (1.2f64).sqrt()) / 7.0).sqrt();
+            let b = ((3.0 + 2.0 * (1.2f64).sqrt()) / 7.0).sqrt();
+            let wa = (18.0 + 30f64.sqrt()) / 36.0;
+            let wb = (18.0 - 30f64.sqrt()) / 36.0;
+            (vec![-b, -a, a, b], vec![wb, wa, wa, wb])
+        }
+    }
+}
+
+/// Tensor-product rule on the reference square.
+#[derive(Clone, Debug)]
+pub struct Quadrature {
+    pub points: Vec<[f64; 2]>,
+    pub weights: Vec<f64>,
+}
+
+impl Quadrature {
+    pub fn gauss(n: usize) -> Self {
+        let (p, w) = gauss_1d(n);
+        let mut points = Vec::new();
+        let mut weights = Vec::new();
+        for (j, yj) in p.iter().enumerate() {
+            for (i, xi) in p.iter().enumerate() {
+                points.push([*xi, *yj]);
+                weights.push(w[i] * w[j]);
+            }
+        }
+        Self { points, weights }
+    }
+
+    /// The full-integration rule of an element order.
+    pub fn for_order(order: Order) -> Self {
+        match order {
+            Order::Linear => Self::gauss(2),
+            Order::Quadratic => Self::gauss(3),
+        }
+    }
+}
+
+/// Position of each 9-node Lagrange node on the 3×3 tensor grid (VTK order).
+const Q9_GRID: [(usize, usize); 9] = [(0, 0), (2, 0), (2, 2), (0, 2), (1, 0), (2, 1), (1, 2), (0, 1), (1, 1)];
+
+fn lagrange3(x: f64) -> ([f64; 3], [f64; 3]) {
+    (
+        [0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0)],
+        [x - 0.5, -2.0 * x, x + 0.5],
+    )
+}
+
+/// Shape values and reference gradients at ξ; only the first `nodes_per_element` used.
+pub fn shape(order: Order, xi: [f64; 2]) -> ([f64; 9], [[f64; 2]; 9]) {
+    let mut n = [0.0; 9];
+    let mut d = [[0.0; 2]; 9];
+    match order {
+        Order::Linear => {
+            let s = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+            for (a, (sx, sy)) in s.iter().enumerate() {
+                n[a] = 0.25 * (1.0 + sx * xi[0]) * (1.0 + sy * xi[1]);
+                d[a] = [0.25 * sx * (1.0 + sy * xi[1]), 0.25 * sy * (1.0 + sx * xi[0])];
+            }
+        }
+        Order::Quadratic => {
+            let (lx, dx) = lagrange3(xi[0]);
+            let (ly, dy) = lagrange3(xi[1]);
+            for (a, (i, j)) in Q9_GRID.iter().enumerate() {
+                n[a] = lx[*i] * ly[*j];
+                d[a] = [dx[*i] * ly[*j], lx[*i] * dy[*j]];
+            }
+        }
+    }
+    (n, d)
+}
+
+/// Geometry of every element at its quadrature points, computed once per mesh.
+#[derive(Clone, Debug)]
+pub struct ElementValues {
+    pub nodes_per_element: usize,
+    pub n_qp: usize,
+    /// Shape values, `[q][a]` (identical for every element).
+    pub n: Vec<f64>,
+    /// Reference shape gradients ∂N_a/∂X, `[e][q][a]`.
+    pub dndx: Vec<[f64; 2]>,
+    /// det(∂X/∂ξ) × weight, `[e][q]`.
+    pub jxw: Vec<f64>,
+    /// Reference coordinates of the quadrature points, `[e][q]`.
+    pub xq: Vec<[f64; 2]>,
+}
+
+impl ElementValues {
+    pub fn new(mesh: &Mesh, quad: &Quadrature) -> Result<Self, String> {
+        let npe = mesh.order.nodes_per_element();
+        let nq = quad.points.len();
+        let mut n = Vec::with_capacity(nq * npe);
+        let shapes: Vec<_> = quad.points.iter().map(|p| shape(mesh.order, *p)).collect();
+        for (sv, _) in &shapes {
+            n.extend_from_slice(&sv[..npe]);
+        }
+        let ne = mesh.n_elements();
+        let mut dndx = Vec::with_capacity(ne * nq * npe);
+        let mut jxw = Vec::with_capacity(ne * nq);
+        let mut xq = Vec::with_capacity(ne * nq);
+        for e in 0..ne {
+            let conn = mesh.element(e);
+            for (q, (sv, dv)) in shapes.iter().enumerate() {
+                let mut jac = [[0.0; 2]; 2];
+                let mut x = [0.0; 2];
+                for a in 0..npe {
+                    let p = mesh.nodes[conn[a]];
+                    for i in 0..2 {
+                        x[i] += sv[a] * p[i];
+                        for k in 0..2 {
+                            jac[i][k] += p[i] * dv[a][k];
+                        }
+                    }
+                }
+                let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
+                if det <= 0.0 {
+                    return Err(format!("element {e} has a non-positive Jacobian ({det:e}) in the reference mesh"));
+                }
+                let inv = [[jac[1][1] / det, -jac[0][1] / det], [-jac[1][0] / det, jac[0][0] / det]];
+                for a in 0..npe {
+                    // ∂N/∂X_k = ∂N/∂ξ_m (∂ξ_m/∂X_k)
+                    dndx.push([
+                        dv[a][0] * inv[0][0] + dv[a][1] * inv[1][0],
+                        dv[a][0] * inv[0][1] + dv[a][1] * inv[1][1],
+                    ]);
+                }
+                jxw.push(det * quad.weights[q]);
+                xq.push(x);
+            }
+        }
+        Ok(Self { nodes_per_element: npe, n_qp: nq, n, dndx, jxw, xq })
+    }
+
+    pub fn grads(&self, e: usize, q: usize) -> &[[f64; 2]] {
+        let s = (e * self.n_qp + q) * self.nodes_per_element;
+        &self.dndx[s..s + self.nodes_per_element]
+    }
+
+    pub fn values(&self, q: usize) -> &[f64] {
+        &self.n[q * self.nodes_per_element..(q + 1) * self.nodes_per_element]
+    }
+
+    /// Interpolates a nodal scalar field at quadrature point q of element e.
+    pub fn interpolate(&self, conn: &[usize], q: usize, field: &[f64]) -> f64 {
+        self.values(q).iter().zip(conn).map(|(n, &a)| n * field[a]).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Axis;
+
+    #[test]
+    fn partition_of_unity_and_quadrature_exactness() {
+        for order in [Order::Linear, Order::Quadratic] {
+            let npe = order.nodes_per_element();
+            for xi in [[0.3, -0.7], [-1.0, 1.0], [0.0, 0.0]] {
+                let (n, d) = shape(order, xi);
+                assert!((n[..npe].iter().sum::<f64>() - 1.0).abs() < 1e-14);
+                assert!(d[..npe].iter().map(|g| g[0]).sum::<f64>().abs() < 1e-14);
+            }
+        }
+        // ∫_{-1}^{1} x^6 dx = 2/7 is exact with 4 points; x^4 with 3.
+        let (p, w) = gauss_1d(4);
+        let s: f64 = p.iter().zip(&w).map(|(x, w)| w * x.powi(6)).sum();
+        assert!((s - 2.0 / 7.0).abs() < 1e-14);
+        let (p, w) = gauss_1d(3);
+        let s: f64 = p.iter().zip(&w).map(|(x, w)| w * x.powi(4)).sum();
+        assert!((s - 0.4).abs() < 1e-14);
+    }
+
+    #[test]
+    fn area_and_gradients_on_a_block_mesh() {
+        let x = Axis::from_widths(0.0, &[1.0, 2.0], &[2, 3]);
+        let y = Axis::uniform(0.0, 0.5, 2);
+        for order in [Order::Linear, Order::Quadratic] {
+            let m = Mesh::structured(&x, &y, order, |_, _| 0);
+            let ev = ElementValues::new(&m, &Quadrature::for_order(order)).unwrap();
+            let area: f64 = ev.jxw.iter().sum();
+            assert!((area - 1.5).abs() < 1e-13);
+            // Gradient of the linear field f = 2X + 3Y is reproduced exactly.
+            let f: Vec<f64> = m.nodes.iter().map(|p| 2.0 * p[0] + 3.0 * p[1]).collect();
+            for e in 0..m.n_elements() {
+                let conn = m.element(e);
+                for q in 0..ev.n_qp {
+                    let g = ev.grads(e, q);
+                    let gx: f64 = g.iter().zip(conn).map(|(d, &a)| d[0] * f[a]).sum();
+                    let gy: f64 = g.iter().zip(conn).map(|(d, &a)| d[1] * f[a]).sum();
+                    assert!((gx - 2.0).abs() < 1e-12 && (gy - 3.0).abs() < 1e-12);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,9 @@
+//! Constitutive laws, all reduced to plane-stress incompressible 2D energies (MODEL §1).
+
+pub mod lce;
+pub mod neo_classical;
+
+pub use neo_classical::NeoClassical;
+
+/// A 2×2 tensor, row-major: `t[i][J]`.
+pub type Tensor2 = [[f64; 2]; 2];

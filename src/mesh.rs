@@ -1,0 +1,257 @@
+//! Structured meshes of rectangles built from tagged blocks.
+//!
+//! A mesh is a tensor grid: the x axis is cut into segments at `breaks` (block edges),
+//! each segment divided into equal cells; likewise y. Every cell takes the tag of the
+//! block (x segment, y segment) it lies in, so layers, hinges and block patterns are
+//! just tag functions. Quadratic meshes carry the 9-node Lagrange element.
+
+/// Element order of the quadrilaterals.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Order {
+    /// 4-node bilinear quadrilateral.
+    Linear,
+    /// 9-node biquadratic Lagrange quadrilateral.
+    Quadratic,
+}
+
+impl Order {
+    pub fn nodes_per_element(self) -> usize {
+        match self {
+            Order::Linear => 4,
+            Order::Quadratic => 9,
+        }
+    }
+    /// Nodes per cell edge along one axis (1 for linear, 2 for quadratic).
+    fn step(self) -> usize {
+        match self {
+            Order::Linear => 1,
+            Order::Quadratic => 2,
+        }
+    }
+}
+
+/// One axis of a structured mesh: block edges and the cell count inside each block.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    pub breaks: Vec<f64>,
+    pub divisions: Vec<usize>,
+}
+
+impl Axis {
+    /// Blocks of the given widths starting at `origin`, `divisions[i]` cells in block i.
+    pub fn from_widths(origin: f64, widths: &[f64], divisions: &[usize]) -> Self {
+        let mut breaks = vec![origin];
+        for w in widths {
+            breaks.push(breaks[breaks.len() - 1] + w);
+        }
+        Self { breaks, divisions: divisions.to_vec() }
+    }
+
+    /// A single block [a, b] with n cells.
+    pub fn uniform(a: f64, b: f64, n: usize) -> Self {
+        Self { breaks: vec![a, b], divisions: vec![n] }
+    }
+
+    fn cell_edges(&self) -> (Vec<f64>, Vec<usize>) {
+        let mut edges = vec![self.breaks[0]];
+        let mut segment = Vec::new();
+        for (s, &n) in self.divisions.iter().enumerate() {
+            let (a, b) = (self.breaks[s], self.breaks[s + 1]);
+            for k in 1..=n {
+                edges.push(a + (b - a) * k as f64 / n as f64);
+                segment.push(s);
+            }
+        }
+        (edges, segment)
+    }
+}
+
+/// Edges of the rectangular domain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Left,
+    Right,
+    Bottom,
+    Top,
+}
+
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    pub order: Order,
+    pub nodes: Vec<[f64; 2]>,
+    /// Connectivity, `nodes_per_element` entries per element. Node order follows VTK:
+    /// corners counter-clockwise from (−1, −1), then edge midpoints (bottom, right, top,
+    /// left), then the centre.
+    pub connectivity: Vec<usize>,
+    /// Block tag of each element.
+    pub tags: Vec<u32>,
+    /// Node grid size (columns, rows).
+    pub grid: (usize, usize),
+    /// Cell grid size (columns, rows).
+    pub cells: (usize, usize),
+}
+
+impl Mesh {
+    /// Builds the mesh; `tag(ix, iy)` gives the tag of block (x segment ix, y segment iy).
+    pub fn structured(x: &Axis, y: &Axis, order: Order, tag: impl Fn(usize, usize) -> u32) -> Self {
+        let (xe, xs) = x.cell_edges();
+        let (ye, ys) = y.cell_edges();
+        let st = order.step();
+        let (ncx, ncy) = (xe.len() - 1, ye.len() - 1);
+        let coords = |edges: &[f64]| -> Vec<f64> {
+            let mut c = Vec::with_capacity((edges.len() - 1) * st + 1);
+            for w in edges.windows(2) {
+                for k in 0..st {
+                    c.push(w[0] + (w[1] - w[0]) * k as f64 / st as f64);
+                }
+            }
+            c.push(edges[edges.len() - 1]);
+            c
+        };
+        let (xn, yn) = (coords(&xe), coords(&ye));
+        let (gx, gy) = (xn.len(), yn.len());
+        let mut nodes = Vec::with_capacity(gx * gy);
+        for yv in &yn {
+            for xv in &xn {
+                nodes.push([*xv, *yv]);
+            }
+        }
+        let id = |i: usize, j: usize| j * gx + i;
+        let mut connectivity = Vec::with_capacity(ncx * ncy * order.nodes_per_element());
+        let mut tags = Vec::with_capacity(ncx * ncy);
+        for cy in 0..ncy {
+            for cx in 0..ncx {
+                let (i, j) = (cx * st, cy * st);
+                match order {
+                    Order::Linear => connectivity.extend_from_slice(&[
+                        id(i, j),
+                        id(i + 1, j),
+                        id(i + 1, j + 1),
+                        id(i, j + 1),
+                    ]),
+                    Order::Quadratic => connectivity.extend_from_slice(&[
+                        id(i, j),
+                        id(i + 2, j),
+                        id(i + 2, j + 2),
+                        id(i, j + 2),
+                        id(i + 1, j),
+                        id(i + 2, j + 1),
+                        id(i + 1, j + 2),
+                        id(i, j + 1),
+                        id(i + 1, j + 1),
+                    ]),
+                }
+                tags.push(tag(xs[cx], ys[cy]));
+            }
+        }
+        Mesh { order, nodes, connectivity, tags, grid: (gx, gy), cells: (ncx, ncy) }
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn n_elements(&self) -> usize {
+        self.tags.len()
+    }
+
+    pub fn element(&self, e: usize) -> &[usize] {
+        let n = self.order.nodes_per_element();
+        &self.connectivity[e * n..(e + 1) * n]
+    }
+
+    /// Node index at grid position (column i, row j).
+    pub fn grid_node(&self, i: usize, j: usize) -> usize {
+        j * self.grid.0 + i
+    }
+
+    /// Nodes on one edge of the domain, ordered along it (left→right, bottom→top).
+    pub fn side_nodes(&self, side: Side) -> Vec<usize> {
+        let (gx, gy) = self.grid;
+        match side {
+            Side::Left => (0..gy).map(|j| self.grid_node(0, j)).collect(),
+            Side::Right => (0..gy).map(|j| self.grid_node(gx - 1, j)).collect(),
+            Side::Bottom => (0..gx).map(|i| self.grid_node(i, 0)).collect(),
+            Side::Top => (0..gx).map(|i| self.grid_node(i, gy - 1)).collect(),
+        }
+    }
+
+    /// Nodes of the grid row closest to height `y`, ordered left to right.
+    pub fn row_nodes_near(&self, y: f64) -> Vec<usize> {
+        let (gx, gy) = self.grid;
+        let j = (0..gy)
+            .min_by(|&a, &b| {
+                let da = (self.nodes[self.grid_node(0, a)][1] - y).abs();
+                let db = (self.nodes[self.grid_node(0, b)][1] - y).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap_or(0);
+        (0..gx).map(|i| self.grid_node(i, j)).collect()
+    }
+
+    /// Nodes of the grid column closest to abscissa `x`, ordered bottom to top.
+    pub fn column_nodes_near(&self, x: f64) -> Vec<usize> {
+        let (gx, gy) = self.grid;
+        let i = (0..gx)
+            .min_by(|&a, &b| {
+                let da = (self.nodes[self.grid_node(a, 0)][0] - x).abs();
+                let db = (self.nodes[self.grid_node(b, 0)][0] - x).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap_or(0);
+        (0..gy).map(|j| self.grid_node(i, j)).collect()
+    }
+
+    /// The node closest to point `p`.
+    pub fn nearest_node(&self, p: [f64; 2]) -> usize {
+        let d2 = |q: &[f64; 2]| (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
+        (0..self.n_nodes()).min_by(|&a, &b| d2(&self.nodes[a]).total_cmp(&d2(&self.nodes[b]))).unwrap_or(0)
+    }
+
+    /// Bounding box [xmin, xmax, ymin, ymax] of the reference configuration.
+    pub fn bounds(&self) -> [f64; 4] {
+        let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+        for n in &self.nodes {
+            b[0] = b[0].min(n[0]);
+            b[1] = b[1].max(n[0]);
+            b[2] = b[2].min(n[1]);
+            b[3] = b[3].max(n[1]);
+        }
+        b
+    }
+
+    /// Smallest cell size, for reporting mesh density.
+    pub fn min_cell_size(&self) -> f64 {
+        let mut h = f64::INFINITY;
+        for e in 0..self.n_elements() {
+            let c = self.element(e);
+            let (a, b, d) = (self.nodes[c[0]], self.nodes[c[1]], self.nodes[c[3]]);
+            h = h.min((b[0] - a[0]).abs()).min((d[1] - a[1]).abs());
+        }
+        h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_tags_and_counts() {
+        let x = Axis::from_widths(0.0, &[1.0, 2.0], &[2, 4]);
+        let y = Axis::from_widths(0.0, &[0.5, 0.5], &[1, 2]);
+        let m = Mesh::structured(&x, &y, Order::Quadratic, |i, j| (10 * i + j) as u32);
+        assert_eq!(m.cells, (6, 3));
+        assert_eq!(m.grid, (13, 7));
+        assert_eq!(m.n_elements(), 18);
+        assert_eq!(m.tags[0], 0);
+        assert_eq!(m.tags[5], 10);
+        assert_eq!(m.tags[17], 11);
+        let e = m.element(0);
+        assert_eq!(m.nodes[e[2]], [0.5, 0.5]);
+        assert_eq!(m.nodes[e[8]], [0.25, 0.25]);
+        assert_eq!(m.side_nodes(Side::Right).len(), 7);
+        assert_eq!(m.bounds(), [0.0, 3.0, 0.0, 1.0]);
+    }
+}

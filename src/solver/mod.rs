@@ -1,0 +1,2 @@
+//! Linear and nonlinear solvers.
+pub mod linear;

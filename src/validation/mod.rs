@@ -1,0 +1,2 @@
+//! Validation against measured data.
+pub mod inks;
