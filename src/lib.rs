@@ -8,3 +8,6 @@ pub mod validation;
 pub mod assembly;
 pub mod element;
 pub mod solver;
+pub mod solid;
+pub mod heat;
+pub mod params;

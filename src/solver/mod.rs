@@ -1,2 +1,4 @@
 //! Linear and nonlinear solvers.
 pub mod linear;
+pub mod newton;
+pub mod stepping;

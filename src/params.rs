@@ -1,0 +1,431 @@
+//! Declared scene parameters: each scene lists its parameters (key, unit, default,
+//! allowed range, meaning); configs are read against that list, so an unknown key, a
+//! missing unit, a wrong type or an out-of-range value is reported with the key, the
+//! value and what is allowed. The same list documents the scene (`morphgen scenes`).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+/// Physical dimension of a parameter and the units accepted for it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Unit {
+    None,
+    Length,
+    /// Absolute temperature, stored in °C.
+    Temperature,
+    /// Temperature difference (K or °C alike).
+    TemperatureDifference,
+    Pressure,
+    Conductivity,
+    HeatCapacity,
+    Density,
+    HeatingRate,
+    Time,
+    Force,
+    Angle,
+}
+
+impl Unit {
+    /// SI unit (°C for temperatures) in which values are stored.
+    pub fn si(self) -> &'static str {
+        match self {
+            Unit::None => "1",
+            Unit::Length => "m",
+            Unit::Temperature => "degC",
+            Unit::TemperatureDifference => "K",
+            Unit::Pressure => "Pa",
+            Unit::Conductivity => "W/(m K)",
+            Unit::HeatCapacity => "J/(kg K)",
+            Unit::Density => "kg/m3",
+            Unit::HeatingRate => "K/s",
+            Unit::Time => "s",
+            Unit::Force => "N",
+            Unit::Angle => "deg",
+        }
+    }
+
+    /// (unit token, factor, offset) with SI = value × factor + offset.
+    fn table(self) -> &'static [(&'static str, f64, f64)] {
+        match self {
+            Unit::None => &[],
+            Unit::Length => &[("m", 1.0, 0.0), ("cm", 1e-2, 0.0), ("mm", 1e-3, 0.0), ("um", 1e-6, 0.0), ("µm", 1e-6, 0.0)],
+            Unit::Temperature => &[("degC", 1.0, 0.0), ("°C", 1.0, 0.0), ("C", 1.0, 0.0), ("K", 1.0, -273.15)],
+            Unit::TemperatureDifference => &[("K", 1.0, 0.0), ("degC", 1.0, 0.0), ("°C", 1.0, 0.0), ("C", 1.0, 0.0)],
+            Unit::Pressure => &[("Pa", 1.0, 0.0), ("kPa", 1e3, 0.0), ("MPa", 1e6, 0.0), ("GPa", 1e9, 0.0)],
+            Unit::Conductivity => &[("W/(m K)", 1.0, 0.0), ("W/mK", 1.0, 0.0), ("W/m/K", 1.0, 0.0)],
+            Unit::HeatCapacity => &[("J/(kg K)", 1.0, 0.0), ("J/kgK", 1.0, 0.0), ("J/kg/K", 1.0, 0.0)],
+            Unit::Density => &[("kg/m3", 1.0, 0.0), ("kg/m^3", 1.0, 0.0), ("g/cm3", 1e3, 0.0)],
+            Unit::HeatingRate => &[
+                ("K/s", 1.0, 0.0),
+                ("degC/s", 1.0, 0.0),
+                ("°C/s", 1.0, 0.0),
+                ("K/min", 1.0 / 60.0, 0.0),
+                ("degC/min", 1.0 / 60.0, 0.0),
+            ],
+            Unit::Time => &[("s", 1.0, 0.0), ("ms", 1e-3, 0.0), ("min", 60.0, 0.0)],
+            Unit::Force => &[("N", 1.0, 0.0), ("mN", 1e-3, 0.0), ("kN", 1e3, 0.0)],
+            Unit::Angle => &[("deg", 1.0, 0.0), ("rad", 180.0 / std::f64::consts::PI, 0.0)],
+        }
+    }
+
+    fn accepted(self) -> String {
+        self.table().iter().map(|(u, _, _)| *u).collect::<Vec<_>>().join(", ")
+    }
+
+    /// Parses "0.25 mm" into SI.
+    fn parse(self, text: &str) -> Result<f64, String> {
+        let t = text.trim();
+        let split = t.find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c))).unwrap_or(t.len());
+        let (num, unit) = (t[..split].trim(), t[split..].trim());
+        let v: f64 = num.parse().map_err(|_| format!("\"{text}\" does not start with a number"))?;
+        if unit.is_empty() {
+            return Err(format!("\"{text}\" has no unit (accepted: {})", self.accepted()));
+        }
+        let Some((_, f, o)) = self.table().iter().find(|(u, _, _)| *u == unit) else {
+            return Err(format!("unknown unit \"{unit}\" in \"{text}\" (accepted: {})", self.accepted()));
+        };
+        Ok(v * f + o)
+    }
+}
+
+/// What a parameter holds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum Kind {
+    /// A real number with a unit, stored in SI; `min`/`max` are bounds in SI, `open`
+    /// excludes the bounds themselves.
+    Real { unit: Unit, min: f64, max: f64, open: bool },
+    Integer { min: i64, max: i64 },
+    Choice(&'static [&'static str]),
+    Bool,
+    /// A list of reals (same unit and bounds for each entry).
+    RealList { unit: Unit, min: f64, max: f64, open: bool },
+    /// A list of strings, each made of the given characters.
+    Pattern { alphabet: &'static str, len: usize },
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum Value {
+    Real(f64),
+    Integer(i64),
+    Text(String),
+    Bool(bool),
+    RealList(Vec<f64>),
+    TextList(Vec<String>),
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Spec {
+    /// "section.key".
+    pub key: &'static str,
+    pub kind: Kind,
+    pub default: Value,
+    pub doc: &'static str,
+    /// The default is an assumption (MODEL marks it so), not a thesis value.
+    pub assumed: bool,
+}
+
+impl Spec {
+    pub fn real(key: &'static str, unit: Unit, default: f64, min: f64, max: f64, doc: &'static str) -> Self {
+        Self { key, kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(default), doc, assumed: false }
+    }
+    /// Strictly positive real (bounds excluded).
+    pub fn positive(key: &'static str, unit: Unit, default: f64, max: f64, doc: &'static str) -> Self {
+        Self { key, kind: Kind::Real { unit, min: 0.0, max, open: true }, default: Value::Real(default), doc, assumed: false }
+    }
+    pub fn integer(key: &'static str, default: i64, min: i64, max: i64, doc: &'static str) -> Self {
+        Self { key, kind: Kind::Integer { min, max }, default: Value::Integer(default), doc, assumed: false }
+    }
+    pub fn choice(key: &'static str, options: &'static [&'static str], default: &str, doc: &'static str) -> Self {
+        Self { key, kind: Kind::Choice(options), default: Value::Text(default.into()), doc, assumed: false }
+    }
+    pub fn flag(key: &'static str, default: bool, doc: &'static str) -> Self {
+        Self { key, kind: Kind::Bool, default: Value::Bool(default), doc, assumed: false }
+    }
+    pub fn list(key: &'static str, unit: Unit, default: &[f64], min: f64, max: f64, doc: &'static str) -> Self {
+        Self {
+            key,
+            kind: Kind::RealList { unit, min, max, open: false },
+            default: Value::RealList(default.to_vec()),
+            doc,
+            assumed: false,
+        }
+    }
+    pub fn assumed(mut self) -> Self {
+        self.assumed = true;
+        self
+    }
+
+    /// Allowed values, for messages and the scene listing.
+    pub fn range(&self) -> String {
+        fn bound(unit: Unit, min: f64, max: f64, open: bool) -> String {
+            let u = if unit == Unit::None { String::new() } else { format!(" {}", unit.si()) };
+            let (l, r) = if open { ("(", ")") } else { ("[", "]") };
+            let hi = if max.is_infinite() { "inf".to_string() } else { format!("{max}") };
+            let lo = if min.is_infinite() { "-inf".to_string() } else { format!("{min}") };
+            format!("{l}{lo}, {hi}{r}{u}")
+        }
+        match &self.kind {
+            Kind::Real { unit, min, max, open } => bound(*unit, *min, *max, *open),
+            Kind::RealList { unit, min, max, open } => format!("list of {}", bound(*unit, *min, *max, *open)),
+            Kind::Integer { min, max } => format!("integer in [{min}, {max}]"),
+            Kind::Choice(o) => format!("one of {}", o.join(", ")),
+            Kind::Bool => "true or false".into(),
+            Kind::Pattern { alphabet, len } => format!("list of {len}-letter strings over \"{alphabet}\""),
+        }
+    }
+
+    pub fn unit(&self) -> Unit {
+        match &self.kind {
+            Kind::Real { unit, .. } | Kind::RealList { unit, .. } => *unit,
+            _ => Unit::None,
+        }
+    }
+
+    fn check_real(&self, v: f64, unit: Unit, min: f64, max: f64, open: bool, shown: &str) -> Result<f64, String> {
+        let _ = unit;
+        let ok = v.is_finite() && if open { v > min && v < max } else { v >= min && v <= max };
+        if ok {
+            Ok(v)
+        } else {
+            Err(format!("key `{}`: value {shown} is out of range; allowed {}", self.key, self.range()))
+        }
+    }
+
+    fn parse_real(&self, item: &toml::Value, unit: Unit, min: f64, max: f64, open: bool) -> Result<f64, String> {
+        let v = match (item, unit) {
+            (toml::Value::Float(f), Unit::None) => *f,
+            (toml::Value::Integer(i), Unit::None) => *i as f64,
+            (toml::Value::Float(_) | toml::Value::Integer(_), u) => {
+                return Err(format!(
+                    "key `{}`: value {item} has no unit; write it as a string with a unit, e.g. \"{item} {}\" (accepted: {})",
+                    self.key,
+                    u.table().first().map_or("", |x| x.0),
+                    u.accepted()
+                ));
+            }
+            (toml::Value::String(s), u) if u != Unit::None => {
+                u.parse(s).map_err(|e| format!("key `{}`: {e}", self.key))?
+            }
+            _ => {
+                return Err(format!(
+                    "key `{}`: expected {}, found {} `{item}`",
+                    self.key,
+                    if unit == Unit::None { "a number".to_string() } else { format!("a quantity with a unit ({})", unit.accepted()) },
+                    item.type_str()
+                ));
+            }
+        };
+        self.check_real(v, unit, min, max, open, &item.to_string())
+    }
+
+    fn parse(&self, item: &toml::Value) -> Result<Value, String> {
+        let wrong = |what: &str| format!("key `{}`: expected {what}, found {} `{item}`", self.key, item.type_str());
+        match &self.kind {
+            Kind::Real { unit, min, max, open } => Ok(Value::Real(self.parse_real(item, *unit, *min, *max, *open)?)),
+            Kind::RealList { unit, min, max, open } => {
+                let arr = item.as_array().ok_or_else(|| wrong("a list"))?;
+                let v = arr.iter().map(|x| self.parse_real(x, *unit, *min, *max, *open)).collect::<Result<Vec<_>, _>>()?;
+                Ok(Value::RealList(v))
+            }
+            Kind::Integer { min, max } => {
+                let i = item.as_integer().ok_or_else(|| wrong("an integer"))?;
+                if i < *min || i > *max {
+                    return Err(format!("key `{}`: value {i} is out of range; allowed {}", self.key, self.range()));
+                }
+                Ok(Value::Integer(i))
+            }
+            Kind::Choice(options) => {
+                let s = item.as_str().ok_or_else(|| wrong("a string"))?;
+                if !options.contains(&s) {
+                    return Err(format!("key `{}`: value \"{s}\" is not allowed; allowed {}", self.key, self.range()));
+                }
+                Ok(Value::Text(s.into()))
+            }
+            Kind::Bool => Ok(Value::Bool(item.as_bool().ok_or_else(|| wrong("true or false"))?)),
+            Kind::Pattern { alphabet, len } => {
+                let arr = item.as_array().ok_or_else(|| wrong("a list of strings"))?;
+                let mut out = Vec::new();
+                for x in arr {
+                    let s = x.as_str().ok_or_else(|| wrong("a list of strings"))?;
+                    if s.chars().count() != *len || !s.chars().all(|c| alphabet.contains(c)) {
+                        return Err(format!("key `{}`: value \"{s}\" is not allowed; allowed {}", self.key, self.range()));
+                    }
+                    out.push(s.to_string());
+                }
+                if out.is_empty() {
+                    return Err(format!("key `{}`: the list is empty; allowed {}", self.key, self.range()));
+                }
+                Ok(Value::TextList(out))
+            }
+        }
+    }
+}
+
+/// Parameter values of one scene run, keyed "section.key", defaults filled in.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Params {
+    pub values: BTreeMap<String, Value>,
+}
+
+impl Params {
+    /// Reads the sections of a config table against `specs`; `skip` lists top-level keys
+    /// handled elsewhere (e.g. "scene").
+    pub fn from_table(table: &toml::Table, specs: &[Spec], skip: &[&str]) -> Result<Self, String> {
+        let mut values: BTreeMap<String, Value> = specs.iter().map(|s| (s.key.to_string(), s.default.clone())).collect();
+        for (section, content) in table {
+            if skip.contains(&section.as_str()) {
+                continue;
+            }
+            let sections: Vec<&str> = {
+                let mut v: Vec<&str> = specs.iter().filter_map(|s| s.key.split_once('.').map(|x| x.0)).collect();
+                v.dedup();
+                v
+            };
+            let Some(inner) = content.as_table() else {
+                return Err(format!(
+                    "key `{section}`: expected a [{section}] section, found {} `{content}`; sections: {}",
+                    content.type_str(),
+                    sections.join(", ")
+                ));
+            };
+            if !sections.contains(&section.as_str()) {
+                return Err(format!("unknown section [{section}]; allowed sections: {}", sections.join(", ")));
+            }
+            for (k, item) in inner {
+                let full = format!("{section}.{k}");
+                let Some(spec) = specs.iter().find(|s| s.key == full) else {
+                    let known: Vec<&str> = specs
+                        .iter()
+                        .filter(|s| s.key.starts_with(&format!("{section}.")))
+                        .map(|s| &s.key[section.len() + 1..])
+                        .collect();
+                    return Err(format!("unknown key `{full}`; keys of [{section}]: {}", known.join(", ")));
+                };
+                values.insert(full, spec.parse(item)?);
+            }
+        }
+        Ok(Self { values })
+    }
+
+    pub fn defaults(specs: &[Spec]) -> Self {
+        Self { values: specs.iter().map(|s| (s.key.to_string(), s.default.clone())).collect() }
+    }
+
+    /// Overrides one value (used by campaigns and tests), checked against its spec.
+    pub fn set(&mut self, specs: &[Spec], key: &str, item: toml::Value) -> Result<(), String> {
+        let spec = specs.iter().find(|s| s.key == key).ok_or_else(|| format!("unknown key `{key}`"))?;
+        self.values.insert(key.to_string(), spec.parse(&item)?);
+        Ok(())
+    }
+
+    pub fn real(&self, key: &str) -> f64 {
+        match self.values.get(key) {
+            Some(Value::Real(v)) => *v,
+            Some(Value::Integer(i)) => *i as f64,
+            _ => f64::NAN,
+        }
+    }
+    pub fn integer(&self, key: &str) -> i64 {
+        match self.values.get(key) {
+            Some(Value::Integer(i)) => *i,
+            _ => 0,
+        }
+    }
+    pub fn text(&self, key: &str) -> &str {
+        match self.values.get(key) {
+            Some(Value::Text(s)) => s,
+            _ => "",
+        }
+    }
+    pub fn flag(&self, key: &str) -> bool {
+        matches!(self.values.get(key), Some(Value::Bool(true)))
+    }
+    pub fn list(&self, key: &str) -> &[f64] {
+        match self.values.get(key) {
+            Some(Value::RealList(v)) => v,
+            _ => &[],
+        }
+    }
+    pub fn texts(&self, key: &str) -> &[String] {
+        match self.values.get(key) {
+            Some(Value::TextList(v)) => v,
+            _ => &[],
+        }
+    }
+}
+
+/// Markdown-ish table of a scene's parameters for `morphgen scenes`.
+pub fn describe(specs: &[Spec]) -> String {
+    let mut s = String::new();
+    for p in specs {
+        let default = match &p.default {
+            Value::Real(v) => format_si(*v, p.unit()),
+            Value::RealList(v) => format!("[{}]", v.iter().map(|x| format_si(*x, p.unit())).collect::<Vec<_>>().join(", ")),
+            Value::Integer(i) => i.to_string(),
+            Value::Text(t) => format!("\"{t}\""),
+            Value::Bool(b) => b.to_string(),
+            Value::TextList(v) => format!("{v:?}"),
+        };
+        let _ = writeln!(
+            s,
+            "  {:<28} {:<24} {:<34} {}{}",
+            p.key,
+            default,
+            p.range(),
+            p.doc,
+            if p.assumed { " (assumed)" } else { "" }
+        );
+    }
+    s
+}
+
+fn format_si(v: f64, unit: Unit) -> String {
+    if unit == Unit::None { format!("{v}") } else { format!("{v} {}", unit.si()) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn specs() -> Vec<Spec> {
+        vec![
+            Spec::positive("geometry.h", Unit::Length, 0.25e-3, f64::INFINITY, "thickness"),
+            Spec::real("material.q0", Unit::None, 0.3, 0.0, 0.999, "order"),
+            Spec::real("heating.t_start", Unit::Temperature, 25.0, -273.15, 500.0, "start"),
+            Spec::choice("support.kind", &["cantilever", "plane"], "cantilever", "support"),
+        ]
+    }
+
+    fn read(text: &str) -> Result<Params, String> {
+        let t: toml::Table = text.parse().map_err(|e| format!("{e}"))?;
+        Params::from_table(&t, &specs(), &["scene"])
+    }
+
+    #[test]
+    fn units_are_converted_to_si() {
+        let p = read("scene='x'\n[geometry]\nh = \"250 um\"\n[heating]\nt_start = \"300 K\"").unwrap();
+        assert!((p.real("geometry.h") - 2.5e-4).abs() < 1e-18);
+        assert!((p.real("heating.t_start") - 26.85).abs() < 1e-12);
+        assert_eq!(p.real("material.q0"), 0.3);
+    }
+
+    #[test]
+    fn errors_name_key_value_and_range() {
+        let e = read("[geometry]\nh = 0.25").unwrap_err();
+        assert!(e.contains("geometry.h") && e.contains("no unit"), "{e}");
+        let e = read("[geometry]\nh = \"-1 mm\"").unwrap_err();
+        assert!(e.contains("geometry.h") && e.contains("\"-1 mm\"") && e.contains("(0, inf) m"), "{e}");
+        let e = read("[material]\nq0 = 1.0").unwrap_err();
+        assert!(e.contains("material.q0") && e.contains("1.0") && e.contains("[0, 0.999]"), "{e}");
+        let e = read("[material]\nqq = 1.0").unwrap_err();
+        assert!(e.contains("unknown key `material.qq`") && e.contains("q0"), "{e}");
+        let e = read("[material]\nq0 = \"high\"").unwrap_err();
+        assert!(e.contains("expected a number"), "{e}");
+        let e = read("[support]\nkind = \"wall\"").unwrap_err();
+        assert!(e.contains("support.kind") && e.contains("cantilever, plane"), "{e}");
+        let e = read("[geometry]\nh = \"1 furlong\"").unwrap_err();
+        assert!(e.contains("unknown unit"), "{e}");
+        let e = read("[nope]\nx = 1").unwrap_err();
+        assert!(e.contains("unknown section [nope]"), "{e}");
+    }
+}

@@ -1,0 +1,122 @@
+//! Adaptive stepping in a scalar pseudo-time (time, temperature or load factor) with
+//! cut-back on divergence or an inverted element, stopping exactly at output points.
+
+use super::newton::{self, NewtonSettings};
+use crate::solid::Solid;
+
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct StepControl {
+    pub initial: f64,
+    pub min: f64,
+    pub max: f64,
+    /// Growth factor after an easy step (≤ `easy_iterations` Newton iterations).
+    pub grow: f64,
+    pub easy_iterations: usize,
+    /// Reduction factor after a failed step.
+    pub cut: f64,
+}
+
+impl StepControl {
+    pub fn new(initial: f64, min: f64, max: f64) -> Self {
+        Self { initial, min, max, grow: 1.5, easy_iterations: 5, cut: 0.25 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "status", content = "reason", rename_all = "lowercase")]
+pub enum Status {
+    Ok,
+    Failed(String),
+}
+
+/// Per-solve report.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SolveReport {
+    #[serde(flatten)]
+    pub status: Status,
+    pub steps: usize,
+    pub cutbacks: usize,
+    pub newton_iterations: usize,
+    pub max_iterations_per_step: usize,
+    pub final_residual: f64,
+    pub final_tolerance: f64,
+    pub max_linear_residual: f64,
+    /// Pseudo-time reached (the last converged state).
+    pub reached: f64,
+}
+
+impl SolveReport {
+    pub fn new(s0: f64) -> Self {
+        Self {
+            status: Status::Ok,
+            steps: 0,
+            cutbacks: 0,
+            newton_iterations: 0,
+            max_iterations_per_step: 0,
+            final_residual: 0.0,
+            final_tolerance: 0.0,
+            max_linear_residual: 0.0,
+            reached: s0,
+        }
+    }
+    pub fn ok(&self) -> bool {
+        self.status == Status::Ok
+    }
+}
+
+/// Marches from `s0` through the increasing `stops`. `set_state(solid, s)` sets the
+/// laws/loads for pseudo-time s; `on_stop(solid, i, s)` records output at stop i.
+/// On failure the solid is left at the last converged state.
+pub fn march(
+    solid: &mut Solid,
+    s0: f64,
+    stops: &[f64],
+    control: &StepControl,
+    settings: &NewtonSettings,
+    set_state: &mut dyn FnMut(&mut Solid, f64),
+    on_stop: &mut dyn FnMut(&Solid, usize, f64),
+) -> SolveReport {
+    let mut report = SolveReport::new(s0);
+    let mut s = s0;
+    let mut ds = control.initial;
+    let mut saved = solid.u.clone();
+    // Equilibrium at the start state (non-trivial when loads or contact act at s0).
+    set_state(solid, s0);
+    for (i, &target) in stops.iter().enumerate() {
+        while s < target {
+            let s_new = if target - s <= ds * 1.0001 { target } else { s + ds };
+            saved.copy_from_slice(&solid.u);
+            set_state(solid, s_new);
+            match newton::solve(solid, settings) {
+                Ok(st) => {
+                    report.steps += 1;
+                    report.newton_iterations += st.iterations;
+                    report.max_iterations_per_step = report.max_iterations_per_step.max(st.iterations);
+                    report.final_residual = st.residual;
+                    report.final_tolerance = st.tolerance;
+                    report.max_linear_residual = report.max_linear_residual.max(st.linear_residual);
+                    s = s_new;
+                    report.reached = s;
+                    if st.iterations <= control.easy_iterations {
+                        ds = (ds * control.grow).min(control.max);
+                    }
+                }
+                Err(fail) => {
+                    solid.u.copy_from_slice(&saved);
+                    report.cutbacks += 1;
+                    ds *= control.cut;
+                    if ds < control.min {
+                        set_state(solid, s);
+                        report.status = Status::Failed(format!(
+                            "step from {s:.6} to {s_new:.6} failed after cut-back to the minimum step {:.3e}: {fail}",
+                            control.min
+                        ));
+                        return report;
+                    }
+                }
+            }
+        }
+        on_stop(solid, i, s);
+    }
+    report
+}
