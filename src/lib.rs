@@ -8,6 +8,8 @@ pub mod validation;
 pub mod assembly;
 pub mod element;
 pub mod solver;
+pub mod scene;
 pub mod solid;
 pub mod heat;
 pub mod params;
+pub mod run;

@@ -267,6 +267,16 @@ impl Solid {
         total
     }
 
+    /// Tangent values of the last assembly (for verification tests).
+    pub fn k_values_for_test(&self) -> &[f64] {
+        &self.k_values
+    }
+
+    /// Residual of the last assembly, per equation.
+    pub fn residual_for_test(&self) -> &[f64] {
+        &self.r
+    }
+
     /// Deformed position of node n.
     pub fn position(&self, n: usize) -> [f64; 2] {
         let x = self.mesh.nodes[n];

@@ -2,6 +2,7 @@
 
 pub mod lce;
 pub mod neo_classical;
+pub mod point;
 
 pub use neo_classical::NeoClassical;
 

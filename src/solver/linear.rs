@@ -22,8 +22,13 @@ impl SparseLu {
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
         let n = pattern.n;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
-        let symbolic =
-            lu::factorize_symbolic_lu(sym, Default::default()).map_err(|e| format!("symbolic LU failed: {e:?}"))?;
+        // Simplicial LU: the supernodal variant lost accuracy on stiff-tile/soft-hinge
+        // systems (relative residual 1e-9 where simplicial gives 1e-15).
+        let params = lu::LuSymbolicParams {
+            supernodal_flop_ratio_threshold: faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        let symbolic = lu::factorize_symbolic_lu(sym, params).map_err(|e| format!("symbolic LU failed: {e:?}"))?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
@@ -66,6 +71,38 @@ impl SparseLu {
             return Err("linear solve produced a non-finite value".into());
         }
         Ok(())
+    }
+}
+
+impl SparseLu {
+    /// Solves A x = b (x overwritten) with up to three steps of iterative refinement
+    /// and returns the final relative residual ‖A x − b‖∞/‖b‖∞.
+    pub fn solve_refined(
+        &mut self,
+        pattern: &SparsePattern,
+        values: &[f64],
+        b: &[f64],
+        x: &mut [f64],
+        work: &mut [f64],
+        correction: &mut [f64],
+    ) -> Result<f64, String> {
+        x.copy_from_slice(b);
+        self.solve(x)?;
+        let mut rel = relative_residual(pattern, values, x, b, work);
+        for _ in 0..3 {
+            if rel <= 1e-13 {
+                break;
+            }
+            for i in 0..b.len() {
+                correction[i] = b[i] - work[i];
+            }
+            self.solve(correction)?;
+            for i in 0..b.len() {
+                x[i] += correction[i];
+            }
+            rel = relative_residual(pattern, values, x, b, work);
+        }
+        Ok(rel)
     }
 }
 

@@ -59,13 +59,27 @@ impl From<AssemblyError> for StepFailure {
 
 /// Solves R(u) = 0 from the current `solid.u`; on failure `solid.u` is unspecified and
 /// the caller restores it.
-pub fn solve(solid: &mut Solid, settings: &NewtonSettings) -> Result<NewtonStats, StepFailure> {
+///
+/// `predictor_tangent`, when given, is used instead of the current tangent in the first
+/// iteration. The stepping driver passes the tangent of the last converged state: right
+/// after a temperature change the undeformed state carries an unequilibrated
+/// prestress (compressive in layers that want to expand), and its geometric stiffness
+/// can make the current tangent nearly singular (a spurious buckling mode), sending the
+/// first Newton step far away. The converged state's tangent has no such prestress.
+pub fn solve(
+    solid: &mut Solid,
+    settings: &NewtonSettings,
+    predictor_tangent: Option<&[f64]>,
+) -> Result<NewtonStats, StepFailure> {
     let n = solid.dofs.n_eq;
     let floor = solid.max_modulus() * solid.thickness * solid.mesh.min_cell_size();
     let mut u0 = solid.u.clone();
     let mut du = vec![0.0; n];
     let mut work = vec![0.0; n];
     let mut rhs = vec![0.0; n];
+    let mut correction = vec![0.0; n];
+    let mut trial = solid.u.clone();
+    let debug = std::env::var_os("MORPHGEN_DEBUG_NEWTON").is_some();
     let mut stats = NewtonStats::default();
     let mut norms = solid.assemble(&u0, true)?;
     for it in 0..=settings.max_iterations {
@@ -73,6 +87,9 @@ pub fn solve(solid: &mut Solid, settings: &NewtonSettings) -> Result<NewtonStats
         stats.iterations = it;
         stats.residual = norms.residual;
         stats.tolerance = tol;
+        if debug {
+            eprintln!("newton it {it}: residual {:.3e} tol {:.3e} scale {:.3e}", norms.residual, tol, norms.force_scale);
+        }
         if norms.residual <= tol {
             return Ok(stats);
         }
@@ -82,38 +99,61 @@ pub fn solve(solid: &mut Solid, settings: &NewtonSettings) -> Result<NewtonStats
         for i in 0..n {
             rhs[i] = -solid.r[i];
         }
-        du.copy_from_slice(&rhs);
-        solid.lu.factor(&solid.k_values).map_err(StepFailure::Linear)?;
-        solid.lu.solve(&mut du).map_err(StepFailure::Linear)?;
-        let lr = crate::solver::linear::relative_residual(&solid.pattern, &solid.k_values, &du, &rhs, &mut work);
+        let k = match predictor_tangent {
+            Some(k) if it == 0 => k,
+            _ => &solid.k_values[..],
+        };
+        solid.lu.factor(k).map_err(StepFailure::Linear)?;
+        let lr = solid
+            .lu
+            .solve_refined(&solid.pattern, k, &rhs, &mut du, &mut work, &mut correction)
+            .map_err(StepFailure::Linear)?;
         stats.linear_residual = stats.linear_residual.max(lr);
         if lr > 1e-6 {
             return Err(StepFailure::Linear(format!("inaccurate solve (relative residual {lr:.2e})")));
         }
-        // Backtracking: accept the first α with sufficient decrease; keep the best valid
-        // trial otherwise, so a step near round-off level still makes progress.
+        // Line search on the slope g(α) = du·R(u + α du) (Crisfield): for a hyperelastic
+        // body this is the directional derivative of the energy, so it looks for the
+        // energy minimum along du. A residual-norm test would reject good full steps
+        // when a stiff part rotates: the rotation's second-order stretch raises ‖R‖
+        // although the step is right and the next iteration removes it.
+        let g0: f64 = du.iter().zip(&solid.r).map(|(d, r)| d * r).sum();
         let r0 = norms.residual;
         let mut alpha = 1.0;
-        let mut best: Option<(f64, f64)> = None;
         let mut accepted = None;
+        let mut best: Option<(f64, f64)> = None;
         let mut last_err = None;
         for _ in 0..=settings.max_backtracks {
             solid.u.copy_from_slice(&u0);
             solid.dofs.scatter_add(&du, &mut solid.u, alpha);
-            let trial_u = solid.u.clone();
-            match solid.assemble(&trial_u, false) {
+            std::mem::swap(&mut solid.u, &mut trial);
+            let res = solid.assemble(&trial, false);
+            std::mem::swap(&mut solid.u, &mut trial);
+            match res {
                 Ok(nr) => {
-                    if nr.residual <= (1.0 - 1e-4 * alpha) * r0 {
-                        accepted = Some(alpha);
-                        break;
+                    let g: f64 = du.iter().zip(&solid.r).map(|(d, r)| d * r).sum();
+                    if debug {
+                        eprintln!("  alpha {alpha:.4}: residual {:.3e}, slope {g:.3e} (g0 {g0:.3e})", nr.residual);
                     }
                     if best.is_none_or(|(_, r)| nr.residual < r) {
                         best = Some((alpha, nr.residual));
                     }
+                    let descent = g0 < 0.0;
+                    if (descent && g <= 0.5 * g0.abs()) || (!descent && nr.residual <= (1.0 - 1e-4 * alpha) * r0) {
+                        accepted = Some(alpha);
+                        break;
+                    }
+                    // Secant towards g = 0 on [0, α], kept inside [0.1 α, 0.9 α].
+                    alpha = if descent && g > 0.0 { (alpha * g0 / (g0 - g)).clamp(0.1 * alpha, 0.9 * alpha) } else { 0.5 * alpha };
                 }
-                Err(e) => last_err = Some(e),
+                Err(e) => {
+                    if debug {
+                        eprintln!("  alpha {alpha:.4}: {e:?}");
+                    }
+                    last_err = Some(e);
+                    alpha *= 0.5;
+                }
             }
-            alpha *= 0.5;
         }
         let alpha = match (accepted, best) {
             (Some(a), _) => a,

@@ -80,14 +80,39 @@ pub fn march(
     let mut s = s0;
     let mut ds = control.initial;
     let mut saved = solid.u.clone();
+    // Last converged state before the current one and the step that left it.
+    let mut previous: Option<(Vec<f64>, f64)> = None;
     // Equilibrium at the start state (non-trivial when loads or contact act at s0).
     set_state(solid, s0);
     for (i, &target) in stops.iter().enumerate() {
         while s < target {
             let s_new = if target - s <= ds * 1.0001 { target } else { s + ds };
             saved.copy_from_slice(&solid.u);
+            // Predictor. With history: extrapolate the last increment, so a smoothly
+            // rotating stiff part (a tile) starts near its new position and Newton only
+            // corrects it; a linearised rotation of a stiff part stretches it and
+            // forces tiny line-search steps. Without history: one step with the
+            // tangent of the converged state (see newton::solve).
+            let mut predictor = None;
+            if let Some((ref up, ds_prev)) = previous {
+                let w = (s_new - s) / ds_prev;
+                for i in 0..solid.u.len() {
+                    solid.u[i] += w * (saved[i] - up[i]);
+                }
+            } else {
+                let u_now = solid.u.clone();
+                if solid.assemble(&u_now, true).is_ok() {
+                    predictor = Some(solid.k_values.clone());
+                }
+            }
             set_state(solid, s_new);
-            match newton::solve(solid, settings) {
+            if previous.is_some() {
+                let u_pred = solid.u.clone();
+                if solid.assemble(&u_pred, false).is_err() {
+                    solid.u.copy_from_slice(&saved);
+                }
+            }
+            match newton::solve(solid, settings, predictor.as_deref()) {
                 Ok(st) => {
                     report.steps += 1;
                     report.newton_iterations += st.iterations;
@@ -95,6 +120,7 @@ pub fn march(
                     report.final_residual = st.residual;
                     report.final_tolerance = st.tolerance;
                     report.max_linear_residual = report.max_linear_residual.max(st.linear_residual);
+                    previous = Some((saved.clone(), s_new - s));
                     s = s_new;
                     report.reached = s;
                     if st.iterations <= control.easy_iterations {

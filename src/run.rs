@@ -1,0 +1,210 @@
+//! `morphgen run`: one scene from a config into a result folder (JSON summary, CSV
+//! curves, PNG plots, VTU + PVD). The folder is assembled under a temporary name and
+//! renamed into place at the end, so a crash never leaves a half-written result that
+//! looks complete.
+
+use crate::output::{plot, vtu};
+use crate::params::{Params, Spec, Value};
+use crate::scene::{Curve, Scene, SceneOutput};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Error kinds of a run: bad input (exit 2) or an I/O / simulation failure (exit 1).
+#[derive(Debug)]
+pub enum RunError {
+    Input(String),
+    Failure(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Input(s) | RunError::Failure(s) => f.write_str(s),
+        }
+    }
+}
+
+/// Runs a scene and times it.
+pub fn simulate(scene: &dyn Scene, params: &Params) -> Result<(SceneOutput, f64), RunError> {
+    let t0 = Instant::now();
+    let out = scene.run(params).map_err(RunError::Input)?;
+    Ok((out, t0.elapsed().as_secs_f64()))
+}
+
+/// Parameters as JSON with their SI units, for the summary.
+pub fn params_json(params: &Params, specs: &[Spec]) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for s in specs {
+        let v = match params.values.get(s.key) {
+            Some(Value::Real(x)) => serde_json::json!({"value": x, "unit": s.unit().si()}),
+            Some(Value::RealList(x)) => serde_json::json!({"value": x, "unit": s.unit().si()}),
+            Some(v) => serde_json::to_value(v).unwrap_or(serde_json::Value::Null),
+            None => serde_json::Value::Null,
+        };
+        m.insert(s.key.to_string(), v);
+    }
+    serde_json::Value::Object(m)
+}
+
+fn write_csv(path: &Path, c: &Curve) -> std::io::Result<()> {
+    let mut s = c.columns.join(",");
+    s.push('\n');
+    for r in &c.rows {
+        s.push_str(&r.iter().map(|v| format!("{v}")).collect::<Vec<_>>().join(","));
+        s.push('\n');
+    }
+    fs::write(path, s)
+}
+
+fn io(e: std::io::Error, what: &Path) -> RunError {
+    RunError::Failure(format!("cannot write {}: {e}", what.display()))
+}
+
+/// Writes everything under `out`. An existing `out` is replaced only if it holds a
+/// previous morphgen result (summary.json); anything else is left untouched.
+pub fn write_results(
+    out: &Path,
+    scene: &dyn Scene,
+    params: &Params,
+    result: &SceneOutput,
+    wall: f64,
+    config_text: &str,
+) -> Result<(), RunError> {
+    if out.exists() {
+        let is_result = out.join("summary.json").is_file();
+        let empty = fs::read_dir(out).map(|mut d| d.next().is_none()).unwrap_or(false);
+        if !is_result && !empty {
+            return Err(RunError::Input(format!(
+                "--out {}: the folder exists and is not a morphgen result (no summary.json); choose another folder",
+                out.display()
+            )));
+        }
+    }
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    fs::create_dir_all(parent).map_err(|e| RunError::Input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
+    let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "result".into());
+    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&tmp);
+    fs::create_dir_all(&tmp).map_err(|e| RunError::Input(format!("--out {}: folder is not writable: {e}", out.display())))?;
+    let r = fill(&tmp, scene, params, result, wall, config_text);
+    if let Err(e) = r {
+        let _ = fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if out.exists() {
+        let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+        fs::rename(out, &old).map_err(|e| io(e, out))?;
+        fs::rename(&tmp, out).map_err(|e| io(e, out))?;
+        let _ = fs::remove_dir_all(&old);
+    } else {
+        fs::rename(&tmp, out).map_err(|e| io(e, out))?;
+    }
+    Ok(())
+}
+
+fn fill(dir: &Path, scene: &dyn Scene, params: &Params, r: &SceneOutput, wall: f64, config_text: &str) -> Result<(), RunError> {
+    let mut files: Vec<String> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
+    for c in &r.curves {
+        let f = format!("{}.csv", c.name);
+        write_csv(&dir.join(&f), c).map_err(|e| io(e, &dir.join(&f)))?;
+        files.push(f);
+    }
+    for p in &r.plots {
+        let Some(c) = r.curves.iter().find(|c| c.name == p.curve) else { continue };
+        if c.rows.is_empty() {
+            continue;
+        }
+        let series: Vec<plot::Series> = if p.shape {
+            p.y.chunks(2)
+                .filter_map(|xy| {
+                    let (x, y) = (c.column(&xy[0])?, c.column(xy.get(1)?)?);
+                    let label = xy[0].trim_start_matches("x@").trim_start_matches("x_").to_string();
+                    Some(plot::Series { label, points: x.into_iter().zip(y).collect() })
+                })
+                .collect()
+        } else {
+            let x = c.column(&p.x).unwrap_or_default();
+            p.y.iter()
+                .filter_map(|col| Some(plot::Series { label: col.clone(), points: x.iter().copied().zip(c.column(col)?).collect() }))
+                .collect()
+        };
+        let path = dir.join(&p.file);
+        let res = if p.shape {
+            plot::shape_plot(&path, &p.title, &series)
+        } else {
+            plot::line_plot(&path, &p.title, &p.x, &p.y.join(", "), &series)
+        };
+        match res {
+            Ok(()) => files.push(p.file.clone()),
+            Err(e) => warnings.push(format!("plot {}: {e}", p.file)),
+        }
+    }
+    let mut pvd = Vec::new();
+    if let Some(mesh) = &r.mesh {
+        for s in &r.snapshots {
+            let pf: Vec<vtu::Field> = s.point_fields.iter().map(|(n, v)| vtu::Field { name: n, components: 1, values: v }).collect();
+            let cf: Vec<vtu::Field> = s.cell_fields.iter().map(|(n, v)| vtu::Field { name: n, components: 1, values: v }).collect();
+            let f = format!("state_{}.vtu", s.label);
+            vtu::write_vtu(&dir.join(&f), mesh, &s.displacement, &pf, &cf).map_err(|e| io(e, &dir.join(&f)))?;
+            pvd.push((s.at, f.clone()));
+            files.push(f);
+            for (name, values) in &s.cell_fields {
+                if name == "Q_eff" {
+                    let f = format!("shape_Q_{}.png", s.label);
+                    match plot::field_plot(&dir.join(&f), &format!("Q_eff, {}", s.label), mesh, &s.displacement, values, "Q_eff") {
+                        Ok(()) => files.push(f),
+                        Err(e) => warnings.push(format!("plot {f}: {e}")),
+                    }
+                }
+            }
+            if let Some((_, t)) = s.point_fields.iter().find(|(n, _)| n == "T") {
+                let cells: Vec<f64> = (0..mesh.n_elements())
+                    .map(|e| {
+                        let c = mesh.element(e);
+                        c.iter().map(|&a| t[a]).sum::<f64>() / c.len() as f64
+                    })
+                    .collect();
+                let f = format!("shape_T_{}.png", s.label);
+                match plot::field_plot(&dir.join(&f), &format!("T (°C), {}", s.label), mesh, &s.displacement, &cells, "T (°C)") {
+                    Ok(()) => files.push(f),
+                    Err(e) => warnings.push(format!("plot {f}: {e}")),
+                }
+            }
+        }
+        if !pvd.is_empty() {
+            vtu::write_pvd(&dir.join("states.pvd"), &pvd).map_err(|e| io(e, &dir.join("states.pvd")))?;
+            files.push("states.pvd".into());
+        }
+    }
+    fs::write(dir.join("config.toml"), config_text).map_err(|e| io(e, &dir.join("config.toml")))?;
+    let scalars: serde_json::Map<String, serde_json::Value> = r
+        .scalars
+        .iter()
+        .map(|(k, v)| (k.clone(), if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null }))
+        .collect();
+    let summary = serde_json::json!({
+        "morphgen_version": env!("CARGO_PKG_VERSION"),
+        "scene": scene.name(),
+        "parameters": params_json(params, &scene.specs()),
+        "scalars": scalars,
+        "solve": r.report,
+        "wall_time_s": wall,
+        "files": files,
+        "warnings": warnings,
+    });
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Failure(e.to_string()))?;
+    fs::write(dir.join("summary.json"), text).map_err(|e| io(e, &dir.join("summary.json")))?;
+    Ok(())
+}
+
+/// Reads a config file, naming the path on failure.
+pub fn read_config(path: &Path) -> Result<String, RunError> {
+    fs::read_to_string(path).map_err(|e| RunError::Input(format!("cannot read config {}: {e}", path.display())))
+}
+
+pub fn default_out(config: &Path) -> PathBuf {
+    let stem = config.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
+    PathBuf::from("out").join(stem)
+}

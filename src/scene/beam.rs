@@ -1,0 +1,283 @@
+//! Slender LCE beams heated from below (MODEL §5, thesis 4.5.2–4.5.3): architected
+//! block patterns of director x / y / passive in two layers (`lce_beam`), and layered
+//! or graded cross-link density with director x (`lce_crosslink_beam`). Cantilever, or
+//! resting on a rigid frictionless plane. Outputs: midline shapes at chosen T_B and the
+//! path of the corner P = (L, 0).
+
+use super::strip::effectiveness_from;
+use super::thermo::{self, Heating, Material, ThermoMechanical};
+use super::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::assembly::DofMapBuilder;
+use crate::element::Quadrature;
+use crate::material::lce::{Director, Lce, OrderLaw};
+use crate::mesh::{Axis, Mesh, Side};
+use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::solid::{Contact, Solid};
+use std::collections::BTreeMap;
+
+const GRAVITY: f64 = 9.81;
+
+fn geometry_specs() -> Vec<Spec> {
+    vec![
+        Spec::positive("geometry.length", Unit::Length, 8e-3, 10.0, "beam length L (L/h = 16)"),
+        Spec::positive("geometry.thickness", Unit::Length, 0.5e-3, 1.0, "beam thickness h"),
+        Spec::positive("geometry.depth", Unit::Length, 0.5e-3, 1.0, "out-of-plane depth t (= h)"),
+        Spec::choice("support.kind", &["cantilever", "plane"], "cantilever", "clamped at X = 0, or resting on a rigid frictionless plane (δy ≥ 0 at Y = 0)"),
+    ]
+}
+
+fn order_specs(t_ni: f64) -> Vec<Spec> {
+    vec![
+        Spec::real("material.q0", Unit::None, 0.3, 0.0, 0.999, "initial order parameter Q0"),
+        Spec::positive("material.c", Unit::TemperatureDifference, 20.0, 1e3, "transition width c"),
+        Spec::real("material.t_ni", Unit::Temperature, t_ni, -100.0, 400.0, "transition temperature T_NI"),
+    ]
+}
+
+fn output_specs(ratios: &[f64]) -> Vec<Spec> {
+    vec![
+        Spec::positive("output.curve_step", Unit::TemperatureDifference, 2.5, 100.0, "T_B spacing of the tip path"),
+        Spec::list("output.shape_ratios", Unit::None, ratios, 0.0, 100.0, "T_B/T_NI of the midline shapes and pictures"),
+    ]
+}
+
+/// Builds the solid (with support) and runs the heating; common to both beam scenes.
+fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> Result<SceneOutput, String> {
+    let heating = Heating::from_params(p)?;
+    let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
+    let snaps: Vec<f64> = p.list("output.shape_ratios").iter().map(|r| r * t_ni_ref).collect();
+    thermo::check_within("output.shape_ratios", &snaps, &heating)?;
+    let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+    let plane = p.text("support.kind") == "plane";
+    if plane {
+        // Horizontal rigid motion is free on a frictionless plane: pin u_x at mid-length.
+        let bottom = mesh.side_nodes(Side::Bottom);
+        b.fix(bottom[bottom.len() / 2], 0);
+    } else {
+        let left = mesh.side_nodes(Side::Left);
+        b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+    }
+    let laws = materials.iter().map(|m| m.law(heating.t_start, heating.t_start)).collect();
+    let dofs = b.build();
+    let mut solid = Solid::new(mesh, dofs, p.real("geometry.depth"), laws)?;
+    if plane {
+        // Without weight a body resting on a frictionless plane has no unique height;
+        // its own weight (ρ g) makes the contact problem well posed.
+        solid.body_force = [0.0, -p.real("heating.density") * GRAVITY];
+        let penalty = 1e3 * solid.max_modulus() * solid.thickness;
+        solid.contact = Some(Contact { plane_y: 0.0, nodes: solid.mesh.side_nodes(Side::Bottom), penalty });
+    }
+    let midline = solid.mesh.row_nodes_near(h / 2.0);
+    let tip = solid.mesh.nearest_node([l, 0.0]);
+    let mut tm = ThermoMechanical::new(solid, materials, heating, p)?;
+    let (times, snap_idx) = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+    let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
+    let mut cols = vec!["X".to_string()];
+    for r in p.list("output.shape_ratios") {
+        cols.push(format!("x@{r}"));
+        cols.push(format!("y@{r}"));
+    }
+    let mut shapes: Vec<Vec<f64>> = midline.iter().map(|&n| vec![tm.solid.mesh.nodes[n][0]]).collect();
+    let mut snapshots = Vec::new();
+    let mut min_gap = f64::INFINITY;
+    let report = tm.run(&times, &mut |tm, i, time| {
+        let pt = tm.solid.position(tip);
+        path.rows.push(vec![time, tm.heating.bottom(time), pt[0], pt[1]]);
+        if let Some(ct) = &tm.solid.contact {
+            for &n in &ct.nodes {
+                min_gap = min_gap.min(tm.solid.position(n)[1] - ct.plane_y);
+            }
+        }
+        for (k, _) in snap_idx.iter().enumerate().filter(|(_, s)| **s == i) {
+            for (row, &n) in shapes.iter_mut().zip(&midline) {
+                let x = tm.solid.position(n);
+                row.extend_from_slice(&x);
+            }
+            snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time));
+        }
+    });
+    let complete = shapes.first().is_some_and(|r| r.len() == cols.len());
+    let midline_curve = Curve {
+        name: "midline".into(),
+        columns: cols.clone(),
+        rows: if complete { shapes } else { Vec::new() },
+    };
+    let mut scalars = BTreeMap::new();
+    if let Some(last) = path.rows.last() {
+        scalars.insert("tip_x_end".into(), last[2]);
+        scalars.insert("tip_y_end".into(), last[3]);
+    }
+    if min_gap.is_finite() {
+        // Penalty contact leaves a small penetration; report it.
+        scalars.insert("max_penetration".into(), (-min_gap).max(0.0));
+    }
+    scalars.insert("n_elements".into(), tm.solid.mesh.n_elements() as f64);
+    let shape_cols: Vec<String> = cols[1..].to_vec();
+    Ok(SceneOutput {
+        scalars,
+        curves: vec![midline_curve, path],
+        mesh: Some(tm.solid.mesh.clone()),
+        snapshots,
+        report,
+        plots: vec![
+            PlotSpec {
+                file: "midline.png".into(),
+                title: "Midline shapes".into(),
+                curve: "midline".into(),
+                x: String::new(),
+                y: shape_cols,
+                shape: true,
+            },
+            PlotSpec {
+                file: "tip_path.png".into(),
+                title: "Path of P = (L, 0)".into(),
+                curve: "tip_path".into(),
+                x: String::new(),
+                y: vec!["x_P".into(), "y_P".into()],
+                shape: true,
+            },
+        ],
+    })
+}
+
+fn qp_count(mesh: &Mesh) -> usize {
+    Quadrature::for_order(mesh.order).points.len()
+}
+
+pub struct LceBeam;
+
+impl Scene for LceBeam {
+    fn name(&self) -> &'static str {
+        "lce_beam"
+    }
+    fn about(&self) -> &'static str {
+        "architected two-layer LCE beam: blocks of director x / y / passive with per-block T_NI, heated from below; midline shapes and tip path"
+    }
+    fn specs(&self) -> Vec<Spec> {
+        let mut s = geometry_specs();
+        s.extend([
+            Spec::real("design.block_width", Unit::None, 0.25, 1e-3, 1.0, "block width w/L (1/(w/L) blocks)"),
+            Spec {
+                key: "design.pattern",
+                kind: Kind::Pattern { alphabet: "xyp", len: 2 },
+                default: Value::TextList(vec!["xy".into(), "yx".into()]),
+                doc: "per block (bottom, top) layer: x or y director, p passive; repeated cyclically along the beam",
+                assumed: true,
+            },
+            Spec::real("design.t_ni_x", Unit::Temperature, 50.0, -100.0, 400.0, "T_NI of director-x blocks"),
+            Spec::real("design.t_ni_y", Unit::Temperature, 50.0, -100.0, 400.0, "T_NI of director-y blocks (50/70/100/130 in the thesis)"),
+            Spec::positive("material.g", Unit::Pressure, 13.33e3, 1e12, "shear modulus μ of LCE and passive blocks"),
+        ]);
+        s.extend(order_specs(50.0));
+        s.extend(Heating::specs(150.0, 2.083, 0.2, true));
+        s.extend(thermo::solver_specs());
+        s.extend(thermo::mesh_specs(8, 2));
+        s.extend(output_specs(&[0.7, 1.0, 1.5]));
+        s
+    }
+
+    fn run(&self, p: &Params) -> Result<SceneOutput, String> {
+        let wl = p.real("design.block_width");
+        let nb = (1.0 / wl).round() as usize;
+        if (nb as f64 * wl - 1.0).abs() > 1e-9 || nb == 0 {
+            return Err(format!("key `design.block_width`: value {wl} does not divide the beam into whole blocks; allowed 1/n (0.5, 0.25, 0.125, …)"));
+        }
+        let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
+        let (nx, ny) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize);
+        let pattern = p.texts("design.pattern");
+        let layer_of = |block: usize, layer: usize| pattern[block % pattern.len()].as_bytes()[layer];
+        let mesh = Mesh::structured(
+            &Axis::from_widths(0.0, &vec![l / nb as f64; nb], &vec![nx; nb]),
+            &Axis::from_widths(0.0, &[h / 2.0, h / 2.0], &[ny, ny]),
+            thermo::order_from(p),
+            |ix, iy| (ix * 2 + iy) as u32,
+        );
+        let base = OrderLaw { q0: p.real("material.q0"), t_ni: 0.0, c: p.real("material.c") };
+        let g = p.real("material.g");
+        let nq = qp_count(&mesh);
+        let materials = mesh
+            .tags
+            .iter()
+            .flat_map(|&t| {
+                let kind = layer_of(t as usize / 2, t as usize % 2);
+                let m = match kind {
+                    b'x' => Material::Lce(Lce { order: OrderLaw { t_ni: p.real("design.t_ni_x"), ..base }, g, effectiveness: None, director: Director::InPlane(0.0) }),
+                    b'y' => Material::Lce(Lce {
+                        order: OrderLaw { t_ni: p.real("design.t_ni_y"), ..base },
+                        g,
+                        effectiveness: None,
+                        director: Director::InPlane(std::f64::consts::FRAC_PI_2),
+                    }),
+                    _ => Material::Passive(g),
+                };
+                std::iter::repeat_n(m, nq)
+            })
+            .collect();
+        run_beam(p, mesh, materials, p.real("material.t_ni"))
+    }
+}
+
+pub struct LceCrosslinkBeam;
+
+impl Scene for LceCrosslinkBeam {
+    fn name(&self) -> &'static str {
+        "lce_crosslink_beam"
+    }
+    fn about(&self) -> &'static str {
+        "LCE cantilever with director x whose cross-link density (G) differs between two layers or is graded through the thickness"
+    }
+    fn specs(&self) -> Vec<Spec> {
+        let mut s = geometry_specs();
+        s.extend([
+            Spec::choice("design.kind", &["layers", "graded"], "layers", "two layers of different G, or a linear gradient of G"),
+            Spec::positive("design.g_bottom", Unit::Pressure, 5e6, 1e12, "shear modulus of the bottom layer / bottom face"),
+            Spec::positive("design.ratio", Unit::None, 1.25, 1e6, "c_a(1)/c_a(2) = G_bottom/G_top"),
+            Spec::positive("design.thickness_ratio", Unit::None, 1.0, 1e3, "h1/h2, bottom to top layer (layers only)"),
+            Spec::positive("material.g_opt", Unit::Pressure, 0.4e6, 1e12, "optimal shear modulus Ḡ"),
+            Spec::positive("material.g_t", Unit::Pressure, 6e6, 1e12, "modulus G_t above which there is no actuation"),
+            Spec::positive("material.alpha_1", Unit::None, 1.0, 100.0, "exponent α_I of φ below Ḡ").assumed(),
+            Spec::positive("material.alpha_2", Unit::None, 2.0, 100.0, "exponent α_II of φ above Ḡ"),
+        ]);
+        s.extend(order_specs(50.0));
+        s.extend(Heating::specs(100.0, 2.083, 0.8, true));
+        s.extend(thermo::solver_specs());
+        s.extend(thermo::mesh_specs(32, 2));
+        s.extend(output_specs(&[0.75, 2.0]));
+        s
+    }
+
+    fn run(&self, p: &Params) -> Result<SceneOutput, String> {
+        let eff = effectiveness_from(p)?;
+        let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
+        let (nx, ny) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize);
+        let graded = p.text("design.kind") == "graded";
+        let (g1, ratio) = (p.real("design.g_bottom"), p.real("design.ratio"));
+        let y_axis = if graded {
+            Axis::uniform(0.0, h, 2 * ny)
+        } else {
+            let m = p.real("design.thickness_ratio");
+            let h1 = h * m / (1.0 + m);
+            // Keep the cell aspect similar in both layers.
+            let n1 = ((2 * ny) as f64 * m / (1.0 + m)).round().max(1.0) as usize;
+            let n2 = (2 * ny).saturating_sub(n1).max(1);
+            Axis::from_widths(0.0, &[h1, h - h1], &[n1, n2])
+        };
+        let mesh = Mesh::structured(&Axis::uniform(0.0, l, nx), &y_axis, thermo::order_from(p), |_, iy| iy as u32);
+        let order = OrderLaw { q0: p.real("material.q0"), t_ni: p.real("material.t_ni"), c: p.real("material.c") };
+        let quad = Quadrature::for_order(mesh.order);
+        let values = crate::element::ElementValues::new(&mesh, &quad)?;
+        let mut materials = Vec::with_capacity(values.xq.len());
+        for (i, xq) in values.xq.iter().enumerate() {
+            let e = i / quad.points.len();
+            let g = if graded {
+                g1 * (1.0 + (1.0 / ratio - 1.0) * xq[1] / h)
+            } else if mesh.tags[e] == 0 {
+                g1
+            } else {
+                g1 / ratio
+            };
+            materials.push(Material::Lce(Lce { order, g, effectiveness: Some(eff), director: Director::InPlane(0.0) }));
+        }
+        run_beam(p, mesh, materials, order.t_ni)
+    }
+}

@@ -1,0 +1,101 @@
+//! Scenes: a declared parameter list, a forward simulation and named outputs.
+
+pub mod beam;
+pub mod hinge;
+pub mod strip;
+pub mod thermo;
+
+use crate::mesh::Mesh;
+use crate::params::{Params, Spec};
+use crate::solver::stepping::SolveReport;
+use std::collections::BTreeMap;
+
+/// A named table: the scene's curves (x–y data, midline shapes, paths).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Curve {
+    pub name: String,
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Curve {
+    pub fn new(name: &str, columns: &[&str]) -> Self {
+        Self { name: name.into(), columns: columns.iter().map(|c| c.to_string()).collect(), rows: Vec::new() }
+    }
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+}
+
+/// A state of the body for pictures and VTU files.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    pub label: String,
+    /// The value of the scene's driving variable (e.g. bottom temperature, °C).
+    pub at: f64,
+    pub displacement: Vec<f64>,
+    pub point_fields: Vec<(String, Vec<f64>)>,
+    pub cell_fields: Vec<(String, Vec<f64>)>,
+}
+
+/// Everything a scene run produces.
+#[derive(Clone, Debug)]
+pub struct SceneOutput {
+    pub scalars: BTreeMap<String, f64>,
+    pub curves: Vec<Curve>,
+    pub mesh: Option<Mesh>,
+    pub snapshots: Vec<Snapshot>,
+    pub report: SolveReport,
+    /// Name of the curve to plot first and the columns (x, y) that make its headline plot.
+    pub plots: Vec<PlotSpec>,
+}
+
+#[derive(Clone, Debug)]
+pub struct PlotSpec {
+    pub file: String,
+    pub title: String,
+    pub curve: String,
+    pub x: String,
+    /// Columns drawn as separate series against `x`.
+    pub y: Vec<String>,
+    /// Draw as a shape (equal aspect, x/y pairs) rather than a graph.
+    pub shape: bool,
+}
+
+pub trait Scene: Sync {
+    fn name(&self) -> &'static str;
+    fn about(&self) -> &'static str;
+    fn specs(&self) -> Vec<Spec>;
+    /// Runs the scene; `Err` only for inputs that cannot be simulated (checked before any
+    /// solve). A solver failure is an `Ok` output whose report carries the status.
+    fn run(&self, params: &Params) -> Result<SceneOutput, String>;
+}
+
+pub fn registry() -> Vec<Box<dyn Scene>> {
+    vec![
+        Box::new(strip::LceStrip),
+        Box::new(strip::LceStripCrosslink),
+        Box::new(hinge::LceHinge),
+        Box::new(beam::LceBeam),
+        Box::new(beam::LceCrosslinkBeam),
+    ]
+}
+
+pub fn find(name: &str) -> Option<Box<dyn Scene>> {
+    registry().into_iter().find(|s| s.name() == name)
+}
+
+/// Reads a scene config: `scene = "name"` plus one section per topic.
+pub fn parse_config(text: &str) -> Result<(Box<dyn Scene>, Params), String> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
+    let name = match table.get("scene") {
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(v) => return Err(format!("key `scene`: expected a scene name string, found {} `{v}`", v.type_str())),
+        None => return Err("missing key `scene` (the scene name; see `morphgen scenes`)".into()),
+    };
+    let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
+    let scene = find(&name).ok_or_else(|| format!("key `scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
+    let params = Params::from_table(&table, &scene.specs(), &["scene"])?;
+    Ok((scene, params))
+}

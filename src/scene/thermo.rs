@@ -1,0 +1,286 @@
+//! The thermo-mechanical LCE driver shared by the FE scenes: a temperature history
+//! (heat conduction, or uniform when the scene does not need conduction) drives the
+//! order parameter at every quadrature point; the solid is marched in time with
+//! adaptive steps and output taken at the requested bottom temperatures.
+
+use crate::heat::{self, ThermalHistory, ThermalProperties};
+use crate::material::NeoClassical;
+use crate::material::lce::Lce;
+use crate::mesh::Side;
+use crate::params::{Params, Spec, Unit};
+use crate::solid::Solid;
+use crate::solver::newton::NewtonSettings;
+use crate::solver::stepping::{self, SolveReport, StepControl};
+
+/// Material at a quadrature point.
+#[derive(Clone, Copy, Debug)]
+pub enum Material {
+    Lce(Lce),
+    /// Incompressible neo-Hookean, shear modulus in Pa.
+    Passive(f64),
+}
+
+impl Material {
+    pub fn law(&self, t_start: f64, t: f64) -> NeoClassical {
+        match self {
+            Material::Lce(m) => m.law(t_start, t),
+            Material::Passive(g) => NeoClassical::neo_hookean(*g),
+        }
+    }
+    /// Effective order parameter, or NaN-free 0 for passive material.
+    pub fn q_eff(&self, t_start: f64, t: f64) -> f64 {
+        match self {
+            Material::Lce(m) => m.q_eff(t_start, t),
+            Material::Passive(_) => 0.0,
+        }
+    }
+}
+
+/// Bottom-heating schedule: T_B ramps from `t_start` to `t_end` at `rate`, then holds.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Heating {
+    pub t_start: f64,
+    pub t_end: f64,
+    pub rate: f64,
+    pub hold: f64,
+    /// Solve heat conduction (else the body follows T_B uniformly).
+    pub conduction: bool,
+    pub dt: f64,
+    pub props: ThermalProperties,
+}
+
+impl Heating {
+    pub fn specs(t_end: f64, rate: f64, k: f64, conduction: bool) -> Vec<Spec> {
+        vec![
+            Spec::real("heating.t_start", Unit::Temperature, 25.0, -100.0, 400.0, "start (reference, stress-free) temperature"),
+            Spec::real("heating.t_end", Unit::Temperature, t_end, -100.0, 400.0, "final bottom temperature T_B"),
+            Spec::positive("heating.rate", Unit::HeatingRate, rate, 1e4, "bottom heating rate").assumed(),
+            Spec::real("heating.hold", Unit::Time, 0.0, 0.0, 1e5, "hold time at t_end"),
+            Spec::choice(
+                "heating.mode",
+                &["conduction", "uniform"],
+                if conduction { "conduction" } else { "uniform" },
+                "conduction: transient heat from the heated bottom; uniform: the body follows T_B",
+            ),
+            Spec::positive("heating.conductivity", Unit::Conductivity, k, 1e4, "thermal conductivity k"),
+            Spec::positive("heating.density", Unit::Density, 1000.0, 1e5, "mass density ρ_m").assumed(),
+            Spec::positive("heating.heat_capacity", Unit::HeatCapacity, 1050.0, 1e6, "specific heat C"),
+            Spec::positive("heating.dt", Unit::Time, 0.25, 1e4, "heat-conduction time step"),
+        ]
+    }
+
+    pub fn from_params(p: &Params) -> Result<Self, String> {
+        let h = Self {
+            t_start: p.real("heating.t_start"),
+            t_end: p.real("heating.t_end"),
+            rate: p.real("heating.rate"),
+            hold: p.real("heating.hold"),
+            conduction: p.text("heating.mode") == "conduction",
+            dt: p.real("heating.dt"),
+            props: ThermalProperties {
+                conductivity: p.real("heating.conductivity"),
+                density: p.real("heating.density"),
+                heat_capacity: p.real("heating.heat_capacity"),
+            },
+        };
+        if h.t_end == h.t_start {
+            return Err(format!(
+                "key `heating.t_end`: value {} equals heating.t_start; allowed: any other temperature",
+                h.t_end
+            ));
+        }
+        Ok(h)
+    }
+
+    pub fn ramp_time(&self) -> f64 {
+        (self.t_end - self.t_start).abs() / self.rate
+    }
+    pub fn duration(&self) -> f64 {
+        self.ramp_time() + self.hold
+    }
+    /// T_B(time).
+    pub fn bottom(&self, time: f64) -> f64 {
+        let s = (time / self.ramp_time()).clamp(0.0, 1.0);
+        self.t_start + s * (self.t_end - self.t_start)
+    }
+    /// Time at which T_B first reaches `tb` (clamped to the ramp).
+    pub fn time_of(&self, tb: f64) -> f64 {
+        ((tb - self.t_start) / (self.t_end - self.t_start)).clamp(0.0, 1.0) * self.ramp_time()
+    }
+}
+
+pub fn solver_specs() -> Vec<Spec> {
+    vec![
+        Spec::real("solver.rel_tol", Unit::None, 1e-9, 1e-14, 1e-3, "Newton relative residual tolerance"),
+        Spec::integer("solver.max_iterations", 25, 1, 200, "Newton iterations per step"),
+        Spec::positive("solver.max_step", Unit::TemperatureDifference, 5.0, 1e3, "largest bottom-temperature increment per step"),
+        Spec::positive("solver.min_step", Unit::TemperatureDifference, 1e-4, 1e3, "smallest increment before the solve fails"),
+    ]
+}
+
+pub struct ThermoMechanical {
+    pub solid: Solid,
+    /// Material at every quadrature point.
+    pub materials: Vec<Material>,
+    pub heating: Heating,
+    pub history: ThermalHistory,
+    pub newton: NewtonSettings,
+    pub control: StepControl,
+}
+
+impl ThermoMechanical {
+    pub fn new(solid: Solid, materials: Vec<Material>, heating: Heating, p: &Params) -> Result<Self, String> {
+        let history = if heating.conduction {
+            let bottom = solid.mesh.side_nodes(Side::Bottom);
+            let tb = |t: f64| heating.bottom(t);
+            heat::solve(
+                &solid.mesh,
+                &solid.values,
+                &heating.props,
+                &bottom,
+                &tb,
+                heating.t_start,
+                heating.duration(),
+                heating.dt,
+            )?
+        } else {
+            let n = (heating.duration() / heating.dt).ceil().max(1.0) as usize;
+            let times = (0..=n).map(|i| heating.duration() * i as f64 / n as f64).collect();
+            ThermalHistory::uniform(solid.mesh.n_nodes(), times, |t| heating.bottom(t))
+        };
+        // Step sizes are given as temperature increments of T_B; convert to time.
+        let per_degree = 1.0 / heating.rate;
+        let max = p.real("solver.max_step") * per_degree;
+        let min = p.real("solver.min_step") * per_degree;
+        Ok(Self {
+            solid,
+            materials,
+            heating,
+            history,
+            newton: NewtonSettings {
+                rel_tol: p.real("solver.rel_tol"),
+                max_iterations: p.integer("solver.max_iterations") as usize,
+                ..Default::default()
+            },
+            control: StepControl::new(max.min(2.0 * per_degree), min, max),
+        })
+    }
+
+    /// Nodal temperature and per-quadrature-point Q_eff at time t.
+    pub fn fields_at(&self, time: f64, temp: &mut Vec<f64>, q: &mut Vec<f64>) {
+        self.history.at(time, temp);
+        let nq = self.solid.n_qp();
+        q.clear();
+        for e in 0..self.solid.mesh.n_elements() {
+            let conn = self.solid.mesh.element(e);
+            for k in 0..nq {
+                let t = self.solid.values.interpolate(conn, k, temp);
+                q.push(self.materials[e * nq + k].q_eff(self.heating.t_start, t));
+            }
+        }
+    }
+
+    /// Element averages of a quadrature-point field.
+    pub fn cell_average(&self, qp: &[f64]) -> Vec<f64> {
+        let nq = self.solid.n_qp();
+        qp.chunks(nq).map(|c| c.iter().sum::<f64>() / nq as f64).collect()
+    }
+
+    /// Marches through `stop_times` (increasing), calling `on_stop` at each.
+    pub fn run(&mut self, stop_times: &[f64], on_stop: &mut dyn FnMut(&Self, usize, f64)) -> SolveReport {
+        let materials = self.materials.clone();
+        let history = self.history.clone();
+        let t_start = self.heating.t_start;
+        let mut temp = Vec::new();
+        let mut set_state = move |solid: &mut Solid, time: f64| {
+            history.at(time, &mut temp);
+            let nq = solid.n_qp();
+            for e in 0..solid.mesh.n_elements() {
+                let conn = solid.mesh.element(e).to_vec();
+                for k in 0..nq {
+                    let t = solid.values.interpolate(&conn, k, &temp);
+                    solid.laws[e * nq + k] = materials[e * nq + k].law(t_start, t);
+                }
+            }
+        };
+        let mut stops_seen: Vec<(usize, f64)> = Vec::new();
+        let mut snapshots: Vec<Vec<f64>> = Vec::new();
+        let control = self.control;
+        let newton = self.newton;
+        let report = stepping::march(&mut self.solid, 0.0, stop_times, &control, &newton, &mut set_state, &mut |s, i, t| {
+            stops_seen.push((i, t));
+            snapshots.push(s.u.clone());
+        });
+        // Replay the recorded states so `on_stop` sees the whole driver.
+        let final_u = self.solid.u.clone();
+        for ((i, t), u) in stops_seen.into_iter().zip(snapshots) {
+            self.solid.u = u;
+            on_stop(self, i, t);
+        }
+        self.solid.u = final_u;
+        report
+    }
+}
+
+/// Stop times for a curve sampled every `curve_step` of T_B plus the requested
+/// snapshot temperatures; returns (times, index of each snapshot in times).
+pub fn stop_times(h: &Heating, curve_step: f64, snapshot_temps: &[f64]) -> (Vec<f64>, Vec<usize>) {
+    let n = ((h.t_end - h.t_start).abs() / curve_step).ceil().max(1.0) as usize;
+    let mut times: Vec<f64> = (1..=n).map(|i| h.ramp_time() * i as f64 / n as f64).collect();
+    if h.hold > 0.0 {
+        times.push(h.duration());
+    }
+    for &t in snapshot_temps {
+        times.push(h.time_of(t));
+    }
+    times.sort_by(f64::total_cmp);
+    times.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * h.duration().max(1.0));
+    times.retain(|&t| t > 0.0);
+    let idx = snapshot_temps
+        .iter()
+        .map(|&t| {
+            let tt = h.time_of(t);
+            times.iter().enumerate().min_by(|a, b| (a.1 - tt).abs().total_cmp(&(b.1 - tt).abs())).map_or(0, |x| x.0)
+        })
+        .collect();
+    (times, idx)
+}
+
+impl ThermoMechanical {
+    /// Picture/VTU state at time t: displacement, nodal T, cell Q_eff and G.
+    pub fn snapshot(&self, label: String, at: f64, time: f64) -> super::Snapshot {
+        let (mut temp, mut q) = (Vec::new(), Vec::new());
+        self.fields_at(time, &mut temp, &mut q);
+        let g: Vec<f64> = self.solid.laws.iter().map(|l| l.g).collect();
+        super::Snapshot {
+            label,
+            at,
+            displacement: self.solid.u.clone(),
+            point_fields: vec![("T".into(), temp)],
+            cell_fields: vec![("Q_eff".into(), self.cell_average(&q)), ("G".into(), self.cell_average(&g))],
+        }
+    }
+}
+
+pub fn mesh_specs(cells_x: i64, cells_y: i64) -> Vec<Spec> {
+    vec![
+        Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
+        Spec::integer("mesh.cells_x", cells_x, 1, 4096, "cells along x per block"),
+        Spec::integer("mesh.cells_y", cells_y, 1, 1024, "cells through the thickness per layer"),
+    ]
+}
+
+pub fn order_from(p: &Params) -> crate::mesh::Order {
+    if p.text("mesh.order") == "linear" { crate::mesh::Order::Linear } else { crate::mesh::Order::Quadratic }
+}
+
+/// Checks a list of output temperatures lies within the heating range.
+pub fn check_within(key: &str, temps: &[f64], h: &Heating) -> Result<(), String> {
+    let (lo, hi) = if h.t_start < h.t_end { (h.t_start, h.t_end) } else { (h.t_end, h.t_start) };
+    for &t in temps {
+        if !(t > lo && t <= hi) {
+            return Err(format!("key `{key}`: temperature {t} °C is outside the heating range; allowed ({lo}, {hi}] °C"));
+        }
+    }
+    Ok(())
+}
