@@ -79,6 +79,9 @@ pub fn solve(
     let mut rhs = vec![0.0; n];
     let mut correction = vec![0.0; n];
     let mut trial = solid.u.clone();
+    let b = solid.mesh.bounds();
+    let size = (b[1] - b[0]).max(b[3] - b[2]);
+    let mut last_step = f64::INFINITY;
     let debug = std::env::var_os("MORPHGEN_DEBUG_NEWTON").is_some();
     let mut stats = NewtonStats::default();
     let mut norms = solid.assemble(&u0, true)?;
@@ -90,7 +93,9 @@ pub fn solve(
         if debug {
             eprintln!("newton it {it}: residual {:.3e} tol {:.3e} scale {:.3e}", norms.residual, tol, norms.force_scale);
         }
-        if norms.residual <= tol {
+        // Round-off stagnation: the last correction was at the level of machine
+        // precision against the body size while the residual sits just above tolerance.
+        if norms.residual <= tol || (it > 0 && last_step <= 1e-14 * size && norms.residual <= 1e3 * tol) {
             return Ok(stats);
         }
         if it == settings.max_iterations {
@@ -160,6 +165,7 @@ pub fn solve(
             (None, Some((a, _))) => a,
             (None, None) => return Err(last_err.map_or(StepFailure::NonFinite, StepFailure::from)),
         };
+        last_step = alpha * du.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         solid.u.copy_from_slice(&u0);
         solid.dofs.scatter_add(&du, &mut solid.u, alpha);
         u0.copy_from_slice(&solid.u);

@@ -1,0 +1,110 @@
+//! The command line: `run` writes its results, bad input exits 2 with a message naming
+//! the key, the value and the allowed range, and leaves existing data untouched.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_morphgen"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("morphgen-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run_config(dir: &PathBuf, text: &str) -> (i32, String) {
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = bin().arg("run").arg(&cfg).arg("--out").arg(dir.join("out")).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).to_string())
+}
+
+#[test]
+fn hinge_run_writes_curve_pictures_and_vtu() {
+    let d = scratch("hinge");
+    let out = bin()
+        .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/configs/lce_hinge.toml"), "--out"])
+        .arg(d.join("hinge"))
+        .args(["--set", "heating.t_end=\"70 degC\"", "--set", "output.snapshot_ratios=[1.2]"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["summary.json", "rotation.csv", "rotation_vs_T.png", "states.pvd", "config.toml"] {
+        assert!(d.join("hinge").join(f).is_file(), "missing {f}");
+    }
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("hinge/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["solve"]["status"], "ok");
+    assert!(summary["scalars"]["rotation_end_deg"].as_f64().unwrap() > 10.0);
+    let csv = std::fs::read_to_string(d.join("hinge/rotation.csv")).unwrap();
+    assert!(csv.starts_with("time,T_B,T_hinge_mean,rotation_deg"));
+    assert!(std::fs::read_dir(&d).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains("partial")));
+}
+
+#[test]
+fn bad_inputs_exit_2_with_key_value_and_range() {
+    let d = scratch("bad");
+    let cases: &[(&str, &[&str])] = &[
+        ("scene = \"lce_hinge\"\n[material]\nq0 = 1.2\n", &["material.q0", "1.2", "[0, 0.999]"]),
+        ("scene = \"lce_hinge\"\n[geometry]\nthickness = 0.25\n", &["geometry.thickness", "no unit"]),
+        ("scene = \"lce_hinge\"\n[geometry]\nthickness = \"-0.25 mm\"\n", &["geometry.thickness", "-0.25 mm", "(0, 1) m"]),
+        ("scene = \"lce_hinge\"\n[geometry]\nthicknes = \"0.25 mm\"\n", &["unknown key `geometry.thicknes`", "thickness"]),
+        ("scene = \"lce_hinge\"\n[material]\nc = true\n", &["material.c", "expected a quantity"]),
+        ("scene = \"lce_strip\"\n[material]\ndirector = \"z\"\n", &["material.director", "\"z\"", "x, y"]),
+        ("scene = \"lce_bogus\"\n", &["unknown scene", "lce_hinge"]),
+        ("[material]\nq0 = 0.3\n", &["missing key `scene`"]),
+        ("scene = \"lce_beam\"\n[design]\nblock_width = 0.3\n", &["design.block_width", "0.3"]),
+        ("scene = \"lce_beam\"\n[design]\npattern = [\"xq\"]\n", &["design.pattern", "xq"]),
+        ("scene = \"lce_strip_crosslink\"\n[material]\ng_t = \"0.5 MPa\"\n", &["material.g_t", "material.g_opt"]),
+        ("scene = \"lce_hinge\"\n[heating]\nt_end = \"25 degC\"\n", &["heating.t_end", "equals heating.t_start"]),
+        ("scene = \"lce_hinge\"\n[output]\nsnapshot_ratios = [5.0]\n", &["output.snapshot_ratios", "outside the heating range"]),
+        ("scene = \"lce_hinge\"\nmaterial = 3\n", &["key `material`", "section"]),
+        ("scene = [1]\n", &["key `scene`"]),
+        ("scene = \"lce_hinge\"\n[mesh]\norder = \"cubic\"\n", &["mesh.order", "linear, quadratic"]),
+        ("scene = \"lce_hinge\"\n[mesh]\ncells_x = 0\n", &["mesh.cells_x", "0", "[1, 4096]"]),
+        ("not toml = = \n", &["invalid TOML"]),
+    ];
+    for (text, needles) in cases {
+        let (code, err) = run_config(&d, text);
+        assert_eq!(code, 2, "config {text:?}: {err}");
+        for n in *needles {
+            assert!(err.contains(n), "config {text:?}: message {err:?} lacks {n:?}");
+        }
+        assert!(!d.join("out").exists(), "config {text:?} left output behind");
+    }
+    let out = bin().args(["run", "/nonexistent/x.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read config /nonexistent/x.toml"));
+}
+
+#[test]
+fn existing_foreign_folder_is_left_untouched() {
+    let d = scratch("foreign");
+    let target = d.join("precious");
+    std::fs::create_dir_all(&target).unwrap();
+    std::fs::write(target.join("data.txt"), "keep me").unwrap();
+    let out = bin()
+        .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/configs/lce_strip.toml"), "--out"])
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a morphgen result"));
+    assert_eq!(std::fs::read_to_string(target.join("data.txt")).unwrap(), "keep me");
+    assert_eq!(std::fs::read_dir(&target).unwrap().count(), 1);
+}
+
+#[test]
+fn scenes_lists_parameters_with_units_and_ranges() {
+    let out = bin().arg("scenes").output().unwrap();
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    for name in ["lce_strip", "lce_strip_crosslink", "lce_hinge", "lce_beam", "lce_crosslink_beam"] {
+        assert!(s.contains(&format!("{name}:")), "missing {name}");
+    }
+    assert!(s.contains("geometry.hinge_width") && s.contains("0.001 m") && s.contains("(assumed)"));
+    let out = bin().args(["scenes", "nope"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

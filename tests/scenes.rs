@@ -1,0 +1,109 @@
+//! Scene-level checks: each scene runs from its config, the homogeneous scenes equal the
+//! closed form, and the hinge rotation converges under mesh refinement.
+
+use morphgen::material::lce::{OrderLaw, spontaneous_stretch};
+use morphgen::params::Params;
+use morphgen::scene::{self, Scene};
+
+fn params(scene: &dyn Scene, overrides: &[(&str, &str)]) -> Params {
+    let specs = scene.specs();
+    let mut p = Params::defaults(&specs);
+    for (k, v) in overrides {
+        let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
+        p.set(&specs, k, item).unwrap();
+    }
+    p
+}
+
+#[test]
+fn every_shipped_config_parses() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/configs");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") && path.file_stem().is_some_and(|s| s.to_string_lossy().starts_with("lce_")) {
+            let text = std::fs::read_to_string(&path).unwrap();
+            scene::parse_config(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 5, "expected one config per LCE scene, found {n}");
+}
+
+/// lce_strip (material point) equals the Warner–Terentjev closed form at every T.
+#[test]
+fn lce_strip_scene_equals_closed_form() {
+    let s = scene::find("lce_strip").unwrap();
+    let out = s.run(&params(s.as_ref(), &[("material.c", "\"6 K\"")])).unwrap();
+    let law = OrderLaw { q0: 0.46, t_ni: 86.0, c: 6.0 };
+    let c = &out.curves[0];
+    let (t, l) = (c.column("T").unwrap(), c.column("lambda_par").unwrap());
+    for (t, l) in t.iter().zip(l) {
+        let exact = spontaneous_stretch(law.order(120.0), law.order(*t));
+        assert!((l - exact).abs() < 1e-12, "T = {t}: {l} vs {exact}");
+    }
+}
+
+/// Above G_t the strip does not actuate; at Ḡ it actuates fully (φ = 1).
+#[test]
+fn crosslink_strip_limits() {
+    let s = scene::find("lce_strip_crosslink").unwrap();
+    let out = s.run(&params(s.as_ref(), &[("material.g", "\"6 MPa\"")])).unwrap();
+    assert!((out.scalars["lambda_par_end"] - 1.0).abs() < 1e-12);
+    let out = s.run(&params(s.as_ref(), &[("material.g", "\"1 MPa\"")])).unwrap();
+    let law = OrderLaw { q0: 0.5, t_ni: 65.0, c: 8.0 };
+    let exact = spontaneous_stretch(law.order(25.0), law.order(150.0));
+    assert!((out.scalars["lambda_par_end"] - exact).abs() < 1e-12);
+}
+
+fn hinge_rotation(cells_x: i64, cells_y: i64, tile: i64) -> f64 {
+    let s = scene::find("lce_hinge").unwrap();
+    let p = params(
+        s.as_ref(),
+        &[
+            ("heating.t_end", "\"65 degC\""),
+            ("mesh.cells_x", &cells_x.to_string()),
+            ("mesh.cells_y", &cells_y.to_string()),
+            ("mesh.tile_cells_x", &tile.to_string()),
+            ("heating.dt", "\"0.05 s\""),
+            ("solver.rel_tol", "1e-10"),
+            ("output.curve_step", "\"10 K\""),
+            ("output.snapshot_ratios", "[1.2]"),
+        ],
+    );
+    let out = s.run(&p).unwrap();
+    assert!(out.report.ok(), "{:?}", out.report);
+    out.scalars["rotation_end_deg"]
+}
+
+/// Mesh convergence of the hinge rotation at T_B = 65 °C (Q9, heat on the same mesh):
+/// three meshes refined by 2; the observed order p = log2(|r1 − r2| / |r2 − r3|).
+#[test]
+fn hinge_rotation_converges_under_refinement() {
+    let r: Vec<f64> = [(2, 1, 2), (4, 2, 4), (8, 4, 8), (16, 8, 16)].iter().map(|&(a, b, c)| hinge_rotation(a, b, c)).collect();
+    let p0 = ((r[0] - r[1]).abs() / (r[1] - r[2]).abs()).log2();
+    let p = ((r[1] - r[2]).abs() / (r[2] - r[3]).abs()).log2();
+    eprintln!("observed orders: {p0:.2} (coarse triple), {p:.2} (fine triple)");
+    let extrapolated = r[3] + (r[3] - r[2]) / (2f64.powf(p) - 1.0);
+    eprintln!("hinge rotation at 65 °C: {r:?} deg, observed order {p:.2}, Richardson {extrapolated:.4} deg");
+    assert!(r.iter().all(|v| v.is_finite() && *v > 1.0));
+    assert!(p > 1.0, "observed order {p}");
+    assert!((r[3] - extrapolated).abs() < 0.001 * extrapolated.abs());
+}
+
+/// The default beams run and bend; the plane-supported beam does not sink into the plane.
+#[test]
+fn beams_run_and_respect_contact() {
+    for name in ["lce_beam", "lce_crosslink_beam"] {
+        let s = scene::find(name).unwrap();
+        let out = s.run(&params(s.as_ref(), &[])).unwrap();
+        assert!(out.report.ok(), "{name}: {:?}", out.report);
+        let tip = out.curves.iter().find(|c| c.name == "tip_path").unwrap();
+        assert!(tip.rows.iter().flatten().all(|v| v.is_finite()));
+    }
+    let s = scene::find("lce_beam").unwrap();
+    let out = s.run(&params(s.as_ref(), &[("support.kind", "\"plane\""), ("heating.t_end", "\"80 degC\""), ("output.shape_ratios", "[1.5]")])).unwrap();
+    assert!(out.report.ok(), "{:?}", out.report);
+    // Penalty contact: penetration is weight / penalty, far below the 0.5 mm thickness.
+    assert!(out.scalars["max_penetration"] < 1e-5 * 0.5e-3, "{}", out.scalars["max_penetration"]);
+}
