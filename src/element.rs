@@ -60,10 +60,7 @@ impl Quadrature {
 const Q9_GRID: [(usize, usize); 9] = [(0, 0), (2, 0), (2, 2), (0, 2), (1, 0), (2, 1), (1, 2), (0, 1), (1, 1)];
 
 fn lagrange3(x: f64) -> ([f64; 3], [f64; 3]) {
-    (
-        [0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0)],
-        [x - 0.5, -2.0 * x, x + 0.5],
-    )
+    ([0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0)], [x - 0.5, -2.0 * x, x + 0.5])
 }
 
 /// Shape values and reference gradients at ξ; only the first `nodes_per_element` used.

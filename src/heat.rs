@@ -60,6 +60,14 @@ impl ThermalHistory {
     }
 }
 
+/// Time span and step of a heat solve, and the uniform initial temperature.
+#[derive(Clone, Copy, Debug)]
+pub struct Schedule {
+    pub t_initial: f64,
+    pub t_end: f64,
+    pub dt: f64,
+}
+
 /// Integrates the heat equation from a uniform `t_initial` to `t_end` with step `dt`,
 /// the nodes `heated` following `t_boundary(time)`.
 pub fn solve(
@@ -68,10 +76,9 @@ pub fn solve(
     props: &ThermalProperties,
     heated: &[usize],
     t_boundary: &dyn Fn(f64) -> f64,
-    t_initial: f64,
-    t_end: f64,
-    dt: f64,
+    schedule: Schedule,
 ) -> Result<ThermalHistory, String> {
+    let Schedule { t_initial, t_end, dt } = schedule;
     if !(dt > 0.0 && t_end >= 0.0) {
         return Err(format!("heat: invalid time step {dt} or end time {t_end}"));
     }
@@ -175,7 +182,9 @@ mod tests {
             let ev = ElementValues::new(&mesh, &Quadrature::for_order(order)).unwrap();
             let bottom = mesh.side_nodes(Side::Bottom);
             let dt = tau / 4000.0;
-            let hist = solve(&mesh, &ev, &props, &bottom, &|_| 100.0, 20.0, 0.5 * tau, dt).unwrap();
+            let hist =
+                solve(&mesh, &ev, &props, &bottom, &|_| 100.0, Schedule { t_initial: 20.0, t_end: 0.5 * tau, dt })
+                    .unwrap();
             let mut field = Vec::new();
             let mut worst: f64 = 0.0;
             for frac in [0.05, 0.2, 0.5] {

@@ -1,15 +1,18 @@
 //! morphgen: forward finite-element simulations of programmable polymers (liquid crystal
 //! elastomer morphing, photopolymerization) turned into machine-learning datasets.
 
+// Index loops mirror the tensor index notation of the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+pub mod assembly;
+pub mod element;
+pub mod heat;
 pub mod material;
 pub mod mesh;
 pub mod output;
-pub mod validation;
-pub mod assembly;
-pub mod element;
-pub mod solver;
-pub mod scene;
-pub mod solid;
-pub mod heat;
 pub mod params;
 pub mod run;
+pub mod scene;
+pub mod solid;
+pub mod solver;
+pub mod validation;

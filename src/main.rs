@@ -59,24 +59,32 @@ fn execute(cmd: Command) -> Result<(), RunError> {
     match cmd {
         Command::Run { config, out, set } => {
             let text = run::read_config(&config)?;
-            let (sc, mut p) = scene::parse_config(&text).map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
+            let (sc, mut p) =
+                scene::parse_config(&text).map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
             let specs = sc.specs();
             for kv in &set {
                 let (k, v) = kv
                     .split_once('=')
                     .ok_or_else(|| RunError::Input(format!("--set {kv}: expected section.key=value")))?;
-                let item: toml::Value = format!("v = {v}")
-                    .parse::<toml::Table>()
-                    .ok()
-                    .and_then(|mut t| t.remove("v"))
-                    .ok_or_else(|| RunError::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)")))?;
+                let item: toml::Value =
+                    format!("v = {v}").parse::<toml::Table>().ok().and_then(|mut t| t.remove("v")).ok_or_else(
+                        || RunError::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)")),
+                    )?;
                 p.set(&specs, k.trim(), item).map_err(|e| RunError::Input(format!("--set: {e}")))?;
             }
             let out = out.unwrap_or_else(|| run::default_out(&config));
             let (result, wall) = run::simulate(sc.as_ref(), &p)?;
             run::write_results(&out, sc.as_ref(), &p, &result, wall, &text)?;
             let status = serde_json::to_string(&result.report.status).unwrap_or_default();
-            println!("{}: {} in {:.2} s, {} steps, {} Newton iterations -> {}", sc.name(), status, wall, result.report.steps, result.report.newton_iterations, out.display());
+            println!(
+                "{}: {} in {:.2} s, {} steps, {} Newton iterations -> {}",
+                sc.name(),
+                status,
+                wall,
+                result.report.steps,
+                result.report.newton_iterations,
+                out.display()
+            );
             for (k, v) in &result.scalars {
                 println!("  {k} = {v}");
             }
@@ -91,7 +99,11 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             }
             if shown == 0 {
                 let names: Vec<&str> = all.iter().map(|s| s.name()).collect();
-                return Err(RunError::Input(format!("unknown scene \"{}\"; scenes: {}", name.unwrap_or_default(), names.join(", "))));
+                return Err(RunError::Input(format!(
+                    "unknown scene \"{}\"; scenes: {}",
+                    name.unwrap_or_default(),
+                    names.join(", ")
+                )));
             }
             Ok(())
         }

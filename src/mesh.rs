@@ -124,12 +124,9 @@ impl Mesh {
             for cx in 0..ncx {
                 let (i, j) = (cx * st, cy * st);
                 match order {
-                    Order::Linear => connectivity.extend_from_slice(&[
-                        id(i, j),
-                        id(i + 1, j),
-                        id(i + 1, j + 1),
-                        id(i, j + 1),
-                    ]),
+                    Order::Linear => {
+                        connectivity.extend_from_slice(&[id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)])
+                    }
                     Order::Quadratic => connectivity.extend_from_slice(&[
                         id(i, j),
                         id(i + 2, j),

@@ -48,7 +48,9 @@ impl Unit {
     fn table(self) -> &'static [(&'static str, f64, f64)] {
         match self {
             Unit::None => &[],
-            Unit::Length => &[("m", 1.0, 0.0), ("cm", 1e-2, 0.0), ("mm", 1e-3, 0.0), ("um", 1e-6, 0.0), ("µm", 1e-6, 0.0)],
+            Unit::Length => {
+                &[("m", 1.0, 0.0), ("cm", 1e-2, 0.0), ("mm", 1e-3, 0.0), ("um", 1e-6, 0.0), ("µm", 1e-6, 0.0)]
+            }
             Unit::Temperature => &[("degC", 1.0, 0.0), ("°C", 1.0, 0.0), ("C", 1.0, 0.0), ("K", 1.0, -273.15)],
             Unit::TemperatureDifference => &[("K", 1.0, 0.0), ("degC", 1.0, 0.0), ("°C", 1.0, 0.0), ("C", 1.0, 0.0)],
             Unit::Pressure => &[("Pa", 1.0, 0.0), ("kPa", 1e3, 0.0), ("MPa", 1e6, 0.0), ("GPa", 1e9, 0.0)],
@@ -93,14 +95,30 @@ impl Unit {
 pub enum Kind {
     /// A real number with a unit, stored in SI; `min`/`max` are bounds in SI, `open`
     /// excludes the bounds themselves.
-    Real { unit: Unit, min: f64, max: f64, open: bool },
-    Integer { min: i64, max: i64 },
+    Real {
+        unit: Unit,
+        min: f64,
+        max: f64,
+        open: bool,
+    },
+    Integer {
+        min: i64,
+        max: i64,
+    },
     Choice(&'static [&'static str]),
     Bool,
     /// A list of reals (same unit and bounds for each entry).
-    RealList { unit: Unit, min: f64, max: f64, open: bool },
+    RealList {
+        unit: Unit,
+        min: f64,
+        max: f64,
+        open: bool,
+    },
     /// A list of strings, each made of the given characters.
-    Pattern { alphabet: &'static str, len: usize },
+    Pattern {
+        alphabet: &'static str,
+        len: usize,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -126,11 +144,23 @@ pub struct Spec {
 
 impl Spec {
     pub fn real(key: &'static str, unit: Unit, default: f64, min: f64, max: f64, doc: &'static str) -> Self {
-        Self { key, kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(default), doc, assumed: false }
+        Self {
+            key,
+            kind: Kind::Real { unit, min, max, open: false },
+            default: Value::Real(default),
+            doc,
+            assumed: false,
+        }
     }
     /// Strictly positive real (bounds excluded).
     pub fn positive(key: &'static str, unit: Unit, default: f64, max: f64, doc: &'static str) -> Self {
-        Self { key, kind: Kind::Real { unit, min: 0.0, max, open: true }, default: Value::Real(default), doc, assumed: false }
+        Self {
+            key,
+            kind: Kind::Real { unit, min: 0.0, max, open: true },
+            default: Value::Real(default),
+            doc,
+            assumed: false,
+        }
     }
     pub fn integer(key: &'static str, default: i64, min: i64, max: i64, doc: &'static str) -> Self {
         Self { key, kind: Kind::Integer { min, max }, default: Value::Integer(default), doc, assumed: false }
@@ -210,7 +240,11 @@ impl Spec {
                 return Err(format!(
                     "key `{}`: expected {}, found {} `{item}`",
                     self.key,
-                    if unit == Unit::None { "a number".to_string() } else { format!("a quantity with a unit ({})", unit.accepted()) },
+                    if unit == Unit::None {
+                        "a number".to_string()
+                    } else {
+                        format!("a quantity with a unit ({})", unit.accepted())
+                    },
                     item.type_str()
                 ));
             }
@@ -224,7 +258,8 @@ impl Spec {
             Kind::Real { unit, min, max, open } => Ok(Value::Real(self.parse_real(item, *unit, *min, *max, *open)?)),
             Kind::RealList { unit, min, max, open } => {
                 let arr = item.as_array().ok_or_else(|| wrong("a list"))?;
-                let v = arr.iter().map(|x| self.parse_real(x, *unit, *min, *max, *open)).collect::<Result<Vec<_>, _>>()?;
+                let v =
+                    arr.iter().map(|x| self.parse_real(x, *unit, *min, *max, *open)).collect::<Result<Vec<_>, _>>()?;
                 Ok(Value::RealList(v))
             }
             Kind::Integer { min, max } => {
@@ -248,7 +283,11 @@ impl Spec {
                 for x in arr {
                     let s = x.as_str().ok_or_else(|| wrong("a list of strings"))?;
                     if s.chars().count() != *len || !s.chars().all(|c| alphabet.contains(c)) {
-                        return Err(format!("key `{}`: value \"{s}\" is not allowed; allowed {}", self.key, self.range()));
+                        return Err(format!(
+                            "key `{}`: value \"{s}\" is not allowed; allowed {}",
+                            self.key,
+                            self.range()
+                        ));
                     }
                     out.push(s.to_string());
                 }
@@ -271,7 +310,8 @@ impl Params {
     /// Reads the sections of a config table against `specs`; `skip` lists top-level keys
     /// handled elsewhere (e.g. "scene").
     pub fn from_table(table: &toml::Table, specs: &[Spec], skip: &[&str]) -> Result<Self, String> {
-        let mut values: BTreeMap<String, Value> = specs.iter().map(|s| (s.key.to_string(), s.default.clone())).collect();
+        let mut values: BTreeMap<String, Value> =
+            specs.iter().map(|s| (s.key.to_string(), s.default.clone())).collect();
         for (section, content) in table {
             if skip.contains(&section.as_str()) {
                 continue;
@@ -360,7 +400,9 @@ pub fn describe(specs: &[Spec]) -> String {
     for p in specs {
         let default = match &p.default {
             Value::Real(v) => format_si(*v, p.unit()),
-            Value::RealList(v) => format!("[{}]", v.iter().map(|x| format_si(*x, p.unit())).collect::<Vec<_>>().join(", ")),
+            Value::RealList(v) => {
+                format!("[{}]", v.iter().map(|x| format_si(*x, p.unit())).collect::<Vec<_>>().join(", "))
+            }
             Value::Integer(i) => i.to_string(),
             Value::Text(t) => format!("\"{t}\""),
             Value::Bool(b) => b.to_string(),

@@ -82,11 +82,13 @@ pub fn write_results(
         }
     }
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    fs::create_dir_all(parent).map_err(|e| RunError::Input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
+    fs::create_dir_all(parent)
+        .map_err(|e| RunError::Input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
     let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "result".into());
     let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
     let _ = fs::remove_dir_all(&tmp);
-    fs::create_dir_all(&tmp).map_err(|e| RunError::Input(format!("--out {}: folder is not writable: {e}", out.display())))?;
+    fs::create_dir_all(&tmp)
+        .map_err(|e| RunError::Input(format!("--out {}: folder is not writable: {e}", out.display())))?;
     let r = fill(&tmp, scene, params, result, wall, config_text);
     if let Err(e) = r {
         let _ = fs::remove_dir_all(&tmp);
@@ -103,7 +105,14 @@ pub fn write_results(
     Ok(())
 }
 
-fn fill(dir: &Path, scene: &dyn Scene, params: &Params, r: &SceneOutput, wall: f64, config_text: &str) -> Result<(), RunError> {
+fn fill(
+    dir: &Path,
+    scene: &dyn Scene,
+    params: &Params,
+    r: &SceneOutput,
+    wall: f64,
+    config_text: &str,
+) -> Result<(), RunError> {
     let mut files: Vec<String> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
     for c in &r.curves {
@@ -127,7 +136,9 @@ fn fill(dir: &Path, scene: &dyn Scene, params: &Params, r: &SceneOutput, wall: f
         } else {
             let x = c.column(&p.x).unwrap_or_default();
             p.y.iter()
-                .filter_map(|col| Some(plot::Series { label: col.clone(), points: x.iter().copied().zip(c.column(col)?).collect() }))
+                .filter_map(|col| {
+                    Some(plot::Series { label: col.clone(), points: x.iter().copied().zip(c.column(col)?).collect() })
+                })
                 .collect()
         };
         let path = dir.join(&p.file);
@@ -144,8 +155,10 @@ fn fill(dir: &Path, scene: &dyn Scene, params: &Params, r: &SceneOutput, wall: f
     let mut pvd = Vec::new();
     if let Some(mesh) = &r.mesh {
         for s in &r.snapshots {
-            let pf: Vec<vtu::Field> = s.point_fields.iter().map(|(n, v)| vtu::Field { name: n, components: 1, values: v }).collect();
-            let cf: Vec<vtu::Field> = s.cell_fields.iter().map(|(n, v)| vtu::Field { name: n, components: 1, values: v }).collect();
+            let pf: Vec<vtu::Field> =
+                s.point_fields.iter().map(|(n, v)| vtu::Field { name: n, components: 1, values: v }).collect();
+            let cf: Vec<vtu::Field> =
+                s.cell_fields.iter().map(|(n, v)| vtu::Field { name: n, components: 1, values: v }).collect();
             let f = format!("state_{}.vtu", s.label);
             vtu::write_vtu(&dir.join(&f), mesh, &s.displacement, &pf, &cf).map_err(|e| io(e, &dir.join(&f)))?;
             pvd.push((s.at, f.clone()));
@@ -153,7 +166,14 @@ fn fill(dir: &Path, scene: &dyn Scene, params: &Params, r: &SceneOutput, wall: f
             for (name, values) in &s.cell_fields {
                 if name == "Q_eff" {
                     let f = format!("shape_Q_{}.png", s.label);
-                    match plot::field_plot(&dir.join(&f), &format!("Q_eff, {}", s.label), mesh, &s.displacement, values, "Q_eff") {
+                    match plot::field_plot(
+                        &dir.join(&f),
+                        &format!("Q_eff, {}", s.label),
+                        mesh,
+                        &s.displacement,
+                        values,
+                        "Q_eff",
+                    ) {
                         Ok(()) => files.push(f),
                         Err(e) => warnings.push(format!("plot {f}: {e}")),
                     }
@@ -167,7 +187,14 @@ fn fill(dir: &Path, scene: &dyn Scene, params: &Params, r: &SceneOutput, wall: f
                     })
                     .collect();
                 let f = format!("shape_T_{}.png", s.label);
-                match plot::field_plot(&dir.join(&f), &format!("T (°C), {}", s.label), mesh, &s.displacement, &cells, "T (°C)") {
+                match plot::field_plot(
+                    &dir.join(&f),
+                    &format!("T (°C), {}", s.label),
+                    mesh,
+                    &s.displacement,
+                    &cells,
+                    "T (°C)",
+                ) {
                     Ok(()) => files.push(f),
                     Err(e) => warnings.push(format!("plot {f}: {e}")),
                 }

@@ -70,11 +70,7 @@ impl Solid {
     pub fn new(mesh: Mesh, dofs: DofMap, thickness: f64, laws: Vec<NeoClassical>) -> Result<Self, String> {
         let values = ElementValues::new(&mesh, &Quadrature::for_order(mesh.order))?;
         if laws.len() != mesh.n_elements() * values.n_qp {
-            return Err(format!(
-                "{} laws for {} quadrature points",
-                laws.len(),
-                mesh.n_elements() * values.n_qp
-            ));
+            return Err(format!("{} laws for {} quadrature points", laws.len(), mesh.n_elements() * values.n_qp));
         }
         let pattern = SparsePattern::new(&dofs, mesh.n_elements(), |e| mesh.element(e).to_vec());
         let lu = SparseLu::new(&pattern)?;

@@ -15,7 +15,7 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-fn run_config(dir: &PathBuf, text: &str) -> (i32, String) {
+fn run_config(dir: &std::path::Path, text: &str) -> (i32, String) {
     let cfg = dir.join("c.toml");
     std::fs::write(&cfg, text).unwrap();
     let out = bin().arg("run").arg(&cfg).arg("--out").arg(dir.join("out")).output().unwrap();
@@ -35,7 +35,8 @@ fn hinge_run_writes_curve_pictures_and_vtu() {
     for f in ["summary.json", "rotation.csv", "rotation_vs_T.png", "states.pvd", "config.toml"] {
         assert!(d.join("hinge").join(f).is_file(), "missing {f}");
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("hinge/summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("hinge/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["solve"]["status"], "ok");
     assert!(summary["scalars"]["rotation_end_deg"].as_f64().unwrap() > 10.0);
     let csv = std::fs::read_to_string(d.join("hinge/rotation.csv")).unwrap();
@@ -49,8 +50,14 @@ fn bad_inputs_exit_2_with_key_value_and_range() {
     let cases: &[(&str, &[&str])] = &[
         ("scene = \"lce_hinge\"\n[material]\nq0 = 1.2\n", &["material.q0", "1.2", "[0, 0.999]"]),
         ("scene = \"lce_hinge\"\n[geometry]\nthickness = 0.25\n", &["geometry.thickness", "no unit"]),
-        ("scene = \"lce_hinge\"\n[geometry]\nthickness = \"-0.25 mm\"\n", &["geometry.thickness", "-0.25 mm", "(0, 1) m"]),
-        ("scene = \"lce_hinge\"\n[geometry]\nthicknes = \"0.25 mm\"\n", &["unknown key `geometry.thicknes`", "thickness"]),
+        (
+            "scene = \"lce_hinge\"\n[geometry]\nthickness = \"-0.25 mm\"\n",
+            &["geometry.thickness", "-0.25 mm", "(0, 1) m"],
+        ),
+        (
+            "scene = \"lce_hinge\"\n[geometry]\nthicknes = \"0.25 mm\"\n",
+            &["unknown key `geometry.thicknes`", "thickness"],
+        ),
         ("scene = \"lce_hinge\"\n[material]\nc = true\n", &["material.c", "expected a quantity"]),
         ("scene = \"lce_strip\"\n[material]\ndirector = \"z\"\n", &["material.director", "\"z\"", "x, y"]),
         ("scene = \"lce_bogus\"\n", &["unknown scene", "lce_hinge"]),
@@ -59,7 +66,10 @@ fn bad_inputs_exit_2_with_key_value_and_range() {
         ("scene = \"lce_beam\"\n[design]\npattern = [\"xq\"]\n", &["design.pattern", "xq"]),
         ("scene = \"lce_strip_crosslink\"\n[material]\ng_t = \"0.5 MPa\"\n", &["material.g_t", "material.g_opt"]),
         ("scene = \"lce_hinge\"\n[heating]\nt_end = \"25 degC\"\n", &["heating.t_end", "equals heating.t_start"]),
-        ("scene = \"lce_hinge\"\n[output]\nsnapshot_ratios = [5.0]\n", &["output.snapshot_ratios", "outside the heating range"]),
+        (
+            "scene = \"lce_hinge\"\n[output]\nsnapshot_ratios = [5.0]\n",
+            &["output.snapshot_ratios", "outside the heating range"],
+        ),
         ("scene = \"lce_hinge\"\nmaterial = 3\n", &["key `material`", "section"]),
         ("scene = [1]\n", &["key `scene`"]),
         ("scene = \"lce_hinge\"\n[mesh]\norder = \"cubic\"\n", &["mesh.order", "linear, quadratic"]),

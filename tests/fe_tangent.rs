@@ -7,7 +7,12 @@ use morphgen::mesh::{Axis, Mesh, Order, Side};
 use morphgen::solid::Solid;
 
 fn solid(order: Order) -> Solid {
-    let mesh = Mesh::structured(&Axis::uniform(0.0, 2e-3, 3), &Axis::from_widths(0.0, &[1e-4, 1e-4], &[1, 1]), order, |_, j| j as u32);
+    let mesh = Mesh::structured(
+        &Axis::uniform(0.0, 2e-3, 3),
+        &Axis::from_widths(0.0, &[1e-4, 1e-4], &[1, 1]),
+        order,
+        |_, j| j as u32,
+    );
     let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
     let left = mesh.side_nodes(Side::Left);
     b.fix_nodes(&left, 0).fix_nodes(&left, 1);

@@ -21,7 +21,9 @@ fn every_shipped_config_parses() {
     let mut n = 0;
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") && path.file_stem().is_some_and(|s| s.to_string_lossy().starts_with("lce_")) {
+        if path.extension().is_some_and(|e| e == "toml")
+            && path.file_stem().is_some_and(|s| s.to_string_lossy().starts_with("lce_"))
+        {
             let text = std::fs::read_to_string(&path).unwrap();
             scene::parse_config(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             n += 1;
@@ -80,7 +82,8 @@ fn hinge_rotation(cells_x: i64, cells_y: i64, tile: i64) -> f64 {
 /// three meshes refined by 2; the observed order p = log2(|r1 − r2| / |r2 − r3|).
 #[test]
 fn hinge_rotation_converges_under_refinement() {
-    let r: Vec<f64> = [(2, 1, 2), (4, 2, 4), (8, 4, 8), (16, 8, 16)].iter().map(|&(a, b, c)| hinge_rotation(a, b, c)).collect();
+    let r: Vec<f64> =
+        [(2, 1, 2), (4, 2, 4), (8, 4, 8), (16, 8, 16)].iter().map(|&(a, b, c)| hinge_rotation(a, b, c)).collect();
     let p0 = ((r[0] - r[1]).abs() / (r[1] - r[2]).abs()).log2();
     let p = ((r[1] - r[2]).abs() / (r[2] - r[3]).abs()).log2();
     eprintln!("observed orders: {p0:.2} (coarse triple), {p:.2} (fine triple)");
@@ -102,7 +105,12 @@ fn beams_run_and_respect_contact() {
         assert!(tip.rows.iter().flatten().all(|v| v.is_finite()));
     }
     let s = scene::find("lce_beam").unwrap();
-    let out = s.run(&params(s.as_ref(), &[("support.kind", "\"plane\""), ("heating.t_end", "\"80 degC\""), ("output.shape_ratios", "[1.5]")])).unwrap();
+    let out = s
+        .run(&params(
+            s.as_ref(),
+            &[("support.kind", "\"plane\""), ("heating.t_end", "\"80 degC\""), ("output.shape_ratios", "[1.5]")],
+        ))
+        .unwrap();
     assert!(out.report.ok(), "{:?}", out.report);
     // Penalty contact: penetration is weight / penalty, far below the 0.5 mm thickness.
     assert!(out.scalars["max_penetration"] < 1e-5 * 0.5e-3, "{}", out.scalars["max_penetration"]);

@@ -1,6 +1,8 @@
 //! Verification of the FE core against independent references (MODEL §6). Each test
 //! states its reference and tolerance.
 
+#![allow(clippy::needless_range_loop)]
+
 use morphgen::assembly::{DofMapBuilder, FIXED};
 use morphgen::material::NeoClassical;
 use morphgen::material::lce::{Director, Lce, OrderLaw, spontaneous_stretch, step_ratios};
@@ -17,7 +19,12 @@ fn nq(order: Order) -> usize {
 
 fn strip_mesh(order: Order, l: f64, h: f64, nx: usize, ny: usize) -> Mesh {
     // Unequal blocks so the mesh is not uniform.
-    Mesh::structured(&Axis::from_widths(0.0, &[0.3 * l, 0.7 * l], &[nx, nx + 1]), &Axis::from_widths(0.0, &[0.4 * h, 0.6 * h], &[ny, ny + 1]), order, |_, _| 0)
+    Mesh::structured(
+        &Axis::from_widths(0.0, &[0.3 * l, 0.7 * l], &[nx, nx + 1]),
+        &Axis::from_widths(0.0, &[0.4 * h, 0.6 * h], &[ny, ny + 1]),
+        order,
+        |_, _| 0,
+    )
 }
 
 /// Free homogeneous LCE strip under a uniform temperature: the FE stretches equal the
@@ -25,7 +32,12 @@ fn strip_mesh(order: Order, l: f64, h: f64, nx: usize, ny: usize) -> Mesh {
 /// λ⊥ = λ∥^(-1/2), to 1e-9.
 #[test]
 fn fe_strip_matches_closed_form_stretch() {
-    let lce = Lce { order: OrderLaw { q0: 0.46, t_ni: 86.0, c: 10.0 }, g: 1e5, effectiveness: None, director: Director::InPlane(std::f64::consts::FRAC_PI_2) };
+    let lce = Lce {
+        order: OrderLaw { q0: 0.46, t_ni: 86.0, c: 10.0 },
+        g: 1e5,
+        effectiveness: None,
+        director: Director::InPlane(std::f64::consts::FRAC_PI_2),
+    };
     for order in ORDERS {
         let mesh = strip_mesh(order, 1e-3, 4e-3, 2, 3);
         let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
@@ -82,7 +94,9 @@ fn patch_test_reproduces_homogeneous_deformation() {
         let dofs = b.build();
         let n = mesh.n_elements() * nq(order);
         let mut s = Solid::new(mesh, dofs, 1e-3, vec![law; n]).unwrap();
-        let affine = |x: [f64; 2]| [(fbar[0][0] - 1.0) * x[0] + fbar[0][1] * x[1], fbar[1][0] * x[0] + (fbar[1][1] - 1.0) * x[1]];
+        let affine = |x: [f64; 2]| {
+            [(fbar[0][0] - 1.0) * x[0] + fbar[0][1] * x[1], fbar[1][0] * x[0] + (fbar[1][1] - 1.0) * x[1]]
+        };
         // Boundary exact; interior started 20 % short so Newton has work to do.
         for nd in 0..s.mesh.n_nodes() {
             let d = affine(s.mesh.nodes[nd]);
@@ -93,7 +107,10 @@ fn patch_test_reproduces_homogeneous_deformation() {
         newton::solve(&mut s, &NewtonSettings { rel_tol: 1e-12, ..Default::default() }, None).unwrap();
         for nd in 0..s.mesh.n_nodes() {
             let d = affine(s.mesh.nodes[nd]);
-            assert!((s.u[2 * nd] - d[0]).abs() < 1e-12 && (s.u[2 * nd + 1] - d[1]).abs() < 1e-12, "{order:?} node {nd}");
+            assert!(
+                (s.u[2 * nd] - d[0]).abs() < 1e-12 && (s.u[2 * nd + 1] - d[1]).abs() < 1e-12,
+                "{order:?} node {nd}"
+            );
         }
         let p = law.stress(&fbar).unwrap();
         for st in s.element_stress() {
@@ -110,7 +127,12 @@ fn patch_test_reproduces_homogeneous_deformation() {
 /// rotates every nodal internal force by R.
 #[test]
 fn superposed_rotation_rotates_internal_forces() {
-    let lce = Lce { order: OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 }, g: 5e5, effectiveness: None, director: Director::InPlane(0.4) };
+    let lce = Lce {
+        order: OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 },
+        g: 5e5,
+        effectiveness: None,
+        director: Director::InPlane(0.4),
+    };
     for order in ORDERS {
         let mesh = strip_mesh(order, 2e-3, 0.5e-3, 2, 1);
         let dofs = DofMapBuilder::new(mesh.n_nodes(), 2).build();
@@ -148,7 +170,12 @@ fn superposed_rotation_rotates_internal_forces() {
 /// σ_xx = G (a∥ − a⊥) (MODEL §6), tensile, σ_yy = 0; to 1e-9 relative.
 #[test]
 fn clamped_heated_strip_stress_equals_material_point() {
-    let lce = Lce { order: OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 }, g: 5e5, effectiveness: None, director: Director::InPlane(0.0) };
+    let lce = Lce {
+        order: OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 },
+        g: 5e5,
+        effectiveness: None,
+        director: Director::InPlane(0.0),
+    };
     for order in ORDERS {
         let mesh = strip_mesh(order, 4e-3, 0.5e-3, 3, 1);
         let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
@@ -193,7 +220,12 @@ fn bilayer_curvature_matches_timoshenko() {
     let order_law = OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 };
     for (g_top, g_bottom, h_top, h_bottom) in [(5e5, 5e5, 0.1e-3, 0.1e-3), (2.5e5, 5e5, 0.06e-3, 0.12e-3)] {
         let (h, l) = (h_top + h_bottom, 40.0 * (h_top + h_bottom));
-        let mesh = Mesh::structured(&Axis::uniform(0.0, l, 80), &Axis::from_widths(0.0, &[h_bottom, h_top], &[2, 2]), Order::Quadratic, |_, j| j as u32);
+        let mesh = Mesh::structured(
+            &Axis::uniform(0.0, l, 80),
+            &Axis::from_widths(0.0, &[h_bottom, h_top], &[2, 2]),
+            Order::Quadratic,
+            |_, j| j as u32,
+        );
         let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
         let left = mesh.side_nodes(Side::Left);
         b.fix_nodes(&left, 0).fix_nodes(&left, 1);
@@ -203,13 +235,16 @@ fn bilayer_curvature_matches_timoshenko() {
         let laws: Vec<NeoClassical> = mesh
             .tags
             .iter()
-            .flat_map(|&t| std::iter::repeat_n(if t == 1 { lce.law(25.0, t1) } else { NeoClassical::neo_hookean(g_bottom) }, 9))
+            .flat_map(|&t| {
+                std::iter::repeat_n(if t == 1 { lce.law(25.0, t1) } else { NeoClassical::neo_hookean(g_bottom) }, 9)
+            })
             .collect();
         let mut s = Solid::new(mesh, dofs, 1e-3, laws).unwrap();
         newton::solve(&mut s, &NewtonSettings { rel_tol: 1e-11, ..Default::default() }, None).unwrap();
         let d_eps = spontaneous_stretch(order_law.order(25.0), order_law.order(t1)) - 1.0;
         let (m, n) = (h_bottom / h_top, g_bottom / g_top);
-        let kappa = 6.0 * d_eps.abs() * (1.0 + m).powi(2) / (h * (3.0 * (1.0 + m).powi(2) + (1.0 + m * n) * (m * m + 1.0 / (m * n))));
+        let kappa = 6.0 * d_eps.abs() * (1.0 + m).powi(2)
+            / (h * (3.0 * (1.0 + m).powi(2) + (1.0 + m * n) * (m * m + 1.0 / (m * n))));
         // Circle through the deformed midline (algebraic least squares, Kåsa fit).
         let pts: Vec<[f64; 2]> = s
             .mesh
@@ -229,7 +264,8 @@ fn bilayer_curvature_matches_timoshenko() {
 
 fn kasa_curvature(p: &[[f64; 2]]) -> f64 {
     // Solve min Σ (x² + y² + D x + E y + F)² in centred coordinates.
-    let (mx, my) = (p.iter().map(|q| q[0]).sum::<f64>() / p.len() as f64, p.iter().map(|q| q[1]).sum::<f64>() / p.len() as f64);
+    let (mx, my) =
+        (p.iter().map(|q| q[0]).sum::<f64>() / p.len() as f64, p.iter().map(|q| q[1]).sum::<f64>() / p.len() as f64);
     let mut a = [[0.0; 3]; 3];
     let mut r = [0.0; 3];
     for q in p {

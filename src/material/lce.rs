@@ -115,17 +115,9 @@ impl Lce {
             Director::InPlane(theta) => {
                 let (s, c) = theta.sin_cos();
                 let d = a_par - a_perp;
-                NeoClassical {
-                    g: self.g,
-                    a: [a_perp + d * c * c, d * c * s, a_perp + d * s * s],
-                    a33: a_perp,
-                }
+                NeoClassical { g: self.g, a: [a_perp + d * c * c, d * c * s, a_perp + d * s * s], a33: a_perp }
             }
-            Director::OutOfPlane => NeoClassical {
-                g: self.g,
-                a: [a_perp, 0.0, a_perp],
-                a33: a_par,
-            },
+            Director::OutOfPlane => NeoClassical { g: self.g, a: [a_perp, 0.0, a_perp], a33: a_par },
         }
     }
 }

@@ -75,8 +75,8 @@ impl NeoClassical {
                     for k in 0..2 {
                         for l in 0..2 {
                             let d = if i == k { a[l][jj] } else { 0.0 };
-                            t[2 * i + jj][2 * k + l] = g
-                                * (d + c * (2.0 * inv[jj][i] * inv[l][k] + inv[jj][k] * inv[l][i]));
+                            t[2 * i + jj][2 * k + l] =
+                                g * (d + c * (2.0 * inv[jj][i] * inv[l][k] + inv[jj][k] * inv[l][i]));
                         }
                     }
                 }

@@ -22,13 +22,7 @@ pub(crate) fn temp_sibling(path: &Path, extension: &str) -> std::io::Result<Path
         )
     })?;
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp_name = format!(
-        ".{}.{}-{}.tmp.{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        n,
-        extension
-    );
+    let tmp_name = format!(".{}.{}-{}.tmp.{}", name.to_string_lossy(), std::process::id(), n, extension);
     Ok(match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir.join(tmp_name),
         _ => PathBuf::from(tmp_name),

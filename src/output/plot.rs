@@ -61,17 +61,9 @@ const VIRIDIS: [(u8, u8, u8); 9] = [
 
 /// Line plot of several series with axes, labels and a legend (text only when a font
 /// is available). Ranges are automatic with a small margin.
-pub fn line_plot(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-) -> Result<(), String> {
+pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), String> {
     check_series("line_plot", series)?;
-    render_png(path, |root| {
-        draw_line_plot(root, font(), title, x_label, y_label, series, false)
-    })
+    render_png(path, |root| draw_line_plot(root, font(), title, x_label, y_label, series, false))
 }
 
 /// The deformed mesh (x + u), each element filled with the colour of its
@@ -87,17 +79,13 @@ pub fn field_plot(
 ) -> Result<(), String> {
     let polygons = deformed_polygons(mesh, displacement)?;
     check_values("field_plot: cell value", cell_values, mesh.n_elements())?;
-    render_png(path, |root| {
-        draw_field_plot(root, font(), title, &polygons, cell_values, field_label)
-    })
+    render_png(path, |root| draw_field_plot(root, font(), title, &polygons, cell_values, field_label))
 }
 
 /// Several polylines (e.g. beam midlines at chosen temperatures) with equal aspect ratio.
 pub fn shape_plot(path: &Path, title: &str, series: &[Series]) -> Result<(), String> {
     check_series("shape_plot", series)?;
-    render_png(path, |root| {
-        draw_line_plot(root, font(), title, "x", "y", series, true)
-    })
+    render_png(path, |root| draw_line_plot(root, font(), title, "x", "y", series, true))
 }
 
 /// The registered font family, if a usable font was found. Loaded once per process
@@ -127,10 +115,7 @@ fn load_font() -> Option<&'static str> {
         if try_register(p) {
             return Some(FONT_FAMILY);
         }
-        eprintln!(
-            "morphgen: MORPHGEN_FONT={} is not a usable TrueType font; trying system fonts",
-            p.display()
-        );
+        eprintln!("morphgen: MORPHGEN_FONT={} is not a usable TrueType font; trying system fonts", p.display());
     }
     if PATHS.iter().any(|p| try_register(Path::new(p))) {
         return Some(FONT_FAMILY);
@@ -164,12 +149,10 @@ fn render_png(
         // be gone (end of this closure) before the temporary file is removed below.
         let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
         draw(&root)?;
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        root.present().map_err(|e| format!("cannot write {}: {e}", path.display()))
     })();
-    let result = result.and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
-    });
+    let result =
+        result.and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display())));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
@@ -186,16 +169,8 @@ fn text(font: &'static str, size: f64) -> TextStyle<'static> {
 
 fn check_series(what: &str, series: &[Series]) -> Result<(), String> {
     for s in series {
-        if let Some((i, p)) = s
-            .points
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !p.0.is_finite() || !p.1.is_finite())
-        {
-            return Err(format!(
-                "{what}: series {:?} point {i} is not finite: ({}, {})",
-                s.label, p.0, p.1
-            ));
+        if let Some((i, p)) = s.points.iter().enumerate().find(|(_, p)| !p.0.is_finite() || !p.1.is_finite()) {
+            return Err(format!("{what}: series {:?} point {i} is not finite: ({}, {})", s.label, p.0, p.1));
         }
     }
     if series.iter().all(|s| s.points.is_empty()) {
@@ -206,10 +181,7 @@ fn check_series(what: &str, series: &[Series]) -> Result<(), String> {
 
 fn check_values(what: &str, values: &[f64], expected: usize) -> Result<(), String> {
     if values.len() != expected {
-        return Err(format!(
-            "{what}s: {} given, expected {expected}",
-            values.len()
-        ));
+        return Err(format!("{what}s: {} given, expected {expected}", values.len()));
     }
     if let Some(i) = values.iter().position(|v| !v.is_finite()) {
         return Err(format!("{what} {i} is not finite: {}", values[i]));
@@ -231,11 +203,7 @@ fn deformed_polygons(mesh: &Mesh, displacement: &[f64]) -> Result<Vec<Vec<(f64, 
             mesh.connectivity.len()
         ));
     }
-    check_values(
-        "field_plot: displacement value",
-        displacement,
-        2 * mesh.n_nodes(),
-    )?;
+    check_values("field_plot: displacement value", displacement, 2 * mesh.n_nodes())?;
     let boundary: &[usize] = match mesh.order {
         Order::Linear => &[0, 1, 2, 3],
         // Corner, edge midpoint, corner, … so curved (deformed) edges stay curved.
@@ -247,15 +215,10 @@ fn deformed_polygons(mesh: &Mesh, displacement: &[f64]) -> Result<Vec<Vec<(f64, 
         let mut poly = Vec::with_capacity(boundary.len());
         for &k in boundary {
             let id = nodes[k];
-            let p = mesh
-                .nodes
-                .get(id)
-                .ok_or_else(|| format!("field_plot: element {e} refers to missing node {id}"))?;
+            let p = mesh.nodes.get(id).ok_or_else(|| format!("field_plot: element {e} refers to missing node {id}"))?;
             let q = (p[0] + displacement[2 * id], p[1] + displacement[2 * id + 1]);
             if !q.0.is_finite() || !q.1.is_finite() {
-                return Err(format!(
-                    "field_plot: node {id} has a non-finite deformed position {q:?}"
-                ));
+                return Err(format!("field_plot: node {id} has a non-finite deformed position {q:?}"));
             }
             poly.push(q);
         }
@@ -283,12 +246,7 @@ fn padded_range(lo: f64, hi: f64) -> Result<Range<f64>, String> {
 }
 
 fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> [f64; 4] {
-    let mut b = [
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    ];
+    let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
     for p in points {
         b[0] = b[0].min(p.0);
         b[1] = b[1].max(p.0);
@@ -306,18 +264,12 @@ fn equal_aspect(b: [f64; 4], pixels: (u32, u32)) -> Result<(Range<f64>, Range<f6
     // A common span for both axes keeps a flat beam (zero height) from collapsing.
     let x = padded_range(cx - 0.5 * span, cx + 0.5 * span)?;
     let half = 0.5 * (x.end - x.start);
-    let (pw, ph) = (
-        pixels.0.saturating_sub(1).max(1) as f64,
-        pixels.1.saturating_sub(1).max(1) as f64,
-    );
+    let (pw, ph) = (pixels.0.saturating_sub(1).max(1) as f64, pixels.1.saturating_sub(1).max(1) as f64);
     let per_px = (2.0 * half / pw).max(2.0 * half / ph);
     if !per_px.is_finite() {
         return Err(format!("geometry extent {b:?} is too large to plot"));
     }
-    Ok((
-        cx - 0.5 * per_px * pw..cx + 0.5 * per_px * pw,
-        cy - 0.5 * per_px * ph..cy + 0.5 * per_px * ph,
-    ))
+    Ok((cx - 0.5 * per_px * pw..cx + 0.5 * per_px * pw, cy - 0.5 * per_px * ph..cy + 0.5 * per_px * ph))
 }
 
 /// Tick labels with as many decimals as the tick spacing needs (plotters' default shows
@@ -390,11 +342,7 @@ fn y_label_width<DB: DrawingBackend>(
     let style = text(f, 15.0);
     let mut widest = 0;
     for v in [y.start, 0.5 * (y.start + y.end), y.end] {
-        widest = widest.max(
-            area.estimate_text_size(&fmt(&v), &style)
-                .map_err(draw_err)?
-                .0,
-        );
+        widest = widest.max(area.estimate_text_size(&fmt(&v), &style).map_err(draw_err)?.0);
     }
     Ok((widest + 45).max(60))
 }
@@ -427,8 +375,7 @@ fn draw_mesh<DB: DrawingBackend>(
     let (xr, yr) = (chart.x_range(), chart.y_range());
     let (xf, yf) = (tick_formatter(&xr), tick_formatter(&yr));
     let mut mesh = chart.configure_mesh();
-    mesh.light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(210, 210, 210));
+    mesh.light_line_style(RGBColor(235, 235, 235)).bold_line_style(RGBColor(210, 210, 210));
     match font {
         Some(f) => mesh
             .label_style(text(f, 15.0))
@@ -459,24 +406,17 @@ fn draw_line_plot<DB: DrawingBackend>(
         equal_aspect_layout(&area, font, b)?
     } else {
         let y = padded_range(b[2], b[3])?;
-        (
-            y_label_width(&area, font, &y)?,
-            padded_range(b[0], b[1])?,
-            y,
-        )
+        (y_label_width(&area, font, &y)?, padded_range(b[0], b[1])?, y)
     };
     let mut chart = build_chart(&area, font, left, xr, yr)?;
     draw_mesh(&mut chart, font, x_label, y_label)?;
     let mut labelled = false;
     for (i, s) in series.iter().enumerate() {
         let style = PALETTE[i % PALETTE.len()].stroke_width(2);
-        let anno = chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), style))
-            .map_err(draw_err)?;
+        let anno = chart.draw_series(LineSeries::new(s.points.iter().copied(), style)).map_err(draw_err)?;
         if font.is_some() && !s.label.is_empty() {
             labelled = true;
-            anno.label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+            anno.label(s.label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
         }
         // Markers make sparse series readable and a single point visible at all.
         if s.points.len() <= 30 {
@@ -511,11 +451,7 @@ fn viridis(t: f64) -> RGBColor {
 /// Position of `v` on the colour scale; halved terms keep ±1e308 data from overflowing.
 fn scale_position(v: f64, lo: f64, hi: f64) -> f64 {
     let span = 0.5 * hi - 0.5 * lo;
-    if span > 0.0 {
-        (0.5 * v - 0.5 * lo) / span
-    } else {
-        0.5
-    }
+    if span > 0.0 { (0.5 * v - 0.5 * lo) / span } else { 0.5 }
 }
 
 fn format_value(v: f64) -> String {
@@ -559,17 +495,9 @@ fn draw_field_plot<DB: DrawingBackend>(
         closed.push(poly[0]);
         // Outlining in the fill colour closes the hairline gaps polygon filling leaves
         // between neighbours.
-        let outline = if edges {
-            BLACK.mix(0.35).stroke_width(1)
-        } else {
-            color.stroke_width(1)
-        };
-        chart
-            .draw_series([Polygon::new(poly.clone(), color.filled())])
-            .map_err(draw_err)?;
-        chart
-            .draw_series([PathElement::new(closed, outline)])
-            .map_err(draw_err)?;
+        let outline = if edges { BLACK.mix(0.35).stroke_width(1) } else { color.stroke_width(1) };
+        chart.draw_series([Polygon::new(poly.clone(), color.filled())]).map_err(draw_err)?;
+        chart.draw_series([PathElement::new(closed, outline)]).map_err(draw_err)?;
     }
     draw_colorbar(&bar, font, lo, hi, field_label)
 }
@@ -589,11 +517,9 @@ fn draw_colorbar<DB: DrawingBackend>(
     }
     for y in y0..y1 {
         let t = (y1 - 1 - y) as f64 / (y1 - 1 - y0).max(1) as f64;
-        area.draw(&Rectangle::new([(x0, y), (x1, y + 1)], viridis(t).filled()))
-            .map_err(draw_err)?;
+        area.draw(&Rectangle::new([(x0, y), (x1, y + 1)], viridis(t).filled())).map_err(draw_err)?;
     }
-    area.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1)))
-        .map_err(draw_err)?;
+    area.draw(&Rectangle::new([(x0, y0), (x1, y1)], BLACK.stroke_width(1))).map_err(draw_err)?;
     let Some(f) = font else { return Ok(()) };
 
     if !label.is_empty() {
@@ -605,17 +531,12 @@ fn draw_colorbar<DB: DrawingBackend>(
             style = text(f, size);
         }
         let style = style.pos(Pos::new(HPos::Left, VPos::Bottom));
-        area.draw(&Text::new(label.to_string(), (5, y0 - 20), style))
-            .map_err(draw_err)?;
+        area.draw(&Text::new(label.to_string(), (5, y0 - 20), style)).map_err(draw_err)?;
     }
     let ticks = if hi > lo { 5 } else { 1 };
     let style = text(f, 13.0).pos(Pos::new(HPos::Left, VPos::Center));
     for k in 0..ticks {
-        let t = if ticks == 1 {
-            0.5
-        } else {
-            k as f64 / (ticks - 1) as f64
-        };
+        let t = if ticks == 1 { 0.5 } else { k as f64 / (ticks - 1) as f64 };
         let y = y1 - 1 - (t * (y1 - 1 - y0) as f64).round() as i32;
         let v = if k == 0 {
             lo
@@ -624,27 +545,12 @@ fn draw_colorbar<DB: DrawingBackend>(
         } else {
             lo + t * (hi - lo)
         };
-        area.draw(&PathElement::new(
-            vec![(x1, y), (x1 + 4, y)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(draw_err)?;
-        area.draw(&Text::new(format_value(v), (x1 + 7, y), style.clone()))
-            .map_err(draw_err)?;
+        area.draw(&PathElement::new(vec![(x1, y), (x1 + 4, y)], BLACK.stroke_width(1))).map_err(draw_err)?;
+        area.draw(&Text::new(format_value(v), (x1 + 7, y), style.clone())).map_err(draw_err)?;
     }
     let small = text(f, 12.0).pos(Pos::new(HPos::Left, VPos::Top));
-    area.draw(&Text::new(
-        format!("max {}", format_value(hi)),
-        (5, y1 + 10),
-        small.clone(),
-    ))
-    .map_err(draw_err)?;
-    area.draw(&Text::new(
-        format!("min {}", format_value(lo)),
-        (5, y1 + 28),
-        small,
-    ))
-    .map_err(draw_err)?;
+    area.draw(&Text::new(format!("max {}", format_value(hi)), (5, y1 + 10), small.clone())).map_err(draw_err)?;
+    area.draw(&Text::new(format!("min {}", format_value(lo)), (5, y1 + 28), small)).map_err(draw_err)?;
     Ok(())
 }
 
@@ -657,8 +563,7 @@ mod tests {
 
     impl TestDir {
         fn new(name: &str) -> Self {
-            let dir =
-                std::env::temp_dir().join(format!("morphgen-plot-{}-{name}", std::process::id()));
+            let dir = std::env::temp_dir().join(format!("morphgen-plot-{}-{name}", std::process::id()));
             let _ = std::fs::remove_dir_all(&dir);
             std::fs::create_dir_all(&dir).unwrap();
             TestDir(dir)
@@ -678,18 +583,8 @@ mod tests {
 
     fn check_png(path: &Path) {
         let bytes = std::fs::read(path).unwrap();
-        assert_eq!(
-            &bytes[..8],
-            b"\x89PNG\r\n\x1a\n",
-            "{} is not a PNG",
-            path.display()
-        );
-        assert!(
-            bytes.len() > 3000,
-            "{} is suspiciously small ({} bytes)",
-            path.display(),
-            bytes.len()
-        );
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
+        assert!(bytes.len() > 3000, "{} is suspiciously small ({} bytes)", path.display(), bytes.len());
         let dir = path.parent().unwrap();
         let leftovers: Vec<_> = std::fs::read_dir(dir)
             .unwrap()
@@ -700,9 +595,7 @@ mod tests {
     }
 
     /// Renders into memory so the pixels can be inspected without a PNG decoder.
-    fn render(
-        draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
-    ) -> Vec<u8> {
+    fn render(draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>) -> Vec<u8> {
         let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
         {
             let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
@@ -727,16 +620,8 @@ mod tests {
 
     fn sample_series() -> Vec<Series> {
         vec![
-            Series {
-                label: "heating".into(),
-                points: (0..50)
-                    .map(|i| (i as f64, (i as f64 * 0.2).sin()))
-                    .collect(),
-            },
-            Series {
-                label: "cooling".into(),
-                points: (0..10).map(|i| (5.0 * i as f64, 0.1 * i as f64)).collect(),
-            },
+            Series { label: "heating".into(), points: (0..50).map(|i| (i as f64, (i as f64 * 0.2).sin())).collect() },
+            Series { label: "cooling".into(), points: (0..10).map(|i| (5.0 * i as f64, 0.1 * i as f64)).collect() },
         ]
     }
 
@@ -762,22 +647,12 @@ mod tests {
     fn line_plot_writes_png() {
         let dir = TestDir::new("line");
         let path = dir.0.join("line.png");
-        line_plot(
-            &path,
-            "Tip deflection",
-            "temperature [°C]",
-            "deflection [mm]",
-            &sample_series(),
-        )
-        .unwrap();
+        line_plot(&path, "Tip deflection", "temperature [°C]", "deflection [mm]", &sample_series()).unwrap();
         check_png(&path);
         let buf = render(|r| draw_line_plot(r, font(), "t", "x", "y", &sample_series(), false));
         let blue = count(&buf, |p| p == (31, 119, 180));
         let orange = count(&buf, |p| p == (255, 127, 14));
-        assert!(
-            blue > 500 && orange > 200,
-            "series not drawn: {blue} {orange}"
-        );
+        assert!(blue > 500 && orange > 200, "series not drawn: {blue} {orange}");
     }
 
     #[test]
@@ -786,16 +661,11 @@ mod tests {
             eprintln!("no font on this machine; only the no-text path is tested");
             return;
         };
-        let with =
-            render(|r| draw_line_plot(r, Some(f), "Title", "x", "y", &sample_series(), false));
-        let without =
-            render(|r| draw_line_plot(r, None, "Title", "x", "y", &sample_series(), false));
+        let with = render(|r| draw_line_plot(r, Some(f), "Title", "x", "y", &sample_series(), false));
+        let without = render(|r| draw_line_plot(r, None, "Title", "x", "y", &sample_series(), false));
         // The title band is white without a font and holds dark glyphs with one.
         let band = |buf: &[u8]| {
-            (0..SIZE.0)
-                .flat_map(|x| (0..25).map(move |y| (x, y)))
-                .filter(|&(x, y)| dark(pixel(buf, x, y)))
-                .count()
+            (0..SIZE.0).flat_map(|x| (0..25).map(move |y| (x, y))).filter(|&(x, y)| dark(pixel(buf, x, y))).count()
         };
         assert!(band(&with) > 50, "no title text drawn");
         assert_eq!(band(&without), 0);
@@ -828,20 +698,11 @@ mod tests {
     #[test]
     fn degenerate_ranges_are_fine() {
         let dir = TestDir::new("degenerate");
-        let one = [Series {
-            label: "one".into(),
-            points: vec![(3.0, 4.0)],
-        }];
+        let one = [Series { label: "one".into(), points: vec![(3.0, 4.0)] }];
         line_plot(&dir.0.join("one.png"), "single point", "x", "y", &one).unwrap();
-        let flat = [Series {
-            label: "flat".into(),
-            points: (0..5).map(|i| (i as f64, 0.0)).collect(),
-        }];
+        let flat = [Series { label: "flat".into(), points: (0..5).map(|i| (i as f64, 0.0)).collect() }];
         line_plot(&dir.0.join("flat.png"), "constant", "x", "y", &flat).unwrap();
-        let tiny = [Series {
-            label: "".into(),
-            points: (0..5).map(|i| (i as f64 * 1e-9, 1e7 + i as f64)).collect(),
-        }];
+        let tiny = [Series { label: "".into(), points: (0..5).map(|i| (i as f64 * 1e-9, 1e7 + i as f64)).collect() }];
         line_plot(&dir.0.join("tiny.png"), "", "x", "y", &tiny).unwrap();
         shape_plot(&dir.0.join("shape_one.png"), "point", &one).unwrap();
         shape_plot(&dir.0.join("shape_flat.png"), "flat beam", &flat).unwrap();
@@ -849,63 +710,36 @@ mod tests {
             check_png(&dir.0.join(format!("{n}.png")));
         }
         let buf = render(|r| draw_line_plot(r, font(), "", "x", "y", &one, false));
-        assert!(
-            count(&buf, |p| p == (31, 119, 180)) > 10,
-            "single point marker missing"
-        );
+        assert!(count(&buf, |p| p == (31, 119, 180)) > 10, "single point marker missing");
     }
 
     #[test]
     fn bad_inputs_are_errors() {
         let dir = TestDir::new("bad");
         let path = dir.0.join("bad.png");
-        let nan = [Series {
-            label: "broken".into(),
-            points: vec![(0.0, 1.0), (1.0, f64::NAN)],
-        }];
+        let nan = [Series { label: "broken".into(), points: vec![(0.0, 1.0), (1.0, f64::NAN)] }];
         let err = line_plot(&path, "t", "x", "y", &nan).unwrap_err();
         assert!(err.contains("broken") && err.contains("point 1"), "{err}");
         assert!(shape_plot(&path, "t", &nan).is_err());
         assert!(line_plot(&path, "t", "x", "y", &[]).is_err());
-        let huge = [Series {
-            label: "h".into(),
-            points: vec![(-f64::MAX, 0.0), (f64::MAX, 1.0)],
-        }];
+        let huge = [Series { label: "h".into(), points: vec![(-f64::MAX, 0.0), (f64::MAX, 1.0)] }];
         assert!(line_plot(&path, "t", "x", "y", &huge).is_err());
 
         let m = mesh(Order::Linear);
         let u = vec![0.0; 2 * m.n_nodes()];
         let mut vals = vec![1.0; m.n_elements()];
-        assert!(
-            field_plot(&path, "t", &m, &u[1..], &vals, "f")
-                .unwrap_err()
-                .contains("displacement")
-        );
-        assert!(
-            field_plot(&path, "t", &m, &u, &vals[1..], "f")
-                .unwrap_err()
-                .contains("cell value")
-        );
+        assert!(field_plot(&path, "t", &m, &u[1..], &vals, "f").unwrap_err().contains("displacement"));
+        assert!(field_plot(&path, "t", &m, &u, &vals[1..], "f").unwrap_err().contains("cell value"));
         vals[3] = f64::INFINITY;
-        assert!(
-            field_plot(&path, "t", &m, &u, &vals, "f")
-                .unwrap_err()
-                .contains("cell value 3")
-        );
+        assert!(field_plot(&path, "t", &m, &u, &vals, "f").unwrap_err().contains("cell value 3"));
         let mut u_nan = u.clone();
         u_nan[7] = f64::NAN;
         assert!(
-            field_plot(&path, "t", &m, &u_nan, &vec![1.0; m.n_elements()], "f")
-                .unwrap_err()
-                .contains("displacement")
+            field_plot(&path, "t", &m, &u_nan, &vec![1.0; m.n_elements()], "f").unwrap_err().contains("displacement")
         );
         let missing_dir = dir.0.join("no/such/dir/x.png");
         assert!(line_plot(&missing_dir, "t", "x", "y", &sample_series()).is_err());
-        assert_eq!(
-            std::fs::read_dir(&dir.0).unwrap().count(),
-            0,
-            "nothing may be written"
-        );
+        assert_eq!(std::fs::read_dir(&dir.0).unwrap().count(), 0, "nothing may be written");
     }
 
     #[test]
@@ -914,9 +748,7 @@ mod tests {
         for order in [Order::Linear, Order::Quadratic] {
             let m = mesh(order);
             let u = bend(&m);
-            let vals: Vec<f64> = (0..m.n_elements())
-                .map(|e| m.nodes[m.element(e)[0]][0])
-                .collect();
+            let vals: Vec<f64> = (0..m.n_elements()).map(|e| m.nodes[m.element(e)[0]][0]).collect();
             let path = dir.0.join(format!("field_{order:?}.png"));
             field_plot(&path, "Bent strip", &m, &u, &vals, "reference x [mm]").unwrap();
             check_png(&path);
@@ -925,10 +757,7 @@ mod tests {
             // Both ends of the scale appear in the elements (left part of the image).
             let main_w = SIZE.0 - COLORBAR_WIDTH;
             let near = |a: (u8, u8, u8), b: (u8, u8, u8)| {
-                (a.0 as i32 - b.0 as i32).abs()
-                    + (a.1 as i32 - b.1 as i32).abs()
-                    + (a.2 as i32 - b.2 as i32).abs()
-                    < 12
+                (a.0 as i32 - b.0 as i32).abs() + (a.1 as i32 - b.1 as i32).abs() + (a.2 as i32 - b.2 as i32).abs() < 12
             };
             let in_main = |c: (u8, u8, u8)| {
                 (0..main_w)
@@ -980,10 +809,7 @@ mod tests {
                 }
             }
             let ratio = (x1 - x0 + 1) as f64 / (y1 - y0 + 1) as f64;
-            assert!(
-                (ratio - 8.0).abs() < 0.5,
-                "aspect ratio {ratio} ({x0}..{x1} × {y0}..{y1})"
-            );
+            assert!((ratio - 8.0).abs() < 0.5, "aspect ratio {ratio} ({x0}..{x1} × {y0}..{y1})");
         }
     }
 

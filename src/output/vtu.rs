@@ -41,11 +41,7 @@ pub fn write_vtu(
 ) -> io::Result<()> {
     check_mesh(mesh)?;
     let (n_nodes, n_cells) = (mesh.n_nodes(), mesh.n_elements());
-    let displacement_field = Field {
-        name: "displacement",
-        components: 2,
-        values: displacement,
-    };
+    let displacement_field = Field { name: "displacement", components: 2, values: displacement };
     check_field(&displacement_field, n_nodes, "point")?;
     check_fields(point_fields, n_nodes, "point", "displacement")?;
     check_fields(cell_fields, n_cells, "cell", "tag")?;
@@ -53,11 +49,7 @@ pub fn write_vtu(
         .tags
         .iter()
         .map(|&t| {
-            i32::try_from(t).map_err(|_| {
-                invalid_data(format!(
-                    "element tag {t} does not fit the Int32 \"tag\" array"
-                ))
-            })
+            i32::try_from(t).map_err(|_| invalid_data(format!("element tag {t} does not fit the Int32 \"tag\" array")))
         })
         .collect::<io::Result<_>>()?;
 
@@ -68,10 +60,7 @@ pub fn write_vtu(
             "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">"
         )?;
         writeln!(w, "  <UnstructuredGrid>")?;
-        writeln!(
-            w,
-            "    <Piece NumberOfPoints=\"{n_nodes}\" NumberOfCells=\"{n_cells}\">"
-        )?;
+        writeln!(w, "    <Piece NumberOfPoints=\"{n_nodes}\" NumberOfCells=\"{n_cells}\">")?;
 
         writeln!(w, "      <PointData Vectors=\"displacement\">")?;
         begin_array(w, "Float64", Some("displacement"), 3)?;
@@ -131,17 +120,12 @@ pub fn write_vtu(
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
     for (t, file) in entries {
         if !t.is_finite() {
-            return Err(invalid_data(format!(
-                "pvd entry {file:?} has non-finite time {t}"
-            )));
+            return Err(invalid_data(format!("pvd entry {file:?} has non-finite time {t}")));
         }
     }
     write_atomically(path, |w| {
         writeln!(w, "<?xml version=\"1.0\"?>")?;
-        writeln!(
-            w,
-            "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
-        )?;
+        writeln!(w, "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">")?;
         writeln!(w, "  <Collection>")?;
         for (t, file) in entries {
             writeln!(
@@ -158,14 +142,8 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
 
 /// Runs `body` on a buffered temporary sibling of `path` and renames it into place only
 /// if everything, including the final flush, succeeded.
-fn write_atomically(
-    path: &Path,
-    body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
-) -> io::Result<()> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().into_owned())
-        .unwrap_or_default();
+fn write_atomically(path: &Path, body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
+    let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = super::temp_sibling(path, &ext)?;
     let result = (|| {
         let mut w = BufWriter::new(File::create(&tmp)?);
@@ -195,15 +173,8 @@ fn check_mesh(mesh: &Mesh) -> io::Result<()> {
             mesh.n_nodes()
         )));
     }
-    if let Some(i) = mesh
-        .nodes
-        .iter()
-        .position(|p| !p[0].is_finite() || !p[1].is_finite())
-    {
-        return Err(invalid_data(format!(
-            "mesh node {i} has non-finite coordinates {:?}",
-            mesh.nodes[i]
-        )));
+    if let Some(i) = mesh.nodes.iter().position(|p| !p[0].is_finite() || !p[1].is_finite()) {
+        return Err(invalid_data(format!("mesh node {i} has non-finite coordinates {:?}", mesh.nodes[i])));
     }
     Ok(())
 }
@@ -213,10 +184,7 @@ fn check_field(f: &Field, count: usize, kind: &str) -> io::Result<()> {
         return Err(invalid_input(format!("{kind} field with an empty name")));
     }
     if f.components == 0 {
-        return Err(invalid_input(format!(
-            "{kind} field {:?} has zero components",
-            f.name
-        )));
+        return Err(invalid_input(format!("{kind} field {:?} has zero components", f.name)));
     }
     let expected = f.components.checked_mul(count);
     if expected != Some(f.values.len()) {
@@ -245,21 +213,13 @@ fn check_fields(fields: &[Field], count: usize, kind: &str, reserved: &str) -> i
     for (i, f) in fields.iter().enumerate() {
         check_field(f, count, kind)?;
         if f.name == reserved || fields[..i].iter().any(|g| g.name == f.name) {
-            return Err(invalid_input(format!(
-                "duplicate {kind} field name {:?}",
-                f.name
-            )));
+            return Err(invalid_input(format!("duplicate {kind} field name {:?}", f.name)));
         }
     }
     Ok(())
 }
 
-fn begin_array(
-    w: &mut impl Write,
-    ty: &str,
-    name: Option<&str>,
-    components: usize,
-) -> io::Result<()> {
+fn begin_array(w: &mut impl Write, ty: &str, name: Option<&str>, components: usize) -> io::Result<()> {
     write!(w, "        <DataArray type=\"{ty}\"")?;
     if let Some(name) = name {
         write!(w, " Name=\"{}\"", escape_attr(name))?;
@@ -283,21 +243,14 @@ fn write_field(w: &mut impl Write, f: &Field) -> io::Result<()> {
     end_array(w)
 }
 
-fn write_rows<T: std::fmt::Display>(
-    w: &mut impl Write,
-    values: &[T],
-    per_line: usize,
-) -> io::Result<()> {
+fn write_rows<T: std::fmt::Display>(w: &mut impl Write, values: &[T], per_line: usize) -> io::Result<()> {
     for row in values.chunks(per_line.max(1)) {
         write_line(w, row.iter())?;
     }
     Ok(())
 }
 
-fn write_line<T: std::fmt::Display>(
-    w: &mut impl Write,
-    items: impl Iterator<Item = T>,
-) -> io::Result<()> {
+fn write_line<T: std::fmt::Display>(w: &mut impl Write, items: impl Iterator<Item = T>) -> io::Result<()> {
     for (i, v) in items.enumerate() {
         if i > 0 {
             w.write_all(b" ")?;
@@ -314,11 +267,7 @@ struct Num(f64);
 impl std::fmt::Display for Num {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let a = self.0.abs();
-        if a == 0.0 || (1e-5..1e15).contains(&a) {
-            write!(f, "{}", self.0)
-        } else {
-            write!(f, "{:e}", self.0)
-        }
+        if a == 0.0 || (1e-5..1e15).contains(&a) { write!(f, "{}", self.0) } else { write!(f, "{:e}", self.0) }
     }
 }
 
@@ -370,26 +319,17 @@ mod tests {
         let start = "<DataArray type=";
         let mut rest = xml;
         loop {
-            let i = rest
-                .find(start)
-                .unwrap_or_else(|| panic!("no array {name}"));
+            let i = rest.find(start).unwrap_or_else(|| panic!("no array {name}"));
             rest = &rest[i..];
             let head_end = rest.find('>').unwrap();
             let head = &rest[..=head_end];
             if head.contains(&format!("Name=\"{name}\"")) {
                 let comps = head
                     .find("NumberOfComponents=\"")
-                    .map(|_| {
-                        attr(head, "<DataArray", "NumberOfComponents")
-                            .parse()
-                            .unwrap()
-                    })
+                    .map(|_| attr(head, "<DataArray", "NumberOfComponents").parse().unwrap())
                     .unwrap_or(1);
                 let body = &rest[head_end + 1..rest.find("</DataArray>").unwrap()];
-                let vals = body
-                    .split_whitespace()
-                    .map(|t| t.parse::<f64>().unwrap())
-                    .collect();
+                let vals = body.split_whitespace().map(|t| t.parse::<f64>().unwrap()).collect();
                 return (vals, comps);
             }
             rest = &rest[head_end..];
@@ -400,14 +340,8 @@ mod tests {
         let xml = std::fs::read_to_string(path).unwrap();
         assert!(xml.starts_with("<?xml"));
         assert!(xml.trim_end().ends_with("</VTKFile>"));
-        assert_eq!(
-            attr(&xml, "<Piece", "NumberOfPoints"),
-            m.n_nodes().to_string()
-        );
-        assert_eq!(
-            attr(&xml, "<Piece", "NumberOfCells"),
-            m.n_elements().to_string()
-        );
+        assert_eq!(attr(&xml, "<Piece", "NumberOfPoints"), m.n_nodes().to_string());
+        assert_eq!(attr(&xml, "<Piece", "NumberOfCells"), m.n_elements().to_string());
         let npe = m.order.nodes_per_element();
         let (offsets, _) = array(&xml, "offsets");
         let expected: Vec<f64> = (1..=m.n_elements()).map(|e| (e * npe) as f64).collect();
@@ -415,10 +349,7 @@ mod tests {
         let (types, _) = array(&xml, "types");
         assert_eq!(types, vec![cell_type; m.n_elements()]);
         let (conn, _) = array(&xml, "connectivity");
-        assert_eq!(
-            conn,
-            m.connectivity.iter().map(|&c| c as f64).collect::<Vec<_>>()
-        );
+        assert_eq!(conn, m.connectivity.iter().map(|&c| c as f64).collect::<Vec<_>>());
         let (pts, pc) = array(&xml, "Points");
         assert_eq!(pc, 3);
         for (p, n) in pts.chunks(3).zip(&m.nodes) {
@@ -430,10 +361,7 @@ mod tests {
     }
 
     fn displacement(m: &Mesh) -> Vec<f64> {
-        m.nodes
-            .iter()
-            .flat_map(|p| [0.1 * p[0], -1.0e-20 * p[1]])
-            .collect()
+        m.nodes.iter().flat_map(|p| [0.1 * p[0], -1.0e-20 * p[1]]).collect()
     }
 
     #[test]
@@ -448,16 +376,8 @@ mod tests {
             &path,
             &m,
             &u,
-            &[Field {
-                name: "temperature",
-                components: 1,
-                values: &temp,
-            }],
-            &[Field {
-                name: "stress <xx,yy,xy>",
-                components: 3,
-                values: &stress,
-            }],
+            &[Field { name: "temperature", components: 1, values: &temp }],
+            &[Field { name: "stress <xx,yy,xy>", components: 3, values: &stress }],
         )
         .unwrap();
         let xml = check_written(&path, &m, 9.0);
@@ -499,35 +419,13 @@ mod tests {
         assert!(err.to_string().contains("displacement"));
 
         let short = vec![0.0; m.n_elements() - 1];
-        let err = write_vtu(
-            &path,
-            &m,
-            &u,
-            &[],
-            &[Field {
-                name: "phi",
-                components: 1,
-                values: &short,
-            }],
-        )
-        .unwrap_err();
+        let err = write_vtu(&path, &m, &u, &[], &[Field { name: "phi", components: 1, values: &short }]).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
         assert!(err.to_string().contains("phi"));
 
         let mut nan = vec![0.0; 2 * m.n_nodes()];
         nan[5] = f64::NAN;
-        let err = write_vtu(
-            &path,
-            &m,
-            &u,
-            &[Field {
-                name: "grad",
-                components: 2,
-                values: &nan,
-            }],
-            &[],
-        )
-        .unwrap_err();
+        let err = write_vtu(&path, &m, &u, &[Field { name: "grad", components: 2, values: &nan }], &[]).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidData);
         assert!(err.to_string().contains("grad"), "{err}");
 
@@ -538,22 +436,14 @@ mod tests {
         assert!(err.to_string().contains("displacement"));
 
         let cells = vec![1.0; m.n_elements()];
-        let dup = [Field {
-            name: "tag",
-            components: 1,
-            values: &cells,
-        }];
+        let dup = [Field { name: "tag", components: 1, values: &cells }];
         let err = write_vtu(&path, &m, &u, &[], &dup).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidInput);
 
         let err = write_pvd(&dir.join("s.pvd"), &[(f64::NAN, "a.vtu".into())]).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::InvalidData);
 
-        assert_eq!(
-            std::fs::read_dir(&dir).unwrap().count(),
-            0,
-            "no file may be left behind"
-        );
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no file may be left behind");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -561,17 +451,12 @@ mod tests {
     fn pvd_lists_entries() {
         let dir = test_dir("pvd");
         let path = dir.join("series.pvd");
-        let entries = vec![
-            (20.0, "step_000.vtu".to_string()),
-            (87.5, "step \"1\".vtu".to_string()),
-        ];
+        let entries = vec![(20.0, "step_000.vtu".to_string()), (87.5, "step \"1\".vtu".to_string())];
         write_pvd(&path, &entries).unwrap();
         let xml = std::fs::read_to_string(&path).unwrap();
         assert!(xml.contains("type=\"Collection\""));
         assert_eq!(xml.matches("<DataSet ").count(), 2);
-        assert!(
-            xml.contains("timestep=\"87.5\" group=\"\" part=\"0\" file=\"step &quot;1&quot;.vtu\"")
-        );
+        assert!(xml.contains("timestep=\"87.5\" group=\"\" part=\"0\" file=\"step &quot;1&quot;.vtu\""));
         if python_available() {
             let script = "import sys, xml.etree.ElementTree as ET\n\
                           ds = ET.parse(sys.argv[1]).getroot().find('Collection').findall('DataSet')\n\
@@ -584,18 +469,7 @@ mod tests {
 
     #[test]
     fn number_format_round_trips() {
-        for v in [
-            0.0,
-            -0.0,
-            1.0,
-            0.1 + 0.2,
-            1e-7,
-            -3.5e-300,
-            1e300,
-            f64::MAX,
-            f64::MIN_POSITIVE,
-            123456.789,
-        ] {
+        for v in [0.0, -0.0, 1.0, 0.1 + 0.2, 1e-7, -3.5e-300, 1e300, f64::MAX, f64::MIN_POSITIVE, 123456.789] {
             let s = Num(v).to_string();
             assert!(s.len() < 30, "{s}");
             assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
@@ -611,17 +485,8 @@ mod tests {
     }
 
     fn run_python(script: &str, path: &Path) {
-        let out = std::process::Command::new("python3")
-            .arg("-c")
-            .arg(script)
-            .arg(path)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "python check failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = std::process::Command::new("python3").arg("-c").arg(script).arg(path).output().unwrap();
+        assert!(out.status.success(), "python check failed: {}", String::from_utf8_lossy(&out.stderr));
     }
 
     /// An independent XML parser catches malformed markup the string checks above miss.

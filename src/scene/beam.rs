@@ -22,7 +22,12 @@ fn geometry_specs() -> Vec<Spec> {
         Spec::positive("geometry.length", Unit::Length, 8e-3, 10.0, "beam length L (L/h = 16)"),
         Spec::positive("geometry.thickness", Unit::Length, 0.5e-3, 1.0, "beam thickness h"),
         Spec::positive("geometry.depth", Unit::Length, 0.5e-3, 1.0, "out-of-plane depth t (= h)"),
-        Spec::choice("support.kind", &["cantilever", "plane"], "cantilever", "clamped at X = 0, or resting on a rigid frictionless plane (δy ≥ 0 at Y = 0)"),
+        Spec::choice(
+            "support.kind",
+            &["cantilever", "plane"],
+            "cantilever",
+            "clamped at X = 0, or resting on a rigid frictionless plane (δy ≥ 0 at Y = 0)",
+        ),
     ]
 }
 
@@ -37,7 +42,14 @@ fn order_specs(t_ni: f64) -> Vec<Spec> {
 fn output_specs(ratios: &[f64]) -> Vec<Spec> {
     vec![
         Spec::positive("output.curve_step", Unit::TemperatureDifference, 2.5, 100.0, "T_B spacing of the tip path"),
-        Spec::list("output.shape_ratios", Unit::None, ratios, 0.0, 100.0, "T_B/T_NI of the midline shapes and pictures"),
+        Spec::list(
+            "output.shape_ratios",
+            Unit::None,
+            ratios,
+            0.0,
+            100.0,
+            "T_B/T_NI of the midline shapes and pictures",
+        ),
     ]
 }
 
@@ -97,11 +109,8 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
         }
     });
     let complete = shapes.first().is_some_and(|r| r.len() == cols.len());
-    let midline_curve = Curve {
-        name: "midline".into(),
-        columns: cols.clone(),
-        rows: if complete { shapes } else { Vec::new() },
-    };
+    let midline_curve =
+        Curve { name: "midline".into(), columns: cols.clone(), rows: if complete { shapes } else { Vec::new() } };
     let mut scalars = BTreeMap::new();
     if let Some(last) = path.rows.last() {
         scalars.insert("tip_x_end".into(), last[2]);
@@ -165,7 +174,14 @@ impl Scene for LceBeam {
                 assumed: true,
             },
             Spec::real("design.t_ni_x", Unit::Temperature, 50.0, -100.0, 400.0, "T_NI of director-x blocks"),
-            Spec::real("design.t_ni_y", Unit::Temperature, 50.0, -100.0, 400.0, "T_NI of director-y blocks (50/70/100/130 in the thesis)"),
+            Spec::real(
+                "design.t_ni_y",
+                Unit::Temperature,
+                50.0,
+                -100.0,
+                400.0,
+                "T_NI of director-y blocks (50/70/100/130 in the thesis)",
+            ),
             Spec::positive("material.g", Unit::Pressure, 13.33e3, 1e12, "shear modulus μ of LCE and passive blocks"),
         ]);
         s.extend(order_specs(50.0));
@@ -180,7 +196,9 @@ impl Scene for LceBeam {
         let wl = p.real("design.block_width");
         let nb = (1.0 / wl).round() as usize;
         if (nb as f64 * wl - 1.0).abs() > 1e-9 || nb == 0 {
-            return Err(format!("key `design.block_width`: value {wl} does not divide the beam into whole blocks; allowed 1/n (0.5, 0.25, 0.125, …)"));
+            return Err(format!(
+                "key `design.block_width`: value {wl} does not divide the beam into whole blocks; allowed 1/n (0.5, 0.25, 0.125, …)"
+            ));
         }
         let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
         let (nx, ny) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize);
@@ -201,7 +219,12 @@ impl Scene for LceBeam {
             .flat_map(|&t| {
                 let kind = layer_of(t as usize / 2, t as usize % 2);
                 let m = match kind {
-                    b'x' => Material::Lce(Lce { order: OrderLaw { t_ni: p.real("design.t_ni_x"), ..base }, g, effectiveness: None, director: Director::InPlane(0.0) }),
+                    b'x' => Material::Lce(Lce {
+                        order: OrderLaw { t_ni: p.real("design.t_ni_x"), ..base },
+                        g,
+                        effectiveness: None,
+                        director: Director::InPlane(0.0),
+                    }),
                     b'y' => Material::Lce(Lce {
                         order: OrderLaw { t_ni: p.real("design.t_ni_y"), ..base },
                         g,
@@ -229,8 +252,19 @@ impl Scene for LceCrosslinkBeam {
     fn specs(&self) -> Vec<Spec> {
         let mut s = geometry_specs();
         s.extend([
-            Spec::choice("design.kind", &["layers", "graded"], "layers", "two layers of different G, or a linear gradient of G"),
-            Spec::positive("design.g_bottom", Unit::Pressure, 5e6, 1e12, "shear modulus of the bottom layer / bottom face"),
+            Spec::choice(
+                "design.kind",
+                &["layers", "graded"],
+                "layers",
+                "two layers of different G, or a linear gradient of G",
+            ),
+            Spec::positive(
+                "design.g_bottom",
+                Unit::Pressure,
+                5e6,
+                1e12,
+                "shear modulus of the bottom layer / bottom face",
+            ),
             Spec::positive("design.ratio", Unit::None, 1.25, 1e6, "c_a(1)/c_a(2) = G_bottom/G_top"),
             Spec::positive("design.thickness_ratio", Unit::None, 1.0, 1e3, "h1/h2, bottom to top layer (layers only)"),
             Spec::positive("material.g_opt", Unit::Pressure, 0.4e6, 1e12, "optimal shear modulus Ḡ"),

@@ -32,20 +32,46 @@ impl Scene for LceHinge {
             Spec::positive("geometry.thickness", Unit::Length, 0.25e-3, 1.0, "thickness h of hinge and tiles"),
             Spec::positive("geometry.tile_length", Unit::Length, 2e-3, 1.0, "length of each tile").assumed(),
             Spec::positive("geometry.depth", Unit::Length, 1e-3, 1.0, "out-of-plane depth t").assumed(),
-            Spec::choice("material.ink", &["custom", "ltni", "htni"], "custom", "order law: custom (q0, t_ni, c below) or a fitted ink preset"),
+            Spec::choice(
+                "material.ink",
+                &["custom", "ltni", "htni"],
+                "custom",
+                "order law: custom (q0, t_ni, c below) or a fitted ink preset",
+            ),
             Spec::real("material.q0", Unit::None, 0.3, 0.0, 0.999, "initial order parameter Q0"),
-            Spec::real("material.t_ni", Unit::Temperature, 50.0, -100.0, 400.0, "transition temperature T_NI (LT 50, HT 95)"),
+            Spec::real(
+                "material.t_ni",
+                Unit::Temperature,
+                50.0,
+                -100.0,
+                400.0,
+                "transition temperature T_NI (LT 50, HT 95)",
+            ),
             Spec::positive("material.c", Unit::TemperatureDifference, 10.0, 1e3, "transition width c"),
             Spec::positive("material.g", Unit::Pressure, 0.5e6, 1e12, "LCE shear modulus").assumed(),
-            Spec::positive("material.tile_g", Unit::Pressure, 1e9 / 3.0, 1e13, "tile shear modulus (E/3, E = 1 GPa)").assumed(),
+            Spec::positive("material.tile_g", Unit::Pressure, 1e9 / 3.0, 1e13, "tile shear modulus (E/3, E = 1 GPa)")
+                .assumed(),
         ];
         s.extend(Heating::specs(150.0, 2.083, 0.2, true));
         s.extend(thermo::solver_specs());
         s.extend(thermo::mesh_specs(8, 2));
         s.extend([
             Spec::integer("mesh.tile_cells_x", 6, 1, 4096, "cells along each tile"),
-            Spec::positive("output.curve_step", Unit::TemperatureDifference, 2.5, 100.0, "T_B spacing of the rotation curve"),
-            Spec::list("output.snapshot_ratios", Unit::None, &[0.75, 1.25, 1.75], 0.0, 100.0, "T_B/T_NI of the pictures and profiles"),
+            Spec::positive(
+                "output.curve_step",
+                Unit::TemperatureDifference,
+                2.5,
+                100.0,
+                "T_B spacing of the rotation curve",
+            ),
+            Spec::list(
+                "output.snapshot_ratios",
+                Unit::None,
+                &[0.75, 1.25, 1.75],
+                0.0,
+                100.0,
+                "T_B/T_NI of the pictures and profiles",
+            ),
         ]);
         s
     }
@@ -57,14 +83,26 @@ impl Scene for LceHinge {
             name => inks::preset(name).ok_or_else(|| format!("key `material.ink`: no preset \"{name}\""))?,
         };
         let (w, h, lt) = (p.real("geometry.hinge_width"), p.real("geometry.thickness"), p.real("geometry.tile_length"));
-        let (nx, ny, nt) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize, p.integer("mesh.tile_cells_x") as usize);
+        let (nx, ny, nt) = (
+            p.integer("mesh.cells_x") as usize,
+            p.integer("mesh.cells_y") as usize,
+            p.integer("mesh.tile_cells_x") as usize,
+        );
         let snaps: Vec<f64> = p.list("output.snapshot_ratios").iter().map(|r| r * order.t_ni).collect();
         thermo::check_within("output.snapshot_ratios", &snaps, &heating)?;
         let mesh = Mesh::structured(
             &Axis::from_widths(0.0, &[lt, w, lt], &[nt, nx, nt]),
             &Axis::from_widths(0.0, &[h / 2.0, h / 2.0], &[ny, ny]),
             thermo::order_from(p),
-            |ix, iy| if ix != 1 { TILE } else if iy == 0 { BOTTOM } else { TOP },
+            |ix, iy| {
+                if ix != 1 {
+                    TILE
+                } else if iy == 0 {
+                    BOTTOM
+                } else {
+                    TOP
+                }
+            },
         );
         let lce = |director| Lce { order, g: p.real("material.g"), effectiveness: None, director };
         let nq = crate::element::Quadrature::for_order(mesh.order).points.len();
@@ -89,7 +127,10 @@ impl Scene for LceHinge {
         // The right tile's rotation: the chord between its two ends at mid-thickness.
         let mid = solid.mesh.row_nodes_near(h / 2.0);
         let x0 = lt + w;
-        let a = *mid.iter().min_by(|&&i, &&j| (solid.mesh.nodes[i][0] - x0).abs().total_cmp(&(solid.mesh.nodes[j][0] - x0).abs())).unwrap_or(&0);
+        let a = *mid
+            .iter()
+            .min_by(|&&i, &&j| (solid.mesh.nodes[i][0] - x0).abs().total_cmp(&(solid.mesh.nodes[j][0] - x0).abs()))
+            .unwrap_or(&0);
         let bnode = *mid.last().unwrap_or(&0);
         let centre: Vec<usize> = (0..solid.mesh.n_elements())
             .filter(|&e| {

@@ -95,7 +95,8 @@ pub fn parse_config(text: &str) -> Result<(Box<dyn Scene>, Params), String> {
         None => return Err("missing key `scene` (the scene name; see `morphgen scenes`)".into()),
     };
     let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
-    let scene = find(&name).ok_or_else(|| format!("key `scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
+    let scene =
+        find(&name).ok_or_else(|| format!("key `scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
     let params = Params::from_table(&table, &scene.specs(), &["scene"])?;
     Ok((scene, params))
 }

@@ -25,12 +25,23 @@ fn order_from(p: &Params) -> OrderLaw {
 }
 
 fn director_from(p: &Params) -> Director {
-    if p.text("material.director") == "y" { Director::InPlane(std::f64::consts::FRAC_PI_2) } else { Director::InPlane(0.0) }
+    if p.text("material.director") == "y" {
+        Director::InPlane(std::f64::consts::FRAC_PI_2)
+    } else {
+        Director::InPlane(0.0)
+    }
 }
 
 fn temperature_specs(t_start: f64, t_end: f64) -> Vec<Spec> {
     vec![
-        Spec::real("heating.t_start", Unit::Temperature, t_start, -100.0, 400.0, "start (reference, stress-free) temperature"),
+        Spec::real(
+            "heating.t_start",
+            Unit::Temperature,
+            t_start,
+            -100.0,
+            400.0,
+            "start (reference, stress-free) temperature",
+        ),
         Spec::real("heating.t_end", Unit::Temperature, t_end, -100.0, 400.0, "final temperature"),
         Spec::positive("output.step", Unit::TemperatureDifference, 1.0, 100.0, "temperature spacing of the curves"),
     ]
@@ -54,7 +65,12 @@ fn sweep(m: &Lce, t_start: f64, t_end: f64, step: f64) -> Result<Curve, String> 
     Ok(c)
 }
 
-fn material_point_output(curves: Vec<Curve>, scalars: BTreeMap<String, f64>, plots: Vec<PlotSpec>, n: usize) -> SceneOutput {
+fn material_point_output(
+    curves: Vec<Curve>,
+    scalars: BTreeMap<String, f64>,
+    plots: Vec<PlotSpec>,
+    n: usize,
+) -> SceneOutput {
     let mut report = SolveReport::new(0.0);
     report.steps = n;
     SceneOutput { scalars, curves, mesh: None, snapshots: Vec::new(), report, plots }
@@ -63,7 +79,14 @@ fn material_point_output(curves: Vec<Curve>, scalars: BTreeMap<String, f64>, plo
 fn failed(reason: String) -> SceneOutput {
     let mut report = SolveReport::new(0.0);
     report.status = Status::Failed(reason);
-    SceneOutput { scalars: BTreeMap::new(), curves: Vec::new(), mesh: None, snapshots: Vec::new(), report, plots: Vec::new() }
+    SceneOutput {
+        scalars: BTreeMap::new(),
+        curves: Vec::new(),
+        mesh: None,
+        snapshots: Vec::new(),
+        report,
+        plots: Vec::new(),
+    }
 }
 
 fn strip_plot() -> PlotSpec {
@@ -131,7 +154,8 @@ impl Scene for LceStripCrosslink {
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;
-        let m = Lce { order: order_from(p), g: p.real("material.g"), effectiveness: Some(eff), director: director_from(p) };
+        let m =
+            Lce { order: order_from(p), g: p.real("material.g"), effectiveness: Some(eff), director: director_from(p) };
         let (t0, t1) = (p.real("heating.t_start"), p.real("heating.t_end"));
         let c = match sweep(&m, t0, t1, p.real("output.step")) {
             Ok(c) => c,

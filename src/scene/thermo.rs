@@ -52,7 +52,14 @@ pub struct Heating {
 impl Heating {
     pub fn specs(t_end: f64, rate: f64, k: f64, conduction: bool) -> Vec<Spec> {
         vec![
-            Spec::real("heating.t_start", Unit::Temperature, 25.0, -100.0, 400.0, "start (reference, stress-free) temperature"),
+            Spec::real(
+                "heating.t_start",
+                Unit::Temperature,
+                25.0,
+                -100.0,
+                400.0,
+                "start (reference, stress-free) temperature",
+            ),
             Spec::real("heating.t_end", Unit::Temperature, t_end, -100.0, 400.0, "final bottom temperature T_B"),
             Spec::positive("heating.rate", Unit::HeatingRate, rate, 1e4, "bottom heating rate").assumed(),
             Spec::real("heating.hold", Unit::Time, 0.0, 0.0, 1e5, "hold time at t_end"),
@@ -113,8 +120,20 @@ pub fn solver_specs() -> Vec<Spec> {
     vec![
         Spec::real("solver.rel_tol", Unit::None, 1e-9, 1e-14, 1e-3, "Newton relative residual tolerance"),
         Spec::integer("solver.max_iterations", 25, 1, 200, "Newton iterations per step"),
-        Spec::positive("solver.max_step", Unit::TemperatureDifference, 5.0, 1e3, "largest bottom-temperature increment per step"),
-        Spec::positive("solver.min_step", Unit::TemperatureDifference, 1e-4, 1e3, "smallest increment before the solve fails"),
+        Spec::positive(
+            "solver.max_step",
+            Unit::TemperatureDifference,
+            5.0,
+            1e3,
+            "largest bottom-temperature increment per step",
+        ),
+        Spec::positive(
+            "solver.min_step",
+            Unit::TemperatureDifference,
+            1e-4,
+            1e3,
+            "smallest increment before the solve fails",
+        ),
     ]
 }
 
@@ -139,9 +158,7 @@ impl ThermoMechanical {
                 &heating.props,
                 &bottom,
                 &tb,
-                heating.t_start,
-                heating.duration(),
-                heating.dt,
+                heat::Schedule { t_initial: heating.t_start, t_end: heating.duration(), dt: heating.dt },
             )?
         } else {
             let n = (heating.duration() / heating.dt).ceil().max(1.0) as usize;
@@ -207,10 +224,11 @@ impl ThermoMechanical {
         let mut snapshots: Vec<Vec<f64>> = Vec::new();
         let control = self.control;
         let newton = self.newton;
-        let report = stepping::march(&mut self.solid, 0.0, stop_times, &control, &newton, &mut set_state, &mut |s, i, t| {
-            stops_seen.push((i, t));
-            snapshots.push(s.u.clone());
-        });
+        let report =
+            stepping::march(&mut self.solid, 0.0, stop_times, &control, &newton, &mut set_state, &mut |s, i, t| {
+                stops_seen.push((i, t));
+                snapshots.push(s.u.clone());
+            });
         // Replay the recorded states so `on_stop` sees the whole driver.
         let final_u = self.solid.u.clone();
         for ((i, t), u) in stops_seen.into_iter().zip(snapshots) {
@@ -279,7 +297,9 @@ pub fn check_within(key: &str, temps: &[f64], h: &Heating) -> Result<(), String>
     let (lo, hi) = if h.t_start < h.t_end { (h.t_start, h.t_end) } else { (h.t_end, h.t_start) };
     for &t in temps {
         if !(t > lo && t <= hi) {
-            return Err(format!("key `{key}`: temperature {t} °C is outside the heating range; allowed ({lo}, {hi}] °C"));
+            return Err(format!(
+                "key `{key}`: temperature {t} °C is outside the heating range; allowed ({lo}, {hi}] °C"
+            ));
         }
     }
     Ok(())

@@ -91,7 +91,10 @@ pub fn solve(
         stats.residual = norms.residual;
         stats.tolerance = tol;
         if debug {
-            eprintln!("newton it {it}: residual {:.3e} tol {:.3e} scale {:.3e}", norms.residual, tol, norms.force_scale);
+            eprintln!(
+                "newton it {it}: residual {:.3e} tol {:.3e} scale {:.3e}",
+                norms.residual, tol, norms.force_scale
+            );
         }
         // Round-off stagnation: the last correction was at the level of machine
         // precision against the body size while the residual sits just above tolerance.
@@ -149,7 +152,11 @@ pub fn solve(
                         break;
                     }
                     // Secant towards g = 0 on [0, α], kept inside [0.1 α, 0.9 α].
-                    alpha = if descent && g > 0.0 { (alpha * g0 / (g0 - g)).clamp(0.1 * alpha, 0.9 * alpha) } else { 0.5 * alpha };
+                    alpha = if descent && g > 0.0 {
+                        (alpha * g0 / (g0 - g)).clamp(0.1 * alpha, 0.9 * alpha)
+                    } else {
+                        0.5 * alpha
+                    };
                 }
                 Err(e) => {
                     if debug {

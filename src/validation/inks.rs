@@ -28,10 +28,7 @@ pub fn default_data_dir() -> PathBuf {
 fn data_dir_from(var: Option<std::ffi::OsString>) -> PathBuf {
     match var {
         Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => PathBuf::from(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/data/lewis-lce-inks"
-        )),
+        _ => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/lewis-lce-inks")),
     }
 }
 
@@ -53,9 +50,7 @@ impl Ink {
     }
 
     pub fn from_name(name: &str) -> Option<Ink> {
-        Ink::ALL
-            .into_iter()
-            .find(|ink| ink.label().eq_ignore_ascii_case(name))
+        Ink::ALL.into_iter().find(|ink| ink.label().eq_ignore_ascii_case(name))
     }
 }
 
@@ -89,10 +84,7 @@ fn classify(cell: Option<&str>) -> Cell<'_> {
 
 /// Header names are matched loosely because the files mix case and double spaces.
 fn normalize(s: &str) -> String {
-    s.split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .to_lowercase()
+    s.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase()
 }
 
 /// RFC 4180 style: quoted fields may hold commas, doubled quotes and newlines; CR is dropped
@@ -147,14 +139,10 @@ fn parse_records(text: &str) -> Result<Vec<(usize, Vec<String>)>, usize> {
 
 impl Csv {
     fn read(path: &Path) -> Result<Csv, String> {
-        let text = fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let records = parse_records(&text)
-            .map_err(|line| format!("{}:{line}: unterminated quoted field", path.display()))?;
-        Ok(Csv {
-            path: path.to_path_buf(),
-            records,
-        })
+        let text = fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let records =
+            parse_records(&text).map_err(|line| format!("{}:{line}: unterminated quoted field", path.display()))?;
+        Ok(Csv { path: path.to_path_buf(), records })
     }
 
     fn name(&self) -> String {
@@ -173,17 +161,11 @@ impl Csv {
     fn column(&self, header: usize, name: &str) -> Result<usize, String> {
         let want = normalize(name);
         let (line, cells) = &self.records[header];
-        let hits: Vec<usize> = (0..cells.len())
-            .filter(|&i| normalize(&cells[i]) == want)
-            .collect();
+        let hits: Vec<usize> = (0..cells.len()).filter(|&i| normalize(&cells[i]) == want).collect();
         match hits.as_slice() {
             [i] => Ok(*i),
             [] => Err(format!("{}:{line}: no column '{name}'", self.name())),
-            _ => Err(format!(
-                "{}:{line}: column '{name}' appears {} times",
-                self.name(),
-                hits.len()
-            )),
+            _ => Err(format!("{}:{line}: column '{name}' appears {} times", self.name(), hits.len())),
         }
     }
 
@@ -193,11 +175,7 @@ impl Csv {
         let (line, cells) = &self.records[header];
         match col.checked_sub(1) {
             Some(t) if normalize(&cells[t]).starts_with("temp") => Ok(t),
-            _ => Err(format!(
-                "{}:{line}: no temperature column left of '{}'",
-                self.name(),
-                cells[col]
-            )),
+            _ => Err(format!("{}:{line}: no temperature column left of '{}'", self.name(), cells[col])),
         }
     }
 
@@ -212,10 +190,7 @@ impl Csv {
     fn numeric(&self, header: usize, cols: &[usize]) -> Result<Vec<(usize, Vec<f64>)>, String> {
         let mut out: Vec<(usize, Vec<f64>)> = Vec::new();
         for (line, cells) in &self.records[header + 1..] {
-            let kinds: Vec<Cell> = cols
-                .iter()
-                .map(|&c| classify(cells.get(c).map(String::as_str)))
-                .collect();
+            let kinds: Vec<Cell> = cols.iter().map(|&c| classify(cells.get(c).map(String::as_str))).collect();
             if kinds.iter().all(|k| matches!(k, Cell::Empty)) {
                 continue;
             }
@@ -247,10 +222,7 @@ impl Csv {
         }
         if out.is_empty() {
             let names: Vec<&str> = cols.iter().map(|&c| self.header_name(header, c)).collect();
-            return Err(format!(
-                "{}: no numeric data in columns {names:?}",
-                self.name()
-            ));
+            return Err(format!("{}: no numeric data in columns {names:?}", self.name()));
         }
         Ok(out)
     }
@@ -350,54 +322,30 @@ pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
 
     let act = Csv::read(&dir.join(ACTUATION_FILE))?;
     let h = act.header_row("temp [C]")?;
-    let cols = [
-        act.column(h, "temp [C]")?,
-        act.column(h, &format!("AVG {lab}"))?,
-        act.column(h, &format!("STD {lab}"))?,
-    ];
+    let cols =
+        [act.column(h, "temp [C]")?, act.column(h, &format!("AVG {lab}"))?, act.column(h, &format!("STD {lab}"))?];
     let rows = act.numeric(h, &cols)?;
     require_increasing(&act.name(), &rows)?;
     if rows.len() < 4 {
-        return Err(format!(
-            "{}: only {} {lab} strain points",
-            act.name(),
-            rows.len()
-        ));
+        return Err(format!("{}: only {} {lab} strain points", act.name(), rows.len()));
     }
     if let Some((line, _)) = rows.iter().find(|(_, r)| r[1] <= 0.0 || r[2] < 0.0) {
-        return Err(format!(
-            "{}:{line}: L/L0 must be > 0 and its std ≥ 0",
-            act.name()
-        ));
+        return Err(format!("{}:{line}: L/L0 must be > 0 and its std ≥ 0", act.name()));
     }
-    let strain = StrainCurve {
-        temps: column_of(&rows, 0),
-        mean: column_of(&rows, 1),
-        std: column_of(&rows, 2),
-    };
+    let strain = StrainCurve { temps: column_of(&rows, 0), mean: column_of(&rows, 1), std: column_of(&rows, 2) };
 
     let sm = Csv::read(&dir.join(STRAINS_MODULI_FILE))?;
     let h = sm.header_row(&format!("Temp_{lab}1"))?;
     let len_col = sm.column(h, &format!("Avg Normalized Length L/L0 ({lab})"))?;
-    let cols = [
-        sm.temperature_left_of(h, len_col)?,
-        len_col,
-        sm.column(h, &format!("Avg Normalized Width W/W0 ({lab})"))?,
-    ];
+    let cols =
+        [sm.temperature_left_of(h, len_col)?, len_col, sm.column(h, &format!("Avg Normalized Width W/W0 ({lab})"))?];
     let rows = sm.numeric(h, &cols)?;
-    let length_width = LengthWidth {
-        temps: column_of(&rows, 0),
-        length: column_of(&rows, 1),
-        width: column_of(&rows, 2),
-    };
+    let length_width =
+        LengthWidth { temps: column_of(&rows, 0), length: column_of(&rows, 1), width: column_of(&rows, 2) };
 
     let mod_col = sm.column(h, &format!("Avg Youngs Modulus of {lab} [Mpa]"))?;
     let rows = sm.numeric(h, &[sm.temperature_left_of(h, mod_col)?, mod_col])?;
-    let modulus_alt = ModulusCurve {
-        temps: column_of(&rows, 0),
-        mean_mpa: column_of(&rows, 1),
-        std_mpa: vec![],
-    };
+    let modulus_alt = ModulusCurve { temps: column_of(&rows, 0), mean_mpa: column_of(&rows, 1), std_mpa: vec![] };
 
     let mut blocked = Vec::new();
     for k in 1.. {
@@ -405,10 +353,7 @@ pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
         if sm.column(h, &t_name).is_err() {
             break;
         }
-        let cols = [
-            sm.column(h, &t_name)?,
-            sm.column(h, &format!("stress_Mpa_{lab}{k}"))?,
-        ];
+        let cols = [sm.column(h, &t_name)?, sm.column(h, &format!("stress_Mpa_{lab}{k}"))?];
         let rows = sm.numeric(h, &cols)?;
         blocked.push(StressSample {
             label: format!("{lab}{k}"),
@@ -417,38 +362,21 @@ pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
         });
     }
     if blocked.is_empty() {
-        return Err(format!(
-            "{}: no blocked-stress samples for {lab}",
-            sm.name()
-        ));
+        return Err(format!("{}: no blocked-stress samples for {lab}", sm.name()));
     }
 
     let ym = Csv::read(&dir.join(MODULUS_FILE))?;
     let h = ym.header_row("Temp")?;
-    let cols = [
-        ym.column(h, "Temp")?,
-        ym.column(h, &format!("{lab}avg"))?,
-        ym.column(h, &format!("{lab}stdev"))?,
-    ];
+    let cols = [ym.column(h, "Temp")?, ym.column(h, &format!("{lab}avg"))?, ym.column(h, &format!("{lab}stdev"))?];
     let rows = ym.numeric(h, &cols)?;
     require_increasing(&ym.name(), &rows)?;
     if let Some((line, _)) = rows.iter().find(|(_, r)| r[1] <= 0.0) {
         return Err(format!("{}:{line}: Young's modulus must be > 0", ym.name()));
     }
-    let modulus = ModulusCurve {
-        temps: column_of(&rows, 0),
-        mean_mpa: column_of(&rows, 1),
-        std_mpa: column_of(&rows, 2),
-    };
+    let modulus =
+        ModulusCurve { temps: column_of(&rows, 0), mean_mpa: column_of(&rows, 1), std_mpa: column_of(&rows, 2) };
 
-    Ok(InkData {
-        ink,
-        strain,
-        length_width,
-        blocked,
-        modulus,
-        modulus_alt,
-    })
+    Ok(InkData { ink, strain, length_width, blocked, modulus, modulus_alt })
 }
 
 // ---------------------------------------------------------------------------------------
@@ -462,18 +390,11 @@ pub fn free_strip_length(law: &OrderLaw, t_ref: f64, t: f64) -> f64 {
 
 /// Model − data at each temperature.
 pub fn residuals(law: &OrderLaw, t_ref: f64, temps: &[f64], data: &[f64]) -> Vec<f64> {
-    temps
-        .iter()
-        .zip(data)
-        .map(|(&t, &y)| free_strip_length(law, t_ref, t) - y)
-        .collect()
+    temps.iter().zip(data).map(|(&t, &y)| free_strip_length(law, t_ref, t) - y).collect()
 }
 
 pub fn sum_of_squares(law: &OrderLaw, t_ref: f64, temps: &[f64], data: &[f64]) -> f64 {
-    residuals(law, t_ref, temps, data)
-        .iter()
-        .map(|r| r * r)
-        .sum()
+    residuals(law, t_ref, temps, data).iter().map(|r| r * r).sum()
 }
 
 /// s and ∂s/∂(Q0, T_NI, c).
@@ -486,12 +407,7 @@ fn order_and_gradient(law: &OrderLaw, t: f64) -> (f64, [f64; 3]) {
 }
 
 /// Residuals and their analytic Jacobian with respect to (Q0, T_NI, c).
-fn residuals_and_jacobian(
-    law: &OrderLaw,
-    t_ref: f64,
-    temps: &[f64],
-    data: &[f64],
-) -> (Vec<f64>, Vec<[f64; 3]>) {
+fn residuals_and_jacobian(law: &OrderLaw, t_ref: f64, temps: &[f64], data: &[f64]) -> (Vec<f64>, Vec<[f64; 3]>) {
     let (qr, dqr) = order_and_gradient(law, t_ref);
     let mut r = Vec::with_capacity(temps.len());
     let mut jac = Vec::with_capacity(temps.len());
@@ -515,11 +431,7 @@ fn gradient_cosine(jac: &[[f64; 3]], r: &[f64]) -> f64 {
         .map(|k| {
             let jr: f64 = jac.iter().zip(r).map(|(j, v)| j[k] * v).sum();
             let jn = jac.iter().map(|j| j[k] * j[k]).sum::<f64>().sqrt();
-            if jn == 0.0 || rn == 0.0 {
-                0.0
-            } else {
-                jr.abs() / (jn * rn)
-            }
+            if jn == 0.0 || rn == 0.0 { 0.0 } else { jr.abs() / (jn * rn) }
         })
         .fold(0.0, f64::max)
 }
@@ -530,11 +442,7 @@ const X_MIN: [f64; 3] = [-30.0, -1e4, -20.0];
 const X_MAX: [f64; 3] = [30.0, 1e4, 10.0];
 
 fn law_from_x(x: &[f64; 3]) -> OrderLaw {
-    OrderLaw {
-        q0: 1.0 / (1.0 + (-x[0]).exp()),
-        t_ni: x[1],
-        c: x[2].exp(),
-    }
+    OrderLaw { q0: 1.0 / (1.0 + (-x[0]).exp()), t_ni: x[1], c: x[2].exp() }
 }
 
 fn x_from_law(law: &OrderLaw) -> [f64; 3] {
@@ -561,10 +469,7 @@ fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<Eva
     }
     let gcos = gradient_cosine(&jp, &r);
     let chain = [law.q0 * (1.0 - law.q0), 1.0, law.c];
-    let jx = jp
-        .iter()
-        .map(|row| std::array::from_fn(|k| row[k] * chain[k]))
-        .collect();
+    let jx = jp.iter().map(|row| std::array::from_fn(|k| row[k] * chain[k])).collect();
     Some(Eval { r, jx, sse, gcos })
 }
 
@@ -604,8 +509,7 @@ fn levenberg_marquardt(x0: [f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) ->
                 // gradient is small, so a step that does not raise S beyond that noise is also
                 // taken when it clearly improves stationarity.
                 let noise = 1e-13 * cur.sse;
-                if next.sse < cur.sse || (next.sse <= cur.sse + noise && next.gcos < 0.5 * cur.gcos)
-                {
+                if next.sse < cur.sse || (next.sse <= cur.sse + noise && next.gcos < 0.5 * cur.gcos) {
                     x = xn;
                     cur = next;
                     mu = (mu / 3.0).max(1e-12);
@@ -650,11 +554,7 @@ pub struct OrderFit {
 /// construction and does not reflect the model error that dominates the residual.
 pub fn fit_order_law(temps: &[f64], data: &[f64]) -> Result<OrderFit, String> {
     if temps.len() != data.len() || temps.len() < 4 {
-        return Err(format!(
-            "fit needs ≥ 4 (T, L/L0) pairs, got {} and {}",
-            temps.len(),
-            data.len()
-        ));
+        return Err(format!("fit needs ≥ 4 (T, L/L0) pairs, got {} and {}", temps.len(), data.len()));
     }
     if temps.iter().chain(data).any(|v| !v.is_finite()) || data.iter().any(|&y| y <= 0.0) {
         return Err("fit data must be finite with L/L0 > 0".into());
@@ -671,11 +571,7 @@ pub fn fit_order_law(temps: &[f64], data: &[f64]) -> Result<OrderFit, String> {
         for frac in [0.1, 0.3, 0.5, 0.7, 0.9] {
             for c in [1.0, 3.0, 10.0, 30.0] {
                 starts += 1;
-                let law0 = OrderLaw {
-                    q0,
-                    t_ni: t_lo + frac * (t_hi - t_lo),
-                    c,
-                };
+                let law0 = OrderLaw { q0, t_ni: t_lo + frac * (t_hi - t_lo), c };
                 if let Some(x) = levenberg_marquardt(x_from_law(&law0), t_ref, temps, data) {
                     let sse = sum_of_squares(&law_from_x(&x), t_ref, temps, data);
                     if sse.is_finite() {
@@ -685,10 +581,8 @@ pub fn fit_order_law(temps: &[f64], data: &[f64]) -> Result<OrderFit, String> {
             }
         }
     }
-    let &(x_best, sse) = finals
-        .iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .ok_or("no start of the fit gave a finite sum of squares")?;
+    let &(x_best, sse) =
+        finals.iter().min_by(|a, b| a.1.total_cmp(&b.1)).ok_or("no start of the fit gave a finite sum of squares")?;
     let starts_at_optimum = finals.iter().filter(|f| f.1 <= sse * (1.0 + 1e-9)).count();
 
     let law = law_from_x(&x_best);
@@ -730,15 +624,9 @@ pub struct RiseSummary {
 
 pub fn rise_summary(fit: &OrderFit) -> RiseSummary {
     let n = fit.temps.len();
-    let i_min = (0..n)
-        .min_by(|&a, &b| fit.data[a].total_cmp(&fit.data[b]))
-        .unwrap_or(0);
+    let i_min = (0..n).min_by(|&a, &b| fit.data[a].total_cmp(&fit.data[b])).unwrap_or(0);
     let rms = |r: &[f64]| {
-        if r.is_empty() {
-            0.0
-        } else {
-            (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt()
-        }
+        if r.is_empty() { 0.0 } else { (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt() }
     };
     let below = &fit.residuals[..=i_min.min(n.saturating_sub(1))];
     let above = &fit.residuals[(i_min + 1).min(n)..];
@@ -766,17 +654,9 @@ pub const PRESET_T_REF: f64 = 25.0;
 
 /// LTNI: [`fit_order_law`] on actuation_strain_vs_T.csv, 4 significant digits; the test
 /// `presets_match_fit_and_meet_the_rms_bound` fails if the fit moves away from them.
-pub const LTNI: OrderLaw = OrderLaw {
-    q0: 0.5563,
-    t_ni: 44.17,
-    c: 4.066,
-};
+pub const LTNI: OrderLaw = OrderLaw { q0: 0.5563, t_ni: 44.17, c: 4.066 };
 /// HTNI, obtained and guarded like [`LTNI`].
-pub const HTNI: OrderLaw = OrderLaw {
-    q0: 0.8192,
-    t_ni: 109.1,
-    c: 15.14,
-};
+pub const HTNI: OrderLaw = OrderLaw { q0: 0.8192, t_ni: 109.1, c: 15.14 };
 
 const PRESET_NAMES: [&str; 2] = ["ltni", "htni"];
 
@@ -869,15 +749,10 @@ pub struct BlockedComparison {
 
 /// Predicted vs measured blocked stress on every `BLOCKED_STEP` °C that all runs' heating
 /// ramps cover, with E from youngs_modulus_vs_T.csv.
-pub fn blocked_comparison(
-    data: &InkData,
-    law: &OrderLaw,
-    t_ref: f64,
-) -> Result<BlockedComparison, String> {
+pub fn blocked_comparison(data: &InkData, law: &OrderLaw, t_ref: f64) -> Result<BlockedComparison, String> {
     let m = &data.modulus;
-    let e_ref = interpolate(&m.temps, &m.mean_mpa, t_ref).ok_or_else(|| {
-        format!("{MODULUS_FILE}: T_ref = {t_ref} °C is outside the measured modulus range")
-    })?;
+    let e_ref = interpolate(&m.temps, &m.mean_mpa, t_ref)
+        .ok_or_else(|| format!("{MODULUS_FILE}: T_ref = {t_ref} °C is outside the measured modulus range"))?;
     let (t_hot, e_hot) = match (m.temps.last(), m.mean_mpa.last()) {
         (Some(&t), Some(&e)) => (t, e),
         _ => return Err(format!("{MODULUS_FILE}: no modulus data")),
@@ -886,11 +761,7 @@ pub fn blocked_comparison(
     let (t0, t1) = (m.temps[0], t_hot);
     let e_local = |t: f64| interpolate(&m.temps, &m.mean_mpa, t.clamp(t0, t1)).unwrap_or(e_hot);
 
-    let branches: Vec<(Vec<f64>, Vec<f64>)> = data
-        .blocked
-        .iter()
-        .map(StressSample::heating_branch)
-        .collect();
+    let branches: Vec<(Vec<f64>, Vec<f64>)> = data.blocked.iter().map(StressSample::heating_branch).collect();
     let mut lo = f64::NEG_INFINITY;
     let mut hi = f64::INFINITY;
     for (sample, (ts, _)) in data.blocked.iter().zip(&branches) {
@@ -900,10 +771,7 @@ pub fn blocked_comparison(
                 hi = hi.min(b);
             }
             _ => {
-                return Err(format!(
-                    "{STRAINS_MODULI_FILE}: sample {} is empty",
-                    sample.label
-                ));
+                return Err(format!("{STRAINS_MODULI_FILE}: sample {} is empty", sample.label));
             }
         }
     }
@@ -919,10 +787,7 @@ pub fn blocked_comparison(
     let mut rows = Vec::new();
     for k in first..=last {
         let t = k as f64 * BLOCKED_STEP;
-        let vals: Vec<f64> = branches
-            .iter()
-            .filter_map(|(ts, ss)| interpolate(ts, ss, t))
-            .collect();
+        let vals: Vec<f64> = branches.iter().filter_map(|(ts, ss)| interpolate(ts, ss, t)).collect();
         let n = vals.len() as f64;
         let mean = vals.iter().sum::<f64>() / n;
         let std = if vals.len() > 1 {
@@ -932,11 +797,7 @@ pub fn blocked_comparison(
         };
         let per_g = blocked_stress_over_g(law, t_ref, t);
         let e_loc = e_local(t);
-        let (p_ref, p_hot, p_loc) = (
-            e_ref / 3.0 * per_g,
-            e_hot / 3.0 * per_g,
-            e_loc / 3.0 * per_g,
-        );
+        let (p_ref, p_hot, p_loc) = (e_ref / 3.0 * per_g, e_hot / 3.0 * per_g, e_loc / 3.0 * per_g);
         rows.push(BlockedRow {
             t,
             measured_mean_mpa: mean,
@@ -993,22 +854,10 @@ pub fn analyse_ink(data_dir: &Path, ink: Ink) -> Result<(InkData, InkSummary), S
     let data = load_ink(data_dir, ink)?;
     let fit = fit_order_law(&data.strain.temps, &data.strain.mean)?;
     let preset_law = preset(ink.label()).ok_or("missing preset")?;
-    let preset_rms = (sum_of_squares(&preset_law, fit.t_ref, &fit.temps, &fit.data)
-        / fit.temps.len() as f64)
-        .sqrt();
+    let preset_rms = (sum_of_squares(&preset_law, fit.t_ref, &fit.temps, &fit.data) / fit.temps.len() as f64).sqrt();
     let rise = rise_summary(&fit);
     let blocked = blocked_comparison(&data, &fit.law, fit.t_ref)?;
-    Ok((
-        data,
-        InkSummary {
-            ink,
-            fit,
-            preset: preset_law,
-            preset_rms,
-            rise,
-            blocked,
-        },
-    ))
+    Ok((data, InkSummary { ink, fit, preset: preset_law, preset_rms, rise, blocked }))
 }
 
 fn write_file(path: &Path, text: &str, files: &mut Vec<PathBuf>) -> Result<(), String> {
@@ -1021,8 +870,7 @@ fn write_file(path: &Path, text: &str, files: &mut Vec<PathBuf>) -> Result<(), S
 /// temperatures), `ink_strain_model_<ink>.csv` (fitted and preset curves every 0.5 °C) and
 /// `ink_blocked_<ink>.csv` (the blocked-stress table) into `out_dir`.
 pub fn write_report(data_dir: &Path, out_dir: &Path) -> Result<InkReport, String> {
-    fs::create_dir_all(out_dir)
-        .map_err(|e| format!("{}: cannot create: {e}", out_dir.display()))?;
+    fs::create_dir_all(out_dir).map_err(|e| format!("{}: cannot create: {e}", out_dir.display()))?;
     let mut inks = Vec::new();
     let mut files = Vec::new();
     for ink in Ink::ALL {
@@ -1042,11 +890,7 @@ pub fn write_report(data_dir: &Path, out_dir: &Path) -> Result<InkReport, String
                 fit.residuals[i]
             );
         }
-        write_file(
-            &out_dir.join(format!("ink_strain_{name}.csv")),
-            &s,
-            &mut files,
-        )?;
+        write_file(&out_dir.join(format!("ink_strain_{name}.csv")), &s, &mut files)?;
 
         let mut s = String::from("T_C,model_fit,model_preset\n");
         let t_end = fit.temps[fit.temps.len() - 1];
@@ -1060,11 +904,7 @@ pub fn write_report(data_dir: &Path, out_dir: &Path) -> Result<InkReport, String
                 free_strip_length(&summary.preset, fit.t_ref, t)
             );
         }
-        write_file(
-            &out_dir.join(format!("ink_strain_model_{name}.csv")),
-            &s,
-            &mut files,
-        )?;
+        write_file(&out_dir.join(format!("ink_strain_model_{name}.csv")), &s, &mut files)?;
 
         let b = &summary.blocked;
         // The moduli go in columns, not a comment line, so plain CSV readers take the file.
@@ -1094,18 +934,10 @@ pub fn write_report(data_dir: &Path, out_dir: &Path) -> Result<InkReport, String
                 r.ratio_e_local
             );
         }
-        write_file(
-            &out_dir.join(format!("ink_blocked_{name}.csv")),
-            &s,
-            &mut files,
-        )?;
+        write_file(&out_dir.join(format!("ink_blocked_{name}.csv")), &s, &mut files)?;
         inks.push(summary);
     }
-    Ok(InkReport {
-        data_dir: data_dir.to_path_buf(),
-        inks,
-        files,
-    })
+    Ok(InkReport { data_dir: data_dir.to_path_buf(), inks, files })
 }
 
 #[cfg(test)]
@@ -1142,13 +974,7 @@ mod tests {
         let text = "\u{feff}a,\"b, with comma\",\"say \"\"hi\"\"\"\r\n,,3\r\n\"multi\nline\",4\n";
         let rec = parse_records(text).unwrap();
         assert_eq!(rec.len(), 3);
-        assert_eq!(
-            rec[0],
-            (
-                1,
-                vec!["a".into(), "b, with comma".into(), "say \"hi\"".into()]
-            )
-        );
+        assert_eq!(rec[0], (1, vec!["a".into(), "b, with comma".into(), "say \"hi\"".into()]));
         assert_eq!(rec[1], (2, vec!["".into(), "".into(), "3".into()]));
         assert_eq!(rec[2], (3, vec!["multi\nline".into(), "4".into()]));
         assert_eq!(parse_records("a,\"open\n"), Err(1));
@@ -1158,27 +984,18 @@ mod tests {
     fn reader_errors_name_file_and_line() {
         let dir = scratch_dir("bad");
         let err = load_ink(&dir, Ink::Ltni).unwrap_err();
-        assert!(
-            err.contains(ACTUATION_FILE) && err.contains("cannot read"),
-            "{err}"
-        );
+        assert!(err.contains(ACTUATION_FILE) && err.contains("cannot read"), "{err}");
 
         let good = fs::read_to_string(data_dir().join(ACTUATION_FILE)).unwrap();
         let mut lines: Vec<&str> = good.lines().collect();
         lines[4] = "35,0.92x,0.003,,0.99,0.006";
         fs::write(dir.join(ACTUATION_FILE), lines.join("\n")).unwrap();
         let err = load_ink(&dir, Ink::Ltni).unwrap_err();
-        assert!(
-            err.contains(&format!("{ACTUATION_FILE}:5:")) && err.contains("0.92x"),
-            "{err}"
-        );
+        assert!(err.contains(&format!("{ACTUATION_FILE}:5:")) && err.contains("0.92x"), "{err}");
         lines[4] = "35,,0.003,,0.99,0.006";
         fs::write(dir.join(ACTUATION_FILE), lines.join("\n")).unwrap();
         let err = load_ink(&dir, Ink::Ltni).unwrap_err();
-        assert!(
-            err.contains(&format!("{ACTUATION_FILE}:5:")) && err.contains("empty"),
-            "{err}"
-        );
+        assert!(err.contains(&format!("{ACTUATION_FILE}:5:")) && err.contains("empty"), "{err}");
         let _ = fs::remove_dir_all(&dir);
     }
 
@@ -1200,10 +1017,7 @@ mod tests {
         assert_eq!(l.blocked[0].temps[0], 28.67);
         assert_eq!(l.blocked[0].stress_mpa[0], 0.00919398);
         // The LTNI length block carries a text sub-header ("T,avg_LTNI_L") under the header.
-        assert_eq!(
-            (l.length_width.temps[0], l.length_width.length[0]),
-            (22.0, 1.0)
-        );
+        assert_eq!((l.length_width.temps[0], l.length_width.length[0]), (22.0, 1.0));
         let h = load_ink(&data_dir(), Ink::Htni).unwrap();
         assert_eq!(h.modulus.mean_mpa[0], 7.321975);
         assert_eq!(h.modulus_alt.mean_mpa[0], 11.43702191);
@@ -1213,67 +1027,31 @@ mod tests {
     fn jacobian_matches_finite_differences() {
         let (data, _) = fit_of(Ink::Htni);
         let (t, y) = (&data.strain.temps, &data.strain.mean);
-        let law = OrderLaw {
-            q0: 0.7,
-            t_ni: 100.0,
-            c: 12.0,
-        };
+        let law = OrderLaw { q0: 0.7, t_ni: 100.0, c: 12.0 };
         let (_, jac) = residuals_and_jacobian(&law, t[0], t, y);
         for k in 0..3 {
             let mut p = [law.q0, law.t_ni, law.c];
             let h = 1e-6 * p[k];
             p[k] += h;
-            let up = residuals(
-                &OrderLaw {
-                    q0: p[0],
-                    t_ni: p[1],
-                    c: p[2],
-                },
-                t[0],
-                t,
-                y,
-            );
+            let up = residuals(&OrderLaw { q0: p[0], t_ni: p[1], c: p[2] }, t[0], t, y);
             p[k] -= 2.0 * h;
-            let dn = residuals(
-                &OrderLaw {
-                    q0: p[0],
-                    t_ni: p[1],
-                    c: p[2],
-                },
-                t[0],
-                t,
-                y,
-            );
+            let dn = residuals(&OrderLaw { q0: p[0], t_ni: p[1], c: p[2] }, t[0], t, y);
             for i in 0..t.len() {
                 let fd = (up[i] - dn[i]) / (2.0 * h);
-                assert!(
-                    (fd - jac[i][k]).abs() < 1e-7 * (1.0 + fd.abs()),
-                    "k={k} i={i}"
-                );
+                assert!((fd - jac[i][k]).abs() < 1e-7 * (1.0 + fd.abs()), "k={k} i={i}");
             }
         }
     }
 
     /// Independent of the LM solver: a coarse grid over the whole admissible box.
     fn grid_minimum(t: &[f64], y: &[f64]) -> (f64, OrderLaw) {
-        let mut best = (
-            f64::INFINITY,
-            OrderLaw {
-                q0: 0.5,
-                t_ni: 0.0,
-                c: 1.0,
-            },
-        );
+        let mut best = (f64::INFINITY, OrderLaw { q0: 0.5, t_ni: 0.0, c: 1.0 });
         for it in 0..=140 {
             let t_ni = 20.0 + it as f64;
             for ic in 0..=30 {
                 let c = 0.25 * 1.2f64.powi(ic);
                 for iq in 1..=99 {
-                    let law = OrderLaw {
-                        q0: 0.01 * iq as f64,
-                        t_ni,
-                        c,
-                    };
+                    let law = OrderLaw { q0: 0.01 * iq as f64, t_ni, c };
                     let s = sum_of_squares(&law, t[0], t, y);
                     if s < best.0 {
                         best = (s, law);
@@ -1306,18 +1084,9 @@ mod tests {
                 fit.starts_at_optimum,
                 fit.starts
             );
-            let rs: Vec<String> = t
-                .iter()
-                .zip(&fit.residuals)
-                .map(|(t, r)| format!("{t}:{r:+.4}"))
-                .collect();
+            let rs: Vec<String> = t.iter().zip(&fit.residuals).map(|(t, r)| format!("{t}:{r:+.4}")).collect();
             println!("  residuals (model - data): {}", rs.join(" "));
-            assert!(
-                fit.rms <= rms_bound(ink),
-                "{}: rms {}",
-                ink.label(),
-                fit.rms
-            );
+            assert!(fit.rms <= rms_bound(ink), "{}: rms {}", ink.label(), fit.rms);
             assert!(l.q0 > 0.0 && l.q0 < 1.0 && l.c > 0.0);
 
             // Stationarity, analytic: every Jacobian column is orthogonal to r to 1e-9.
@@ -1329,47 +1098,17 @@ mod tests {
                 let h = 1e-6 * p[k];
                 let mut q = p;
                 q[k] += h;
-                let up = sum_of_squares(
-                    &OrderLaw {
-                        q0: q[0],
-                        t_ni: q[1],
-                        c: q[2],
-                    },
-                    t[0],
-                    t,
-                    y,
-                );
+                let up = sum_of_squares(&OrderLaw { q0: q[0], t_ni: q[1], c: q[2] }, t[0], t, y);
                 q[k] -= 2.0 * h;
-                let dn = sum_of_squares(
-                    &OrderLaw {
-                        q0: q[0],
-                        t_ni: q[1],
-                        c: q[2],
-                    },
-                    t[0],
-                    t,
-                    y,
-                );
+                let dn = sum_of_squares(&OrderLaw { q0: q[0], t_ni: q[1], c: q[2] }, t[0], t, y);
                 let dlog = (up - dn) / 2e-6;
                 println!("  p_{k} dS/dp_{k} / S = {:.2e}", dlog / fit.sse);
-                assert!(
-                    dlog.abs() <= 1e-6 * fit.sse,
-                    "{}: k={k} {dlog}",
-                    ink.label()
-                );
+                assert!(dlog.abs() <= 1e-6 * fit.sse, "{}: k={k} {dlog}", ink.label());
             }
 
             let (s_grid, g) = grid_minimum(t, y);
-            println!(
-                "  grid minimum S = {s_grid:.6e} at Q0 = {:.2}, T_NI = {}, c = {:.3}",
-                g.q0, g.t_ni, g.c
-            );
-            assert!(
-                s_grid >= fit.sse - 1e-9,
-                "{}: grid {s_grid} < fit {}",
-                ink.label(),
-                fit.sse
-            );
+            println!("  grid minimum S = {s_grid:.6e} at Q0 = {:.2}, T_NI = {}, c = {:.3}", g.q0, g.t_ni, g.c);
+            assert!(s_grid >= fit.sse - 1e-9, "{}: grid {s_grid} < fit {}", ink.label(), fit.sse);
         }
     }
 
@@ -1383,20 +1122,10 @@ mod tests {
         for ink in Ink::ALL {
             let (_, fit) = fit_of(ink);
             let p = preset(ink.label()).unwrap();
-            for (name, a, b) in [
-                ("q0", p.q0, fit.law.q0),
-                ("t_ni", p.t_ni, fit.law.t_ni),
-                ("c", p.c, fit.law.c),
-            ] {
-                assert!(
-                    (a - b).abs() <= digits_tolerance(b),
-                    "{} preset {name} = {a}, fit gives {b:.6}",
-                    ink.label()
-                );
+            for (name, a, b) in [("q0", p.q0, fit.law.q0), ("t_ni", p.t_ni, fit.law.t_ni), ("c", p.c, fit.law.c)] {
+                assert!((a - b).abs() <= digits_tolerance(b), "{} preset {name} = {a}, fit gives {b:.6}", ink.label());
             }
-            let rms = (sum_of_squares(&p, PRESET_T_REF, &fit.temps, &fit.data)
-                / fit.temps.len() as f64)
-                .sqrt();
+            let rms = (sum_of_squares(&p, PRESET_T_REF, &fit.temps, &fit.data) / fit.temps.len() as f64).sqrt();
             println!("{} preset rms = {rms:.6}", ink.label());
             assert!(rms <= rms_bound(ink));
         }
@@ -1404,10 +1133,7 @@ mod tests {
 
     #[test]
     fn data_dir_override() {
-        assert_eq!(
-            data_dir_from(Some("/x/inks".into())),
-            PathBuf::from("/x/inks")
-        );
+        assert_eq!(data_dir_from(Some("/x/inks".into())), PathBuf::from("/x/inks"));
         let default = data_dir_from(None);
         assert!(default.ends_with("shared/data/lewis-lce-inks"));
         assert_eq!(data_dir_from(Some("".into())), default);
@@ -1500,17 +1226,8 @@ mod tests {
     fn blocked_stress_agrees_with_the_crate_law() {
         // The plane-stress law with the director along x, held at F = I: P11 must be
         // G (a∥ − a⊥) and P22 (the free lateral face) zero.
-        let law = OrderLaw {
-            q0: 0.6,
-            t_ni: 50.0,
-            c: 4.0,
-        };
-        let lce = Lce {
-            order: law,
-            g: 2.0,
-            effectiveness: None,
-            director: Director::InPlane(0.0),
-        };
+        let law = OrderLaw { q0: 0.6, t_ni: 50.0, c: 4.0 };
+        let lce = Lce { order: law, g: 2.0, effectiveness: None, director: Director::InPlane(0.0) };
         for t in [30.0, 50.0, 90.0] {
             let p = lce.law(25.0, t).stress(&[[1.0, 0.0], [0.0, 1.0]]).unwrap();
             assert!((p[0][0] - 2.0 * blocked_stress_over_g(&law, 25.0, t)).abs() < 1e-12);
@@ -1522,18 +1239,9 @@ mod tests {
     fn free_state_modulus_factor_matches_the_crate_law() {
         // Uniaxial stretch along the director from the free state at T, lateral face and
         // thickness free: the small-strain Young's modulus of the law must be 3 G k(T).
-        let law = OrderLaw {
-            q0: 0.6,
-            t_ni: 50.0,
-            c: 4.0,
-        };
+        let law = OrderLaw { q0: 0.6, t_ni: 50.0, c: 4.0 };
         let g = 1.5;
-        let lce = Lce {
-            order: law,
-            g,
-            effectiveness: None,
-            director: Director::InPlane(0.0),
-        };
+        let lce = Lce { order: law, g, effectiveness: None, director: Director::InPlane(0.0) };
         for t in [25.0, 45.0, 80.0] {
             let nc = lce.law(25.0, t);
             let l_par = free_strip_length(&law, 25.0, t);
@@ -1550,18 +1258,11 @@ mod tests {
                 // J = 1, so the Cauchy stress along x is P11 F11.
                 nc.stress(&[[f11, 0.0], [0.0, f22]]).unwrap()[0][0] * f11
             };
-            assert!(
-                sigma(0.0).abs() < 1e-10,
-                "free state at T={t} is not stress-free"
-            );
+            assert!(sigma(0.0).abs() < 1e-10, "free state at T={t} is not stress-free");
             let h = 1e-5;
             let e = (sigma(h) - sigma(-h)) / (2.0 * h);
             let k = free_state_modulus_factor(&law, 25.0, t);
-            assert!(
-                (e - 3.0 * g * k).abs() < 1e-6 * e,
-                "T={t}: E={e}, 3Gk={}",
-                3.0 * g * k
-            );
+            assert!((e - 3.0 * g * k).abs() < 1e-6 * e, "T={t}: E={e}, 3Gk={}", 3.0 * g * k);
         }
     }
 
@@ -1572,10 +1273,7 @@ mod tests {
             temps: vec![30.0, 29.9, 31.0, 40.0, 39.0, 38.0],
             stress_mpa: vec![0.1, 0.0, 0.2, 0.3, 0.4, 0.0],
         };
-        assert_eq!(
-            s.heating_branch(),
-            (vec![30.0, 31.0, 40.0], vec![0.1, 0.2, 0.3])
-        );
+        assert_eq!(s.heating_branch(), (vec![30.0, 31.0, 40.0], vec![0.1, 0.2, 0.3]));
     }
 
     #[test]
