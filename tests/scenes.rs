@@ -94,6 +94,29 @@ fn hinge_rotation_converges_under_refinement() {
     assert!((r[3] - extrapolated).abs() < 0.001 * extrapolated.abs());
 }
 
+/// Per-block T_NI: raising every block's T_NI far above the heating range stops the
+/// actuation (the tip stays put), and the list length is checked.
+#[test]
+fn per_block_transition_temperatures() {
+    let s = scene::find("lce_beam").unwrap();
+    let base =
+        s.run(&params(s.as_ref(), &[("heating.t_end", "\"60 degC\""), ("output.shape_ratios", "[1.1]")])).unwrap();
+    let cold = s
+        .run(&params(
+            s.as_ref(),
+            &[
+                ("heating.t_end", "\"60 degC\""),
+                ("output.shape_ratios", "[1.1]"),
+                ("design.t_ni_blocks", "[\"390 degC\", \"390 degC\", \"390 degC\", \"390 degC\"]"),
+            ],
+        ))
+        .unwrap();
+    assert!(base.scalars["tip_y_end"].abs() > 1e-4);
+    assert!(cold.scalars["tip_y_end"].abs() < 1e-3 * base.scalars["tip_y_end"].abs());
+    let err = s.run(&params(s.as_ref(), &[("design.t_ni_blocks", "[\"50 degC\"]")])).err().unwrap();
+    assert!(err.contains("design.t_ni_blocks") && err.contains("4 blocks"), "{err}");
+}
+
 /// The default beams run and bend; the plane-supported beam does not sink into the plane.
 #[test]
 fn beams_run_and_respect_contact() {

@@ -182,6 +182,14 @@ impl Scene for LceBeam {
                 400.0,
                 "T_NI of director-y blocks (50/70/100/130 in the thesis)",
             ),
+            Spec::list(
+                "design.t_ni_blocks",
+                Unit::Temperature,
+                &[],
+                -100.0,
+                400.0,
+                "per-block T_NI overriding t_ni_x/t_ni_y (one entry per block, empty: by director)",
+            ),
             Spec::positive("material.g", Unit::Pressure, 13.33e3, 1e12, "shear modulus μ of LCE and passive blocks"),
         ]);
         s.extend(order_specs(50.0));
@@ -203,6 +211,14 @@ impl Scene for LceBeam {
         let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
         let (nx, ny) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize);
         let pattern = p.texts("design.pattern");
+        let per_block = p.list("design.t_ni_blocks");
+        if !per_block.is_empty() && per_block.len() != nb {
+            return Err(format!(
+                "key `design.t_ni_blocks`: {} entries for {nb} blocks; allowed: empty or exactly {nb} temperatures",
+                per_block.len()
+            ));
+        }
+        let t_ni = |block: usize, key: &str| if per_block.is_empty() { p.real(key) } else { per_block[block] };
         let layer_of = |block: usize, layer: usize| pattern[block % pattern.len()].as_bytes()[layer];
         let mesh = Mesh::structured(
             &Axis::from_widths(0.0, &vec![l / nb as f64; nb], &vec![nx; nb]),
@@ -217,16 +233,17 @@ impl Scene for LceBeam {
             .tags
             .iter()
             .flat_map(|&t| {
-                let kind = layer_of(t as usize / 2, t as usize % 2);
+                let block = t as usize / 2;
+                let kind = layer_of(block, t as usize % 2);
                 let m = match kind {
                     b'x' => Material::Lce(Lce {
-                        order: OrderLaw { t_ni: p.real("design.t_ni_x"), ..base },
+                        order: OrderLaw { t_ni: t_ni(block, "design.t_ni_x"), ..base },
                         g,
                         effectiveness: None,
                         director: Director::InPlane(0.0),
                     }),
                     b'y' => Material::Lce(Lce {
-                        order: OrderLaw { t_ni: p.real("design.t_ni_y"), ..base },
+                        order: OrderLaw { t_ni: t_ni(block, "design.t_ni_y"), ..base },
                         g,
                         effectiveness: None,
                         director: Director::InPlane(std::f64::consts::FRAC_PI_2),
