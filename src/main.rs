@@ -2,8 +2,16 @@ use clap::{Parser, Subcommand};
 use morphgen::params;
 use morphgen::run::{self, RunError};
 use morphgen::scene;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Prints to stdout; a closed pipe (`| head`) is not an error worth a panic.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
 
 /// Forward simulations of programmable polymers, written as data.
 #[derive(Parser)]
@@ -45,11 +53,11 @@ fn main() -> ExitCode {
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(RunError::Input(m)) => {
-            eprintln!("error: {m}");
+            esay!("error: {m}");
             ExitCode::from(2)
         }
         Err(RunError::Failure(m)) => {
-            eprintln!("error: {m}");
+            esay!("error: {m}");
             ExitCode::from(1)
         }
     }
@@ -76,7 +84,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             let (result, wall) = run::simulate(sc.as_ref(), &p)?;
             run::write_results(&out, sc.as_ref(), &p, &result, wall, &text)?;
             let status = serde_json::to_string(&result.report.status).unwrap_or_default();
-            println!(
+            say!(
                 "{}: {} in {:.2} s, {} steps, {} Newton iterations -> {}",
                 sc.name(),
                 status,
@@ -86,7 +94,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                 out.display()
             );
             for (k, v) in &result.scalars {
-                println!("  {k} = {v}");
+                say!("  {k} = {v}");
             }
             if result.report.ok() { Ok(()) } else { Err(RunError::Failure(format!("simulation failed: {status}"))) }
         }
@@ -94,7 +102,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             let all = scene::registry();
             let mut shown = 0;
             for s in all.iter().filter(|s| name.as_deref().is_none_or(|n| n == s.name())) {
-                println!("{}: {}\n{}", s.name(), s.about(), params::describe(&s.specs()));
+                say!("{}: {}\n{}", s.name(), s.about(), params::describe(&s.specs()));
                 shown += 1;
             }
             if shown == 0 {
@@ -110,7 +118,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
         Command::ValidateInks { out, data } => {
             let data = data.unwrap_or_else(morphgen::validation::inks::default_data_dir);
             let rep = morphgen::validation::inks::write_report(&data, &out).map_err(RunError::Input)?;
-            println!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
+            say!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
             Ok(())
         }
     }
