@@ -53,11 +53,11 @@ fn main() -> ExitCode {
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(RunError::Input(m)) => {
-            esay!("error: {m}");
+            eprintln!("error: {m}");
             ExitCode::from(2)
         }
         Err(RunError::Failure(m)) => {
-            esay!("error: {m}");
+            eprintln!("error: {m}");
             ExitCode::from(1)
         }
     }
