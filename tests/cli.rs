@@ -118,3 +118,19 @@ fn scenes_lists_parameters_with_units_and_ranges() {
     let out = bin().args(["scenes", "nope"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn validate_inks_writes_fit_tables() {
+    let d = scratch("inks");
+    let out = bin()
+        .args(["validate-inks", "--out"])
+        .arg(d.join("inks"))
+        .args(["--data", concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/lewis-lce-inks")])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read_dir(d.join("inks")).unwrap().count() >= 4);
+    let out =
+        bin().args(["validate-inks", "--out"]).arg(d.join("x")).args(["--data", "/nonexistent"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -84,6 +84,8 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let mut tm = ThermoMechanical::new(solid, materials, heating, p)?;
     let (times, snap_idx) = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
     let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
+    let p0 = tm.solid.mesh.nodes[tip];
+    path.rows.push(vec![0.0, heating.t_start, p0[0], p0[1]]);
     let mut cols = vec!["X".to_string()];
     for r in p.list("output.shape_ratios") {
         cols.push(format!("x@{r}"));

@@ -143,6 +143,8 @@ impl Scene for LceHinge {
         let (times, snap_idx) = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
         let mut rot = Curve::new("rotation", &["time", "T_B", "T_hinge_mean", "rotation_deg"]);
         let mut profiles = Curve::new("centerline_profiles", &["T_B", "y", "T", "Q_eff", "strain_x"]);
+        // The stress-free start state: no rotation.
+        rot.rows.push(vec![0.0, heating.t_start, heating.t_start, 0.0]);
         let mut snapshots = Vec::new();
         let report = tm.run(&times, &mut |tm, i, time| {
             let (pa, pb) = (tm.solid.position(a), tm.solid.position(bnode));
