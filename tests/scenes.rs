@@ -138,3 +138,20 @@ fn beams_run_and_respect_contact() {
     // Penalty contact: penetration is weight / penalty, far below the 0.5 mm thickness.
     assert!(out.scalars["max_penetration"] < 1e-5 * 0.5e-3, "{}", out.scalars["max_penetration"]);
 }
+
+/// Fields are written only on request; curves are the same either way.
+#[test]
+fn fields_only_on_request() {
+    let s = scene::find("lce_beam").unwrap();
+    let with =
+        s.run(&params(s.as_ref(), &[("heating.t_end", "\"60 degC\""), ("output.shape_ratios", "[1.1]")])).unwrap();
+    let without = s
+        .run(&params(
+            s.as_ref(),
+            &[("heating.t_end", "\"60 degC\""), ("output.shape_ratios", "[1.1]"), ("output.fields", "false")],
+        ))
+        .unwrap();
+    assert_eq!(with.snapshots.len(), 1);
+    assert!(without.snapshots.is_empty());
+    assert_eq!(with.curves[1].rows, without.curves[1].rows);
+}

@@ -42,6 +42,7 @@ fn order_specs(t_ni: f64) -> Vec<Spec> {
 fn output_specs(ratios: &[f64]) -> Vec<Spec> {
     vec![
         Spec::positive("output.curve_step", Unit::TemperatureDifference, 2.5, 100.0, "T_B spacing of the tip path"),
+        thermo::fields_spec(),
         Spec::list(
             "output.shape_ratios",
             Unit::None,
@@ -94,6 +95,7 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let mut shapes: Vec<Vec<f64>> = midline.iter().map(|&n| vec![tm.solid.mesh.nodes[n][0]]).collect();
     let mut snapshots = Vec::new();
     let mut min_gap = f64::INFINITY;
+    let fields = p.flag("output.fields");
     let report = tm.run(&times, &mut |tm, i, time| {
         let pt = tm.solid.position(tip);
         path.rows.push(vec![time, tm.heating.bottom(time), pt[0], pt[1]]);
@@ -107,7 +109,9 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
                 let x = tm.solid.position(n);
                 row.extend_from_slice(&x);
             }
-            snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time));
+            if fields {
+                snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time));
+            }
         }
     });
     let complete = shapes.first().is_some_and(|r| r.len() == cols.len());

@@ -72,6 +72,7 @@ impl Scene for LceHinge {
                 100.0,
                 "T_B/T_NI of the pictures and profiles",
             ),
+            thermo::fields_spec(),
         ]);
         s
     }
@@ -146,6 +147,7 @@ impl Scene for LceHinge {
         // The stress-free start state: no rotation.
         rot.rows.push(vec![0.0, heating.t_start, heating.t_start, 0.0]);
         let mut snapshots = Vec::new();
+        let fields = p.flag("output.fields");
         let report = tm.run(&times, &mut |tm, i, time| {
             let (pa, pb) = (tm.solid.position(a), tm.solid.position(bnode));
             let angle = (pb[1] - pa[1]).atan2(pb[0] - pa[0]).to_degrees();
@@ -175,7 +177,9 @@ impl Scene for LceHinge {
                     }
                     profiles.rows.push(vec![tb, y, te, qe, f11 - 1.0]);
                 }
-                snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / order.t_ni), snaps[k], time));
+                if fields {
+                    snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / order.t_ni), snaps[k], time));
+                }
             }
         });
         let mut scalars = BTreeMap::new();

@@ -280,6 +280,12 @@ impl ThermoMechanical {
     }
 }
 
+/// Whether the scene writes full fields (VTU states and deformed-shape pictures) at its
+/// snapshot temperatures; curves and scalars are always written.
+pub fn fields_spec() -> Spec {
+    Spec::flag("output.fields", true, "write VTU states and deformed-shape pictures at the snapshot temperatures")
+}
+
 pub fn mesh_specs(cells_x: i64, cells_y: i64) -> Vec<Spec> {
     vec![
         Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
