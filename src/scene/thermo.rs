@@ -205,18 +205,20 @@ impl ThermoMechanical {
 
     /// Marches through `stop_times` (increasing), calling `on_stop` at each.
     pub fn run(&mut self, stop_times: &[f64], on_stop: &mut dyn FnMut(&Self, usize, f64)) -> SolveReport {
-        let materials = self.materials.clone();
-        let history = self.history.clone();
+        // Borrow the history and materials beside the mutably borrowed solid rather
+        // than copying them (the history holds every heat step's nodal field).
+        let (materials, history) = (&self.materials, &self.history);
         let t_start = self.heating.t_start;
         let mut temp = Vec::new();
         let mut set_state = move |solid: &mut Solid, time: f64| {
             history.at(time, &mut temp);
             let nq = solid.n_qp();
-            for e in 0..solid.mesh.n_elements() {
-                let conn = solid.mesh.element(e).to_vec();
+            let Solid { mesh, values, laws, .. } = solid;
+            for e in 0..mesh.n_elements() {
+                let conn = mesh.element(e);
                 for k in 0..nq {
-                    let t = solid.values.interpolate(&conn, k, &temp);
-                    solid.laws[e * nq + k] = materials[e * nq + k].law(t_start, t);
+                    let t = values.interpolate(conn, k, &temp);
+                    laws[e * nq + k] = materials[e * nq + k].law(t_start, t);
                 }
             }
         };
