@@ -5,12 +5,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
+pub mod dataset;
 pub mod element;
 pub mod heat;
 pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod params;
+pub mod process;
 pub mod run;
 pub mod scene;
 pub mod solid;

@@ -38,6 +38,51 @@ enum Command {
         /// Only this scene.
         name: Option<String>,
     },
+    /// Generate a dataset from a campaign config into Parquet shards.
+    Generate {
+        campaign: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Compute only cluster shard I of N (shard files k with k mod N = I).
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Continue an interrupted generation of the same campaign.
+        #[arg(long, conflicts_with = "force")]
+        resume: bool,
+        /// Replace a dataset already in --out.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Merge the folders of a cluster run (generate --shard I/N) into one dataset.
+    Merge {
+        /// The shard folders, one per task I of N.
+        #[arg(required = true, value_name = "SHARD_DIR")]
+        shards: Vec<PathBuf>,
+        /// New or empty folder for the merged dataset.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Re-run one stored sample, report bit-identity, write its pictures and VTU.
+    SpotCheck {
+        dataset: PathBuf,
+        #[arg(long, conflicts_with = "seed", required_unless_present = "seed")]
+        index: Option<u64>,
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Where the sample's results go (default DATASET/spot-check-<index>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Counts, failures by reason, parameter coverage and output statistics.
+    Inspect { dataset: PathBuf },
+    /// Check checksums, schema and completeness.
+    Validate { dataset: PathBuf },
     /// Fit the order law to the measured ink data and compare blocked stress.
     ValidateInks {
         #[arg(long, default_value = "out/validate-inks")]
@@ -114,6 +159,101 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                 )));
             }
             Ok(())
+        }
+        Command::Generate { campaign, out, threads, shard, resume, force, quiet } => {
+            use morphgen::dataset::{campaign::Campaign, generate};
+            let text = run::read_config(&campaign)?;
+            let c = Campaign::parse(&text).map_err(|e| RunError::Input(format!("{}: {e}", campaign.display())))?;
+            let shard = match shard {
+                None => (0, 1),
+                Some(s) => {
+                    let parsed =
+                        s.split_once('/').and_then(|(i, n)| Some((i.parse::<u64>().ok()?, n.parse::<u64>().ok()?)));
+                    match parsed {
+                        Some((i, n)) if n >= 1 && i < n => (i, n),
+                        _ => {
+                            return Err(RunError::Input(format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4")));
+                        }
+                    }
+                }
+            };
+            let threads = match threads {
+                Some(0) => return Err(RunError::Input("--threads 0: allowed 1 or more".into())),
+                Some(t) => t,
+                None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            };
+            let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
+            let s = generate::generate(&c, &out, &opts).map_err(|e| match e {
+                generate::GenError::Input(m) => RunError::Input(m),
+                generate::GenError::Failure(m) => RunError::Failure(m),
+            })?;
+            say!(
+                "{}: {} rows ({} computed in {} shards, {} shards reused), {} failed, {:.2} s, {:.1} samples/s, writing {:.1} % -> {}",
+                c.scene.name(),
+                s.rows_total,
+                s.rows_written,
+                s.shards_computed,
+                s.shards_reused,
+                s.failed,
+                s.wall_s,
+                s.rows_written as f64 / s.wall_s.max(1e-9),
+                100.0 * s.write_s / s.wall_s.max(1e-9),
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Merge { shards, out } => {
+            use morphgen::dataset::{generate, merge};
+            let s = merge::merge(&shards, &out).map_err(|e| match e {
+                generate::GenError::Input(m) => RunError::Input(m),
+                generate::GenError::Failure(m) => RunError::Failure(m),
+            })?;
+            say!(
+                "merged {} shard folders (cluster run of {} tasks): {} rows in {} shard files ({} hard-linked, {} copied), {} failed -> {}",
+                s.folders,
+                s.tasks,
+                s.rows,
+                s.shard_files,
+                s.linked,
+                s.copied,
+                s.failed,
+                out.display()
+            );
+            Ok(())
+        }
+        Command::SpotCheck { dataset, index, seed, out } => {
+            use morphgen::dataset::query::{self, Selector};
+            let sel = match (index, seed) {
+                (Some(i), _) => Selector::Index(i),
+                (None, Some(s)) => Selector::Seed(s),
+                (None, None) => return Err(RunError::Input("give --index K or --seed S".into())),
+            };
+            let label = match &sel {
+                Selector::Index(i) => format!("index-{i}"),
+                Selector::Seed(s) => format!("seed-{s}"),
+            };
+            let out = out.unwrap_or_else(|| dataset.join(format!("spot-check-{label}")));
+            let r = query::spot_check(&dataset, &sel, &out).map_err(RunError::Input)?;
+            if r.identical {
+                say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display());
+                Ok(())
+            } else {
+                Err(RunError::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))
+            }
+        }
+        Command::Inspect { dataset } => {
+            let s = morphgen::dataset::query::inspect(&dataset).map_err(RunError::Input)?;
+            say!("{s}");
+            Ok(())
+        }
+        Command::Validate { dataset } => {
+            let problems = morphgen::dataset::query::validate(&dataset).map_err(RunError::Input)?;
+            if problems.is_empty() {
+                say!("{}: valid (checksums, schema, completeness)", dataset.display());
+                Ok(())
+            } else {
+                Err(RunError::Failure(format!("{} problem(s):\n  {}", problems.len(), problems.join("\n  "))))
+            }
         }
         Command::ValidateInks { out, data } => {
             let data = data.unwrap_or_else(morphgen::validation::inks::default_data_dir);

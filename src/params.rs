@@ -252,6 +252,11 @@ impl Spec {
         self.check_real(v, unit, min, max, open, &item.to_string())
     }
 
+    /// Reads one TOML value against this spec (units converted, range checked).
+    pub fn read(&self, item: &toml::Value) -> Result<Value, String> {
+        self.parse(item)
+    }
+
     fn parse(&self, item: &toml::Value) -> Result<Value, String> {
         let wrong = |what: &str| format!("key `{}`: expected {what}, found {} `{item}`", self.key, item.type_str());
         match &self.kind {

@@ -4,7 +4,7 @@
 
 use crate::assembly::{DofMap, FIXED, SparsePattern};
 use crate::element::{ElementValues, Quadrature};
-use crate::material::NeoClassical;
+use crate::material::Law;
 use crate::mesh::Mesh;
 use crate::solver::linear::SparseLu;
 
@@ -32,7 +32,15 @@ pub struct Contact {
 /// Why an assembly could not be completed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AssemblyError {
-    Inverted { element: usize },
+    /// det F ≤ 0 at a quadrature point of `element`.
+    Inverted {
+        element: usize,
+    },
+    /// A quadrature point of `element` left its law's domain otherwise (chain locking).
+    Inadmissible {
+        element: usize,
+        reason: String,
+    },
     NonFinite,
 }
 
@@ -53,7 +61,7 @@ pub struct Solid {
     /// Out-of-plane thickness t, m.
     pub thickness: f64,
     /// Law at every quadrature point, `[e * n_qp + q]`.
-    pub laws: Vec<NeoClassical>,
+    pub laws: Vec<Law>,
     pub loads: Vec<PointLoad>,
     pub load_factor: f64,
     /// Body force per unit reference volume (N/m³), e.g. weight.
@@ -67,7 +75,10 @@ pub struct Solid {
 }
 
 impl Solid {
-    pub fn new(mesh: Mesh, dofs: DofMap, thickness: f64, laws: Vec<NeoClassical>) -> Result<Self, String> {
+    /// `laws` holds one law per quadrature point (anything convertible to [`Law`], e.g.
+    /// `Vec<NeoClassical>`).
+    pub fn new<L: Into<Law>>(mesh: Mesh, dofs: DofMap, thickness: f64, laws: Vec<L>) -> Result<Self, String> {
+        let laws: Vec<Law> = laws.into_iter().map(Into::into).collect();
         let values = ElementValues::new(&mesh, &Quadrature::for_order(mesh.order))?;
         if laws.len() != mesh.n_elements() * values.n_qp {
             return Err(format!("{} laws for {} quadrature points", laws.len(), mesh.n_elements() * values.n_qp));
@@ -99,7 +110,7 @@ impl Solid {
 
     /// Largest shear modulus in the body, for tolerances and penalty scaling.
     pub fn max_modulus(&self) -> f64 {
-        self.laws.iter().fold(0.0, |m, l| m.max(l.g))
+        self.laws.iter().fold(0.0, |m, l| m.max(l.modulus()))
     }
 
     /// Deformation gradient at quadrature point q of element e for displacement `u`.
@@ -136,7 +147,13 @@ impl Solid {
             for q in 0..self.values.n_qp {
                 let f = self.deformation_gradient(u, e, q);
                 let law = &self.laws[e * self.values.n_qp + q];
-                let (p, c) = law.stress_tangent(&f, with_tangent).ok_or(AssemblyError::Inverted { element: e })?;
+                let (p, c) = law.stress_tangent(&f, with_tangent).ok_or_else(|| match law.check(&f) {
+                    Err(crate::material::law::Inadmissible::ChainLocking { .. }) => AssemblyError::Inadmissible {
+                        element: e,
+                        reason: law.check(&f).err().map(|r| r.to_string()).unwrap_or_default(),
+                    },
+                    _ => AssemblyError::Inverted { element: e },
+                })?;
                 let w = self.values.jxw[e * self.values.n_qp + q] * self.thickness;
                 let grads = self.values.grads(e, q);
                 let shp = self.values.values(q);

@@ -1,12 +1,37 @@
 //! The assembled FE tangent equals a central finite difference of the assembled
-//! residual (MODEL §6), for both element orders and an anisotropic LCE state.
+//! residual (MODEL §6), for both element orders and, per layer, an anisotropic LCE
+//! state, a Mooney–Rivlin solid and an Arruda–Boyce solid (N = 2, so the 8-chain
+//! nonlinearity is strong at the test's strains).
 
 use morphgen::assembly::DofMapBuilder;
 use morphgen::material::lce::{Director, Lce, OrderLaw};
+use morphgen::material::{ArrudaBoyce, Law, MooneyRivlin};
 use morphgen::mesh::{Axis, Mesh, Order, Side};
 use morphgen::solid::Solid;
 
-fn solid(order: Order) -> Solid {
+fn lce_layers(tag: u32) -> Law {
+    Lce {
+        order: OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 },
+        g: 5e5 * (1.0 + tag as f64),
+        effectiveness: None,
+        director: if tag == 0 { Director::OutOfPlane } else { Director::InPlane(0.3) },
+    }
+    .law(25.0, 80.0)
+    .into()
+}
+
+fn mooney_rivlin_layers(tag: u32) -> Law {
+    MooneyRivlin::new(2e5 * (1.0 + tag as f64), 1e5).unwrap().into()
+}
+
+fn arruda_boyce_layers(tag: u32) -> Law {
+    ArrudaBoyce::new(3e5, 2.0 + 3.0 * tag as f64).unwrap().into()
+}
+
+/// The law of each layer (mesh tag 0 bottom, 1 top).
+type Layers = fn(u32) -> Law;
+
+fn solid(order: Order, law_of_layer: Layers) -> Solid {
     let mesh = Mesh::structured(
         &Axis::uniform(0.0, 2e-3, 3),
         &Axis::from_widths(0.0, &[1e-4, 1e-4], &[1, 1]),
@@ -17,27 +42,17 @@ fn solid(order: Order) -> Solid {
     let left = mesh.side_nodes(Side::Left);
     b.fix_nodes(&left, 0).fix_nodes(&left, 1);
     let nq = if order == Order::Linear { 4 } else { 9 };
-    let laws = mesh
-        .tags
-        .iter()
-        .flat_map(|&t| {
-            let m = Lce {
-                order: OrderLaw { q0: 0.3, t_ni: 50.0, c: 10.0 },
-                g: 5e5 * (1.0 + t as f64),
-                effectiveness: None,
-                director: if t == 0 { Director::OutOfPlane } else { Director::InPlane(0.3) },
-            };
-            std::iter::repeat_n(m.law(25.0, 80.0), nq)
-        })
-        .collect();
+    let laws: Vec<Law> = mesh.tags.iter().flat_map(|&t| std::iter::repeat_n(law_of_layer(t), nq)).collect();
     let dofs = b.build();
     Solid::new(mesh, dofs, 1e-3, laws).unwrap()
 }
 
 #[test]
 fn assembled_tangent_matches_central_difference() {
-    for order in [Order::Linear, Order::Quadratic] {
-        let mut s = solid(order);
+    let cases: [(&str, Layers); 3] =
+        [("LCE", lce_layers), ("Mooney–Rivlin", mooney_rivlin_layers), ("Arruda–Boyce", arruda_boyce_layers)];
+    for ((name, law), order) in cases.into_iter().flat_map(|c| [Order::Linear, Order::Quadratic].map(|o| (c, o))) {
+        let mut s = solid(order, law);
         // A smooth, finite, non-trivial displacement.
         let u: Vec<f64> = (0..s.u.len())
             .map(|d| {
@@ -81,6 +96,6 @@ fn assembled_tangent_matches_central_difference() {
                 worst = worst.max((fd - dense[r * n + c]).abs() / scale);
             }
         }
-        assert!(worst < 1e-6, "{order:?}: worst relative tangent error {worst:e}");
+        assert!(worst < 1e-6, "{name} {order:?}: worst relative tangent error {worst:e}");
     }
 }

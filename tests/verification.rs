@@ -4,8 +4,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use morphgen::assembly::{DofMapBuilder, FIXED};
-use morphgen::material::NeoClassical;
 use morphgen::material::lce::{Director, Lce, OrderLaw, spontaneous_stretch, step_ratios};
+use morphgen::material::{ArrudaBoyce, Law, MooneyRivlin, NeoClassical};
 use morphgen::mesh::{Axis, Mesh, Order, Side};
 use morphgen::solid::Solid;
 use morphgen::solver::newton::{self, NewtonSettings};
@@ -56,7 +56,7 @@ fn fe_strip_matches_closed_form_stretch() {
             &StepControl::new(5.0, 1e-3, 10.0),
             &NewtonSettings { rel_tol: 1e-11, ..Default::default() },
             &mut |s, mt| {
-                let law = lce.law(120.0, -mt);
+                let law = Law::from(lce.law(120.0, -mt));
                 s.laws.iter_mut().for_each(|l| *l = law);
             },
             &mut |s, i, _| {
@@ -78,12 +78,18 @@ fn fe_strip_matches_closed_form_stretch() {
 
 /// Patch test: boundary nodes follow an arbitrary homogeneous F̄, the interior is solved;
 /// every interior node reproduces the affine field and every point the stress P(F̄) of
-/// the material point, to 1e-9 relative.
+/// the material point, to 1e-9 relative; for each law (anisotropic neo-classical,
+/// Mooney–Rivlin, Arruda–Boyce with λch/√N ≈ 0.36 at F̄; with N = 2.5 the 20 %-short
+/// start below would already lock the chains at some points of the Q9 mesh).
 #[test]
 fn patch_test_reproduces_homogeneous_deformation() {
     let fbar = [[1.25, 0.15], [-0.08, 0.9]];
-    let law = NeoClassical { g: 3e5, a: [1.2, 0.1, 0.85], a33: 1.05 };
-    for order in ORDERS {
+    let laws: [Law; 3] = [
+        NeoClassical { g: 3e5, a: [1.2, 0.1, 0.85], a33: 1.05 }.into(),
+        MooneyRivlin::new(1e5, 0.5e5).unwrap().into(),
+        ArrudaBoyce::new(2e5, 8.0).unwrap().into(),
+    ];
+    for (law, order) in laws.into_iter().flat_map(|l| ORDERS.map(|o| (l, o))) {
         let mesh = strip_mesh(order, 2e-3, 1e-3, 2, 2);
         let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
         let mut boundary = Vec::new();
@@ -116,7 +122,7 @@ fn patch_test_reproduces_homogeneous_deformation() {
         for st in s.element_stress() {
             for i in 0..2 {
                 for j in 0..2 {
-                    assert!((st[i][j] - p[i][j]).abs() < 1e-9 * law.g, "{order:?}");
+                    assert!((st[i][j] - p[i][j]).abs() < 1e-9 * law.modulus(), "{law:?} {order:?}");
                 }
             }
         }
@@ -191,7 +197,7 @@ fn clamped_heated_strip_stress_equals_material_point() {
             &StepControl::new(10.0, 1e-3, 25.0),
             &NewtonSettings { rel_tol: 1e-12, ..Default::default() },
             &mut |s, t| {
-                let law = lce.law(25.0, t);
+                let law = Law::from(lce.law(25.0, t));
                 s.laws.iter_mut().for_each(|l| *l = law);
             },
             &mut |_, _, _| {},
@@ -314,4 +320,28 @@ fn fixed_components_have_no_equation() {
     let d = b.build();
     assert_eq!(d.eq[1], FIXED);
     assert_eq!(d.n_eq, 2 * mesh.n_nodes() - 1);
+}
+
+/// A state beyond the Arruda–Boyce locking stretch is reported as chain locking, not as
+/// an inverted element and never as NaN.
+#[test]
+fn chain_locking_is_reported_by_name() {
+    use morphgen::material::{ArrudaBoyce, Law};
+    use morphgen::solid::AssemblyError;
+    let mesh = strip_mesh(Order::Linear, 1e-3, 1e-3, 1, 1);
+    let dofs = DofMapBuilder::new(mesh.n_nodes(), 2).build();
+    let law: Law = ArrudaBoyce::new(1e5, 1.5).unwrap().into();
+    let n = mesh.n_elements() * 4;
+    let mut s = Solid::new(mesh, dofs, 1e-3, vec![law; n]).unwrap();
+    // Uniaxial stretch 3 (λch ≈ 1.77 > 0.99·√1.5 ≈ 1.21).
+    let u: Vec<f64> = (0..s.u.len())
+        .map(|d| {
+            let x = s.mesh.nodes[d / 2];
+            if d % 2 == 0 { 2.0 * x[0] } else { (3f64.powf(-0.5) - 1.0) * x[1] }
+        })
+        .collect();
+    match s.assemble(&u, true) {
+        Err(AssemblyError::Inadmissible { reason, .. }) => assert!(reason.contains("chain locking"), "{reason}"),
+        other => panic!("expected chain locking, got {other:?}"),
+    }
 }

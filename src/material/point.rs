@@ -2,17 +2,25 @@
 //! strip blocked along x. Used by homogeneous scenes instead of a mesh, and as the
 //! reference the FE solution is checked against.
 
-use super::NeoClassical;
+use super::{PlaneStressLaw, Tensor2};
+
+/// The status of a failed evaluation, for the error message.
+fn inadmissible(law: &impl PlaneStressLaw, f: &Tensor2) -> String {
+    match law.check(f) {
+        Err(why) => format!("material point: {why}"),
+        Ok(()) => "material point: law not evaluable".into(),
+    }
+}
 
 /// Stretches (λx, λy) of a free strip: P11 = P22 = 0 with F2 = diag(λx, λy), for a law
-/// whose A2 is diagonal (director along x, y or e3). Newton from `guess`.
-pub fn free_stretches(law: &NeoClassical, guess: [f64; 2]) -> Result<[f64; 2], String> {
+/// whose stress is diagonal there (isotropic, or a director along x, y or e3). Newton from `guess`.
+pub fn free_stretches(law: &impl PlaneStressLaw, guess: [f64; 2]) -> Result<[f64; 2], String> {
     let mut l = guess;
     for _ in 0..50 {
         let f = [[l[0], 0.0], [0.0, l[1]]];
-        let (p, c) = law.stress_tangent(&f, true).ok_or("material point: inverted state")?;
+        let (p, c) = law.stress_tangent(&f, true).ok_or_else(|| inadmissible(law, &f))?;
         let r = [p[0][0], p[1][1]];
-        if r[0].abs().max(r[1].abs()) <= 1e-13 * law.g {
+        if r[0].abs().max(r[1].abs()) <= 1e-13 * law.modulus() {
             return Ok(l);
         }
         let (a, b, cc, d) = (c[0][0], c[0][3], c[3][0], c[3][3]);
@@ -32,12 +40,12 @@ pub fn free_stretches(law: &NeoClassical, guess: [f64; 2]) -> Result<[f64; 2], S
 }
 
 /// Strip held at λx = 1, free across (P22 = 0): returns (λy, P11).
-pub fn blocked_x(law: &NeoClassical) -> Result<(f64, f64), String> {
+pub fn blocked_x(law: &impl PlaneStressLaw) -> Result<(f64, f64), String> {
     let mut ly = 1.0f64;
     for _ in 0..50 {
         let f = [[1.0, 0.0], [0.0, ly]];
-        let (p, c) = law.stress_tangent(&f, true).ok_or("material point: inverted state")?;
-        if p[1][1].abs() <= 1e-13 * law.g {
+        let (p, c) = law.stress_tangent(&f, true).ok_or_else(|| inadmissible(law, &f))?;
+        if p[1][1].abs() <= 1e-13 * law.modulus() {
             return Ok((ly, p[0][0]));
         }
         let step = -p[1][1] / c[3][3];
@@ -69,6 +77,20 @@ mod tests {
             assert!((l[along] - exact).abs() < 1e-12, "{l:?} vs {exact}");
             assert!((l[1 - along] - exact.powf(-0.5)).abs() < 1e-12);
         }
+    }
+
+    /// The solvers take any law: an isotropic one relaxes to the undeformed state from a
+    /// distorted guess, and a guess past chain locking fails with that status.
+    #[test]
+    fn isotropic_laws_through_the_enum() {
+        use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
+        for law in [Law::from(MooneyRivlin::new(1e5, 4e4).unwrap()), Law::from(ArrudaBoyce::new(1e5, 2.5).unwrap())] {
+            let l = free_stretches(&law, [1.3, 0.8]).unwrap();
+            assert!((l[0] - 1.0).abs() < 1e-12 && (l[1] - 1.0).abs() < 1e-12, "{law:?}: {l:?}");
+        }
+        let locked = Law::from(ArrudaBoyce::new(1e5, 2.5).unwrap());
+        let err = free_stretches(&locked, [3.0, 3.0]).unwrap_err();
+        assert!(err.contains("chain locking"), "{err}");
     }
 
     #[test]

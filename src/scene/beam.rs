@@ -206,6 +206,12 @@ impl Scene for LceBeam {
         s
     }
 
+    fn outputs(&self) -> super::OutputDecl {
+        super::OutputDecl {
+            scalars: vec!["tip_x_end", "tip_y_end"],
+            curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
+        }
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let wl = p.real("design.block_width");
         let nb = (1.0 / wl).round() as usize;
@@ -303,6 +309,12 @@ impl Scene for LceCrosslinkBeam {
         s
     }
 
+    fn outputs(&self) -> super::OutputDecl {
+        super::OutputDecl {
+            scalars: vec!["tip_x_end", "tip_y_end"],
+            curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
+        }
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;
         let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));

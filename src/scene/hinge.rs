@@ -5,7 +5,7 @@
 use super::thermo::{self, Heating, Material, ThermoMechanical};
 use super::{Curve, PlotSpec, Scene, SceneOutput};
 use crate::assembly::DofMapBuilder;
-use crate::material::NeoClassical;
+use crate::material::Law;
 use crate::material::lce::{Director, Lce, OrderLaw};
 use crate::mesh::{Axis, Mesh, Side};
 use crate::params::{Params, Spec, Unit};
@@ -77,6 +77,12 @@ impl Scene for LceHinge {
         s
     }
 
+    fn outputs(&self) -> super::OutputDecl {
+        super::OutputDecl {
+            scalars: vec!["rotation_end_deg", "T_B_end"],
+            curves: vec![("rotation", vec!["time", "T_B", "T_hinge_mean", "rotation_deg"])],
+        }
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let heating = Heating::from_params(p)?;
         let order = match p.text("material.ink") {
@@ -122,7 +128,7 @@ impl Scene for LceHinge {
         let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
         let left = mesh.side_nodes(Side::Left);
         b.fix_nodes(&left, 0).fix_nodes(&left, 1);
-        let laws = materials.iter().map(|m| m.law(heating.t_start, heating.t_start)).collect::<Vec<NeoClassical>>();
+        let laws = materials.iter().map(|m| m.law(heating.t_start, heating.t_start)).collect::<Vec<Law>>();
         let dofs = b.build();
         let solid = Solid::new(mesh, dofs, p.real("geometry.depth"), laws)?;
         // The right tile's rotation: the chord between its two ends at mid-thickness.
@@ -150,7 +156,12 @@ impl Scene for LceHinge {
         let fields = p.flag("output.fields");
         let report = tm.run(&times, &mut |tm, i, time| {
             let (pa, pb) = (tm.solid.position(a), tm.solid.position(bnode));
-            let angle = (pb[1] - pa[1]).atan2(pb[0] - pa[0]).to_degrees();
+            // atan2 wraps at ±180°: unwrap against the previous stop so rolled-up
+            // hinges report their full rotation.
+            let mut angle = (pb[1] - pa[1]).atan2(pb[0] - pa[0]).to_degrees();
+            if let Some(prev) = rot.rows.last().map(|r| r[3]) {
+                angle += 360.0 * ((prev - angle) / 360.0).round();
+            }
             let (mut temp, mut q) = (Vec::new(), Vec::new());
             tm.fields_at(time, &mut temp, &mut q);
             let nq = tm.solid.n_qp();

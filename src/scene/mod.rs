@@ -2,6 +2,8 @@
 
 pub mod beam;
 pub mod hinge;
+pub mod photo_cure;
+pub mod photo_point;
 pub mod strip;
 pub mod thermo;
 
@@ -63,6 +65,14 @@ pub struct PlotSpec {
     pub shape: bool,
 }
 
+/// The outputs a scene can put into a dataset row: scalar names and, per curve, its
+/// columns. Declared up front so a campaign's schema is known before any sample runs.
+#[derive(Clone, Debug, Default)]
+pub struct OutputDecl {
+    pub scalars: Vec<&'static str>,
+    pub curves: Vec<(&'static str, Vec<&'static str>)>,
+}
+
 pub trait Scene: Sync {
     fn name(&self) -> &'static str;
     fn about(&self) -> &'static str;
@@ -70,6 +80,10 @@ pub trait Scene: Sync {
     /// Runs the scene; `Err` only for inputs that cannot be simulated (checked before any
     /// solve). A solver failure is an `Ok` output whose report carries the status.
     fn run(&self, params: &Params) -> Result<SceneOutput, String>;
+    /// Outputs available to datasets (empty: the scene cannot be used in a campaign).
+    fn outputs(&self) -> OutputDecl {
+        OutputDecl::default()
+    }
 }
 
 pub fn registry() -> Vec<Box<dyn Scene>> {
@@ -79,6 +93,8 @@ pub fn registry() -> Vec<Box<dyn Scene>> {
         Box::new(hinge::LceHinge),
         Box::new(beam::LceBeam),
         Box::new(beam::LceCrosslinkBeam),
+        Box::new(photo_point::PhotoPoint),
+        Box::new(photo_cure::PhotoCure),
     ]
 }
 

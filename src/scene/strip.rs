@@ -114,6 +114,12 @@ impl Scene for LceStrip {
         s.extend(temperature_specs(120.0, 25.0));
         s
     }
+    fn outputs(&self) -> super::OutputDecl {
+        super::OutputDecl {
+            scalars: vec!["lambda_par_end", "lambda_perp_end", "q_eff_end"],
+            curves: vec![("strip", vec!["T", "Q_eff", "lambda_par", "lambda_perp", "lambda_x", "lambda_y"])],
+        }
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let m = Lce { order: order_from(p), g: 1.0, effectiveness: None, director: director_from(p) };
         let (t0, t1) = (p.real("heating.t_start"), p.real("heating.t_end"));
@@ -151,6 +157,15 @@ impl Scene for LceStripCrosslink {
         ]);
         s.extend(temperature_specs(25.0, 150.0));
         s
+    }
+    fn outputs(&self) -> super::OutputDecl {
+        super::OutputDecl {
+            scalars: vec!["phi", "lambda_par_end", "contraction_end"],
+            curves: vec![
+                ("strip", vec!["T", "Q_eff", "lambda_par", "lambda_perp", "lambda_x", "lambda_y"]),
+                ("contraction_vs_g", vec!["G", "phi", "lambda_par_end", "contraction"]),
+            ],
+        }
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;

@@ -4,7 +4,7 @@
 //! adaptive steps and output taken at the requested bottom temperatures.
 
 use crate::heat::{self, ThermalHistory, ThermalProperties};
-use crate::material::NeoClassical;
+use crate::material::Law;
 use crate::material::lce::Lce;
 use crate::mesh::Side;
 use crate::params::{Params, Spec, Unit};
@@ -21,10 +21,10 @@ pub enum Material {
 }
 
 impl Material {
-    pub fn law(&self, t_start: f64, t: f64) -> NeoClassical {
+    pub fn law(&self, t_start: f64, t: f64) -> Law {
         match self {
-            Material::Lce(m) => m.law(t_start, t),
-            Material::Passive(g) => NeoClassical::neo_hookean(*g),
+            Material::Lce(m) => m.law(t_start, t).into(),
+            Material::Passive(g) => Law::neo_hookean(*g),
         }
     }
     /// Effective order parameter, or NaN-free 0 for passive material.
@@ -271,7 +271,7 @@ impl ThermoMechanical {
     pub fn snapshot(&self, label: String, at: f64, time: f64) -> super::Snapshot {
         let (mut temp, mut q) = (Vec::new(), Vec::new());
         self.fields_at(time, &mut temp, &mut q);
-        let g: Vec<f64> = self.solid.laws.iter().map(|l| l.g).collect();
+        let g: Vec<f64> = self.solid.laws.iter().map(|l| l.modulus()).collect();
         super::Snapshot {
             label,
             at,

@@ -30,6 +30,7 @@ pub struct NewtonStats {
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepFailure {
     Inverted { element: usize },
+    Inadmissible { element: usize, reason: String },
     NonFinite,
     Diverged { residual: f64, tolerance: f64 },
     Linear(String),
@@ -39,6 +40,7 @@ impl std::fmt::Display for StepFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             StepFailure::Inverted { element } => write!(f, "inverted element {element} (det F ≤ 0)"),
+            StepFailure::Inadmissible { element, reason } => write!(f, "element {element}: {reason}"),
             StepFailure::NonFinite => write!(f, "non-finite residual"),
             StepFailure::Diverged { residual, tolerance } => {
                 write!(f, "Newton did not converge (residual {residual:.3e} > tolerance {tolerance:.3e})")
@@ -52,6 +54,7 @@ impl From<AssemblyError> for StepFailure {
     fn from(e: AssemblyError) -> Self {
         match e {
             AssemblyError::Inverted { element } => StepFailure::Inverted { element },
+            AssemblyError::Inadmissible { element, reason } => StepFailure::Inadmissible { element, reason },
             AssemblyError::NonFinite => StepFailure::NonFinite,
         }
     }

@@ -1,0 +1,461 @@
+//! `morphgen merge`: joins the folders of a cluster run (`generate --shard I/N`, one
+//! folder per task) into one dataset equal to a single-process run.
+//!
+//! Every input folder is checked first (manifest complete, campaign checksum, labels
+//! `I/N` with one N and every I exactly once, shard ranges); nothing is written before
+//! all of them pass. The dataset is then assembled in a temporary sibling of `--out`:
+//! shard files are hard-linked (copied across filesystems) and their SHA-256 checked
+//! against the input manifests, then campaign.toml, stats.json, the card and the manifest
+//! are written, everything is fsynced and the folder is renamed to `--out`. A refusal or
+//! failure removes the temporary folder; the inputs are only ever read.
+
+use super::campaign::Campaign;
+use super::generate::{self, GenError, Manifest, ShardEntry};
+use super::{stats, writer};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::io::{Read, Write};
+use std::path::{Component, Path, PathBuf};
+
+/// What a merge did.
+#[derive(Debug, serde::Serialize)]
+pub struct MergeSummary {
+    pub folders: u64,
+    /// N of the cluster run.
+    pub tasks: u64,
+    pub shard_files: u64,
+    pub rows: u64,
+    pub failed: u64,
+    pub linked: u64,
+    pub copied: u64,
+}
+
+/// One checked input folder.
+struct ShardFolder {
+    dir: PathBuf,
+    manifest: Manifest,
+    campaign: Campaign,
+    /// (I, N) of `cluster_shard`; a folder without a label (a whole run) is 0/1.
+    label: (u64, u64),
+}
+
+fn label_text(label: (u64, u64)) -> String {
+    format!("{}/{}", label.0, label.1)
+}
+
+/// Parses a manifest's `cluster_shard` ("I/N", absent for a whole run).
+fn parse_label(s: Option<&str>) -> Result<(u64, u64), String> {
+    let Some(s) = s else { return Ok((0, 1)) };
+    let parsed = s.split_once('/').and_then(|(i, n)| Some((i.trim().parse::<u64>().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some((i, n)) if n >= 1 && i < n => Ok((i, n)),
+        _ => Err(format!("cluster_shard \"{s}\" is not I/N with 0 ≤ I < N")),
+    }
+}
+
+/// Reads and checks one input folder on its own; problems are prefixed with the folder.
+fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
+    let d = dir.display();
+    if !dir.is_dir() {
+        let what = if dir.exists() { "is not a folder" } else { "does not exist" };
+        return Err(vec![format!("{d}: {what}")]);
+    }
+    let manifest = match generate::read_manifest(dir) {
+        Ok(Some(m)) => m,
+        Ok(None) => return Err(vec![format!("{d}: no manifest.json (not a folder written by morphgen generate)")]),
+        Err(e) => return Err(vec![e]),
+    };
+    let cpath = dir.join("campaign.toml");
+    let text = std::fs::read_to_string(&cpath).map_err(|e| vec![format!("{d}: cannot read campaign.toml: {e}")])?;
+    let sha = generate::sha256_hex(text.as_bytes());
+    if sha != manifest.campaign_sha256 {
+        return Err(vec![format!(
+            "{d}: campaign.toml (sha256 {}…) does not match the manifest's campaign_sha256 {}…",
+            short(&sha),
+            short(&manifest.campaign_sha256)
+        )]);
+    }
+    let campaign = Campaign::parse(&text).map_err(|e| vec![format!("{d}: campaign.toml: {e}")])?;
+    let label = parse_label(manifest.cluster_shard.as_deref()).map_err(|e| vec![format!("{d}: manifest {e}")])?;
+    let mut problems = Vec::new();
+    let resume_hint =
+        format!("finish it with `morphgen generate CAMPAIGN --out {d} --shard {} --resume`", label_text(label));
+    if !manifest.complete {
+        problems.push(format!(
+            "{d}: incomplete shard folder (manifest complete = false: generation interrupted); {resume_hint}"
+        ));
+    }
+    if (manifest.samples, manifest.shard_rows, manifest.n_shards)
+        != (campaign.samples, campaign.shard_rows, campaign.n_shards())
+    {
+        problems.push(format!(
+            "{d}: manifest says samples = {}, shard_rows = {}, n_shards = {}; its campaign.toml says {}, {}, {}",
+            manifest.samples,
+            manifest.shard_rows,
+            manifest.n_shards,
+            campaign.samples,
+            campaign.shard_rows,
+            campaign.n_shards()
+        ));
+        return Err(problems);
+    }
+    // The manifest must list exactly this task's shard files, with their ranges.
+    let (i, n) = label;
+    let mut listed: BTreeMap<&str, &ShardEntry> = BTreeMap::new();
+    for e in &manifest.shards {
+        if listed.insert(e.file.as_str(), e).is_some() {
+            problems.push(format!("{d}: the manifest lists {} twice", e.file));
+        }
+    }
+    for k in (0..campaign.n_shards()).filter(|k| k % n == i) {
+        let rel = generate::shard_file(k);
+        let Some(e) = listed.remove(rel.as_str()) else {
+            problems.push(format!(
+                "{d}: shard {rel} is missing from the manifest (incomplete shard folder); {resume_hint}"
+            ));
+            continue;
+        };
+        let lo = k * campaign.shard_rows;
+        let hi = (lo + campaign.shard_rows).min(campaign.samples);
+        if (e.index_lo, e.index_hi, e.rows) != (lo, hi, hi - lo) || e.failed > e.rows {
+            problems.push(format!(
+                "{d}: manifest entry {rel} has rows {}..{} ({} rows, {} failed); shard {k} is rows {lo}..{hi}",
+                e.index_lo, e.index_hi, e.rows, e.failed
+            ));
+        }
+    }
+    for f in listed.keys() {
+        problems.push(format!("{d}: the manifest lists {f}, which is not a shard file of task {}", label_text(label)));
+    }
+    if problems.is_empty() {
+        Ok(ShardFolder { dir: dir.to_path_buf(), manifest, campaign, label })
+    } else {
+        Err(problems)
+    }
+}
+
+fn short(sha: &str) -> &str {
+    sha.get(..12).unwrap_or(sha)
+}
+
+/// `p` made absolute with its existing part resolved (symlinks, `..`), for comparing
+/// folders; the part that does not exist yet is appended as given.
+fn resolved(p: &Path) -> PathBuf {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut existing = abs.as_path();
+    let mut rest = Vec::new();
+    loop {
+        if let Ok(c) = existing.canonicalize() {
+            let mut out = c;
+            for r in rest.iter().rev() {
+                out.push(r);
+            }
+            return out;
+        }
+        match (existing.parent(), existing.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                existing = parent;
+            }
+            _ => return abs,
+        }
+    }
+}
+
+/// Checks --out: new, or an empty folder, and not inside an input folder.
+fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<(), String> {
+    let o = out.display();
+    if out.exists() {
+        if !out.is_dir() {
+            return Err(format!("--out {o}: exists and is not a folder"));
+        }
+        let nonempty =
+            std::fs::read_dir(out).map_err(|e| format!("--out {o}: cannot list the folder: {e}"))?.next().is_some();
+        if nonempty {
+            return Err(format!(
+                "--out {o}: the folder exists and is not empty; merge publishes into a new or empty folder"
+            ));
+        }
+    }
+    if out.components().next_back().is_none_or(|c| !matches!(c, Component::Normal(_))) {
+        return Err(format!("--out {o}: name a folder (not `.`, `..` or a root)"));
+    }
+    let ro = resolved(out);
+    for i in inputs {
+        let ri = resolved(i);
+        if ro.starts_with(&ri) {
+            return Err(format!(
+                "--out {o}: lies inside the input folder {}; merge never writes into its inputs",
+                i.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks all inputs together; returns them sorted by shard index I.
+fn check_inputs(inputs: &[PathBuf]) -> Result<Vec<ShardFolder>, String> {
+    let mut problems = Vec::new();
+    let mut seen: BTreeMap<PathBuf, &Path> = BTreeMap::new();
+    for dir in inputs {
+        if let Some(first) = seen.insert(resolved(dir), dir) {
+            problems.push(format!("{}: given twice (also as {})", dir.display(), first.display()));
+        }
+    }
+    let mut folders = Vec::new();
+    for dir in inputs {
+        match read_folder(dir) {
+            Ok(f) => folders.push(f),
+            Err(p) => problems.extend(p),
+        }
+    }
+    if let Some(r) = folders.first() {
+        let (rd, rm) = (r.dir.display().to_string(), &r.manifest);
+        for f in &folders[1..] {
+            let (d, m) = (f.dir.display(), &f.manifest);
+            if m.campaign_sha256 != rm.campaign_sha256 {
+                problems.push(format!(
+                    "{d}: campaign mismatch: its campaign sha256 is {}…, {rd}'s is {}… (all folders must come from the same campaign file)",
+                    short(&m.campaign_sha256),
+                    short(&rm.campaign_sha256)
+                ));
+            }
+            for (key, a, b) in [("samples", m.samples, rm.samples), ("shard_rows", m.shard_rows, rm.shard_rows)] {
+                if a != b {
+                    problems.push(format!("{d}: {key} = {a} differs from {rd}'s {key} = {b}"));
+                }
+            }
+            for (key, a, b) in [
+                ("scene", &m.scene, &rm.scene),
+                ("morphgen_version", &m.morphgen_version, &rm.morphgen_version),
+                ("schema_version", &m.schema_version, &rm.schema_version),
+            ] {
+                if a != b {
+                    problems.push(format!("{d}: {key} \"{a}\" differs from {rd}'s \"{b}\""));
+                }
+            }
+            if f.label.1 != r.label.1 {
+                problems.push(format!(
+                    "{d}: cluster_shard {} has N = {}, {rd}'s {} has N = {} (all folders must come from one --shard I/N run)",
+                    label_text(f.label),
+                    f.label.1,
+                    label_text(r.label),
+                    r.label.1
+                ));
+            }
+        }
+        let n = r.label.1;
+        let mut by_index: BTreeMap<u64, Vec<&Path>> = BTreeMap::new();
+        for f in folders.iter().filter(|f| f.label.1 == n) {
+            by_index.entry(f.label.0).or_default().push(&f.dir);
+        }
+        for (i, dirs) in &by_index {
+            if dirs.len() > 1 {
+                let names: Vec<String> = dirs.iter().map(|p| p.display().to_string()).collect();
+                problems.push(format!("duplicate shard index {i}/{n}: held by {}", names.join(" and ")));
+            }
+        }
+        // A folder that failed its own checks still counts as present (its problem is reported).
+        let failed_labels: Vec<(u64, u64)> = inputs
+            .iter()
+            .filter(|d| !folders.iter().any(|f| &f.dir == *d))
+            .filter_map(|d| generate::read_manifest(d).ok().flatten())
+            .filter_map(|m| parse_label(m.cluster_shard.as_deref()).ok())
+            .collect();
+        let missing: Vec<String> = (0..n)
+            .filter(|i| !by_index.contains_key(i) && !failed_labels.contains(&(*i, n)))
+            .map(|i| format!("{i}/{n}"))
+            .collect();
+        if !missing.is_empty() {
+            problems.push(format!(
+                "missing shard index {} of {n}: no input folder holds cluster_shard {}",
+                missing.join(", "),
+                missing.join(", ")
+            ));
+        }
+    }
+    if problems.is_empty() {
+        folders.sort_by_key(|f| f.label.0);
+        Ok(folders)
+    } else {
+        Err(format!("merge refused ({} problem(s)); nothing was written:\n  {}", problems.len(), problems.join("\n  ")))
+    }
+}
+
+/// Removes the temporary assembly folder unless the merge was published.
+struct TempDir {
+    path: PathBuf,
+    keep: bool,
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if !self.keep {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+/// Why a shard file could not be brought over: the input cannot be read (a problem of
+/// the input, exit 2) or the output cannot be written (exit 1).
+enum Transfer {
+    Read(String),
+    Write(String),
+}
+
+/// Hard-links `src` to `dst` or, where that is impossible (another filesystem), copies
+/// it; returns the SHA-256 of what `dst` holds and whether it was linked.
+fn link_or_copy(src: &Path, dst: &Path) -> Result<(String, bool), Transfer> {
+    let read = |e: std::io::Error| Transfer::Read(format!("cannot read {}: {e}", src.display()));
+    let write = |e: std::io::Error| Transfer::Write(format!("cannot write {}: {e}", dst.display()));
+    if std::fs::hard_link(src, dst).is_ok() {
+        return Ok((generate::file_sha256(dst).map_err(read)?, true));
+    }
+    let mut from = std::fs::File::open(src).map_err(read)?;
+    let mut to = std::fs::File::create(dst).map_err(write)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = from.read(&mut buf).map_err(read)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+        to.write_all(&buf[..n]).map_err(write)?;
+    }
+    to.sync_all().map_err(write)?;
+    Ok((h.finalize().iter().map(|b| format!("{b:02x}")).collect(), false))
+}
+
+/// Merges the cluster shard folders `inputs` into one dataset at `out`.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, GenError> {
+    let input = GenError::Input;
+    let fail = GenError::Failure;
+    if inputs.is_empty() {
+        return Err(input("merge: give at least one shard folder".into()));
+    }
+    check_out(out, inputs).map_err(input)?;
+    let folders = check_inputs(inputs).map_err(input)?;
+    let first = &folders[0];
+    let c = &first.campaign;
+
+    // Assemble next to --out (same filesystem, so the final rename is atomic).
+    let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "dataset".into());
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent)
+        .map_err(|e| input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
+    let tmp = TempDir { path: parent.join(format!(".{name}.merge-{}", std::process::id())), keep: false };
+    let _ = std::fs::remove_dir_all(&tmp.path);
+    std::fs::create_dir_all(tmp.path.join("shards"))
+        .map_err(|e| input(format!("--out {}: the parent folder is not writable: {e}", out.display())))?;
+
+    let mut entries: Vec<ShardEntry> = Vec::new();
+    let mut problems = Vec::new();
+    let (mut linked, mut copied) = (0u64, 0u64);
+    for f in &folders {
+        for e in &f.manifest.shards {
+            let src = f.dir.join(&e.file);
+            let dst = tmp.path.join(&e.file);
+            match link_or_copy(&src, &dst) {
+                Err(Transfer::Write(err)) => return Err(fail(err)),
+                Err(Transfer::Read(err)) => problems.push(format!("{}: {err}", f.dir.display())),
+                Ok((h, l)) => {
+                    if l {
+                        linked += 1;
+                    } else {
+                        copied += 1;
+                    }
+                    if h != e.sha256 {
+                        problems.push(format!(
+                            "{}: checksum mismatch: {} has SHA-256 {h}, the manifest says {} (the file changed or is corrupt; `morphgen generate CAMPAIGN --out {} --shard {} --resume` recomputes it)",
+                            f.dir.display(),
+                            e.file,
+                            e.sha256,
+                            f.dir.display(),
+                            label_text(f.label)
+                        ));
+                    }
+                    entries.push(e.clone());
+                }
+            }
+        }
+    }
+    if !problems.is_empty() {
+        return Err(input(format!(
+            "merge refused ({} problem(s)); nothing was written:\n  {}",
+            problems.len(),
+            problems.join("\n  ")
+        )));
+    }
+    entries.sort_by_key(|e| e.index_lo);
+    writer::sync_dir(&tmp.path.join("shards"));
+
+    generate::write_atomic(&tmp.path.join("campaign.toml"), c.text.as_bytes()).map_err(fail)?;
+    let files: Vec<PathBuf> = entries.iter().map(|e| tmp.path.join(&e.file)).collect();
+    let st = stats::compute(&files).map_err(fail)?;
+    let text = serde_json::to_string_pretty(&st).map_err(|e| fail(e.to_string()))?;
+    generate::write_atomic(&tmp.path.join("stats.json"), text.as_bytes()).map_err(fail)?;
+    generate::write_atomic(&tmp.path.join("README.md"), stats::card(c, &st, None).as_bytes()).map_err(fail)?;
+    let m = &first.manifest;
+    let manifest = Manifest {
+        morphgen_version: m.morphgen_version.clone(),
+        schema_version: m.schema_version.clone(),
+        scene: m.scene.clone(),
+        campaign_sha256: m.campaign_sha256.clone(),
+        samples: m.samples,
+        shard_rows: m.shard_rows,
+        n_shards: m.n_shards,
+        cluster_shard: None,
+        shards: entries.clone(),
+        complete: true,
+    };
+    let text = serde_json::to_string_pretty(&manifest).map_err(|e| fail(e.to_string()))?;
+    generate::write_atomic(&tmp.path.join("manifest.json"), text.as_bytes()).map_err(fail)?;
+    writer::sync_dir(&tmp.path);
+
+    // Publish. rename(2) replaces an empty folder atomically; a folder that gained files
+    // meanwhile makes it fail and is left alone.
+    if let Err(e) = std::fs::rename(&tmp.path, out) {
+        return Err(fail(format!("cannot publish {} as {}: {e}", tmp.path.display(), out.display())));
+    }
+    let mut tmp = tmp;
+    tmp.keep = true;
+    writer::sync_dir(&parent);
+    Ok(MergeSummary {
+        folders: folders.len() as u64,
+        tasks: first.label.1,
+        shard_files: entries.len() as u64,
+        rows: entries.iter().map(|e| e.rows).sum(),
+        failed: entries.iter().map(|e| e.failed).sum(),
+        linked,
+        copied,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_parse_and_reject() {
+        assert_eq!(parse_label(None), Ok((0, 1)));
+        assert_eq!(parse_label(Some("2/6")), Ok((2, 6)));
+        for bad in ["6/6", "1", "a/3", "1/0", "-1/3"] {
+            let e = parse_label(Some(bad)).unwrap_err();
+            assert!(e.contains(bad), "{e}");
+        }
+    }
+
+    #[test]
+    fn resolved_handles_missing_tails_and_dotdot() {
+        let base = std::env::temp_dir().join(format!("morphgen-merge-unit-{}", std::process::id()));
+        std::fs::create_dir_all(base.join("a")).unwrap();
+        let r = resolved(&base.join("a/../a/new/deeper"));
+        assert_eq!(r, base.canonicalize().unwrap().join("a/new/deeper"));
+        assert!(r.starts_with(resolved(&base.join("a"))));
+        let _ = std::fs::remove_dir_all(&base);
+    }
+}

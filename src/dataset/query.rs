@@ -1,0 +1,267 @@
+//! Reading datasets back: `spot-check` (find a row with a polars lazy scan, re-run it,
+//! report bit-identity, write its pictures), `inspect` (counts, failures, coverage,
+//! output statistics) and `validate` (checksums, schema, completeness).
+
+use super::campaign::Campaign;
+use super::generate::{self, Manifest};
+use super::{row, writer};
+use arrow_array::cast::AsArray;
+use arrow_array::types::UInt64Type;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+
+fn pl(e: PolarsError) -> String {
+    format!("polars: {e}")
+}
+
+pub enum Selector {
+    Index(u64),
+    Seed(u64),
+}
+
+fn scan(dir: &Path) -> Result<LazyFrame, String> {
+    let glob = dir.join("shards").join("*.parquet");
+    LazyFrame::scan_parquet(PlRefPath::new(glob.to_string_lossy().to_string()), ScanArgsParquet::default()).map_err(pl)
+}
+
+pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
+    let m = generate::read_manifest(dir)?
+        .ok_or_else(|| format!("{}: no manifest.json (not a morphgen dataset)", dir.display()))?;
+    let text = std::fs::read_to_string(dir.join("campaign.toml"))
+        .map_err(|e| format!("cannot read {}: {e}", dir.join("campaign.toml").display()))?;
+    Ok((Campaign::parse(&text)?, m))
+}
+
+/// The stored row(s) matching the selector.
+pub fn find(dir: &Path, sel: &Selector) -> Result<DataFrame, String> {
+    let pred = match sel {
+        Selector::Index(k) => col("index").eq(lit(*k)),
+        Selector::Seed(s) => col("seed").eq(lit(*s)),
+    };
+    scan(dir)?.filter(pred).collect().map_err(pl)
+}
+
+fn read_single(path: &Path) -> Result<DataFrame, String> {
+    LazyFrame::scan_parquet(PlRefPath::new(path.to_string_lossy().to_string()), ScanArgsParquet::default())
+        .and_then(|l| l.collect())
+        .map_err(pl)
+}
+
+#[derive(Debug)]
+pub struct SpotCheck {
+    pub index: u64,
+    pub identical: bool,
+    /// Columns whose stored and recomputed values differ (wall_time_s excluded).
+    pub differing: Vec<String>,
+    pub status: String,
+}
+
+/// Re-runs the selected sample and compares it with the stored row, column by column
+/// (everything but wall time must be bit-identical); writes the sample's results
+/// (pictures, VTU) to `out`.
+pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, String> {
+    let (c, _) = load_campaign(dir)?;
+    let stored = find(dir, sel)?;
+    if stored.height() != 1 {
+        return Err(format!("{} rows match the selector in {} (expected exactly one)", stored.height(), dir.display()));
+    }
+    let index = stored.column("index").map_err(pl)?.u64().map_err(pl)?.get(0).ok_or("missing index")?;
+    let fresh = row::compute(&c, index);
+    let tmp = std::env::temp_dir().join(format!("morphgen-spot-{}-{index}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
+    let tmp_file = tmp.join("row.parquet");
+    writer::write_shard(&c, &tmp_file, std::slice::from_ref(&fresh))?;
+    let recomputed = read_single(&tmp_file)?;
+    let _ = std::fs::remove_dir_all(&tmp);
+    let mut differing = Vec::new();
+    for name in stored.get_column_names() {
+        if name.as_str() == "wall_time_s" {
+            continue;
+        }
+        let a = stored.column(name).map_err(pl)?;
+        let b = recomputed.column(name).map_err(|_| format!("recomputed row lacks column {name}"))?;
+        if !a.as_materialized_series().equals_missing(b.as_materialized_series()) {
+            differing.push(name.to_string());
+        }
+    }
+    // Pictures and VTU of the sample.
+    let (result, wall) = crate::run::simulate(c.scene.as_ref(), &fresh.params).map_err(|e| e.to_string())?;
+    crate::run::write_results(out, c.scene.as_ref(), &fresh.params, &result, wall, &c.text)
+        .map_err(|e| e.to_string())?;
+    Ok(SpotCheck { index, identical: differing.is_empty(), differing, status: fresh.status.to_string() })
+}
+
+/// Text report: counts, failures by reason, per-parameter coverage, output statistics.
+pub fn inspect(dir: &Path) -> Result<String, String> {
+    let (c, m) = load_campaign(dir)?;
+    let lf = scan(dir)?;
+    let mut s = String::new();
+    let counts = lf
+        .clone()
+        .group_by([col("status")])
+        .agg([len().alias("rows")])
+        .sort(["status"], Default::default())
+        .collect()
+        .map_err(pl)?;
+    s.push_str(&format!(
+        "dataset {} — scene {}, {} samples planned, manifest complete: {}\n\n",
+        dir.display(),
+        m.scene,
+        m.samples,
+        m.complete
+    ));
+    s.push_str(&format!("rows by status\n{counts}\n\n"));
+    let fails = lf
+        .clone()
+        .filter(col("status").neq(lit("ok")))
+        .group_by([col("reason")])
+        .agg([len().alias("rows")])
+        .sort(["rows"], SortMultipleOptions::default().with_order_descending(true))
+        .collect()
+        .map_err(pl)?;
+    s.push_str(&format!("failures by reason\n{fails}\n\n"));
+    let mut cov = Vec::new();
+    for p in &c.sampled {
+        if matches!(c.spec(&p.key).kind, crate::params::Kind::Real { .. } | crate::params::Kind::Integer { .. }) {
+            cov.push(col(p.key.as_str()).min().alias(format!("{} min", p.key)));
+            cov.push(col(p.key.as_str()).max().alias(format!("{} max", p.key)));
+        }
+    }
+    if !cov.is_empty() {
+        let df = lf.clone().select(cov).collect().map_err(pl)?;
+        s.push_str("coverage of the sampled parameters (SI units)\n");
+        s.push_str(&one_row_listing(&df)?);
+    }
+    let mut outs = Vec::new();
+    for n in &c.scalars {
+        let name = writer::scalar_column(n);
+        outs.push(col(name.as_str()).mean().alias(format!("{name} mean")));
+        outs.push(col(name.as_str()).std(1).alias(format!("{name} std")));
+        outs.push(col(name.as_str()).min().alias(format!("{name} min")));
+        outs.push(col(name.as_str()).max().alias(format!("{name} max")));
+    }
+    if !outs.is_empty() {
+        let df = lf.filter(col("status").eq(lit("ok"))).select(outs).collect().map_err(pl)?;
+        s.push_str("scalar outputs over ok rows\n");
+        s.push_str(&one_row_listing(&df)?);
+    }
+    Ok(s)
+}
+
+/// A one-row frame of aggregates as "name = value" lines (wide tables wrap unreadably).
+fn one_row_listing(df: &DataFrame) -> Result<String, String> {
+    let mut s = String::new();
+    for c in df.columns() {
+        let v = c.get(0).map_err(pl)?;
+        s.push_str(&format!("  {:<40} {v}\n", c.name().as_str()));
+    }
+    s.push('\n');
+    Ok(s)
+}
+
+/// Checks checksums, schema and completeness; returns the list of problems (empty: valid).
+pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
+    let (c, m) = load_campaign(dir)?;
+    let mut problems = Vec::new();
+    if m.campaign_sha256 != generate::sha256_hex(c.text.as_bytes()) {
+        problems.push("campaign.toml does not match the manifest's campaign checksum".to_string());
+    }
+    if !m.complete {
+        problems.push("the manifest is not marked complete (generation interrupted: rerun with --resume)".into());
+    }
+    let expected_schema = writer::schema(&c);
+    let shards: Vec<u64> = (0..c.n_shards())
+        .filter(|k| match &m.cluster_shard {
+            None => true,
+            Some(l) => {
+                let (i, n) = l
+                    .split_once('/')
+                    .and_then(|(i, n)| Some((i.parse::<u64>().ok()?, n.parse::<u64>().ok()?)))
+                    .unwrap_or((0, 1));
+                k % n == i
+            }
+        })
+        .collect();
+    for k in &shards {
+        let rel = generate::shard_file(*k);
+        let Some(e) = m.shards.iter().find(|e| e.file == rel) else {
+            problems.push(format!("shard {rel} is missing from the manifest"));
+            continue;
+        };
+        let path: PathBuf = dir.join(&e.file);
+        match generate::file_sha256(&path) {
+            Err(err) => {
+                problems.push(format!("{}: {err}", e.file));
+                continue;
+            }
+            Ok(h) if h != e.sha256 => {
+                problems.push(format!("{}: SHA-256 {h} differs from the manifest's {}", e.file, e.sha256))
+            }
+            Ok(_) => {}
+        }
+        let opened = std::fs::File::open(&path)
+            .map_err(|err| err.to_string())
+            .and_then(|f| ParquetRecordBatchReaderBuilder::try_new(f).map_err(|err| err.to_string()));
+        let b = match opened {
+            Ok(b) => b,
+            Err(err) => {
+                problems.push(format!("{}: unreadable Parquet: {err}", e.file));
+                continue;
+            }
+        };
+        let fields_match = b.schema().fields().len() == expected_schema.fields().len()
+            && b.schema()
+                .fields()
+                .iter()
+                .zip(expected_schema.fields())
+                .all(|(a, x)| a.name() == x.name() && a.data_type() == x.data_type());
+        if !fields_match {
+            problems.push(format!("{}: schema differs from the campaign's", e.file));
+            continue;
+        }
+        let mut idx = Vec::new();
+        let mut unreadable = None;
+        match b.build() {
+            Err(err) => unreadable = Some(err.to_string()),
+            Ok(reader) => {
+                for batch in reader {
+                    match batch {
+                        Err(err) => {
+                            unreadable = Some(err.to_string());
+                            break;
+                        }
+                        Ok(batch) => {
+                            if let Some(a) = batch.column_by_name("index") {
+                                let a = a.as_primitive::<UInt64Type>();
+                                idx.extend((0..a.len()).map(|i| a.value(i)));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(err) = unreadable {
+            problems.push(format!("{}: unreadable Parquet: {err}", e.file));
+            continue;
+        }
+        let want: Vec<u64> = (e.index_lo..e.index_hi).collect();
+        if idx != want {
+            problems.push(format!(
+                "{}: indices are not exactly {}..{} in order ({} rows)",
+                e.file,
+                e.index_lo,
+                e.index_hi,
+                idx.len()
+            ));
+        }
+        let lo = k * c.shard_rows;
+        if e.index_lo != lo || e.index_hi != (lo + c.shard_rows).min(c.samples) || e.rows != e.index_hi - e.index_lo {
+            problems.push(format!(
+                "{}: manifest range {}..{} ({} rows) is not the shard's",
+                e.file, e.index_lo, e.index_hi, e.rows
+            ));
+        }
+    }
+    Ok(problems)
+}

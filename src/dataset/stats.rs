@@ -1,0 +1,266 @@
+//! Streaming statistics over the shards (count, mean, std, min, max per numeric column,
+//! failures by reason) and the generated dataset card.
+
+use super::campaign::Campaign;
+use super::design::Distribution;
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, Int64Type, UInt64Type};
+use arrow_array::{Array, RecordBatch};
+use arrow_schema::DataType;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Welford accumulator.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct ColumnStats {
+    pub count: u64,
+    pub mean: f64,
+    #[serde(skip)]
+    m2: f64,
+    pub std: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl ColumnStats {
+    pub fn push(&mut self, x: f64) {
+        if !x.is_finite() {
+            return;
+        }
+        if self.count == 0 {
+            self.min = x;
+            self.max = x;
+        }
+        self.count += 1;
+        let d = x - self.mean;
+        self.mean += d / self.count as f64;
+        self.m2 += d * (x - self.mean);
+        self.min = self.min.min(x);
+        self.max = self.max.max(x);
+        self.std = if self.count > 1 { (self.m2 / (self.count - 1) as f64).sqrt() } else { 0.0 };
+    }
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct DatasetStats {
+    pub rows: u64,
+    pub ok: u64,
+    pub failed: u64,
+    pub failures_by_reason: BTreeMap<String, u64>,
+    /// Per numeric column (curves: over all their values), ok and failed rows alike for
+    /// inputs; outputs are null on failed rows and so count ok rows only.
+    pub columns: BTreeMap<String, ColumnStats>,
+}
+
+/// A failure reason without the numbers that differ between samples, for grouping.
+pub fn reason_class(r: &str) -> String {
+    let mut out = String::new();
+    let mut in_num = false;
+    for ch in r.chars() {
+        let numeric = ch.is_ascii_digit() || (in_num && (ch == '.' || ch == 'e' || ch == '-' || ch == '+'));
+        if numeric {
+            if !in_num {
+                out.push('#');
+            }
+            in_num = true;
+        } else {
+            in_num = false;
+            out.push(ch);
+        }
+    }
+    out
+}
+
+fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
+    let schema = b.schema();
+    for (i, f) in schema.fields().iter().enumerate() {
+        let col = b.column(i);
+        let name = f.name();
+        if name == "index" || name == "seed" {
+            continue;
+        }
+        let entry = || ColumnStats::default();
+        match f.data_type() {
+            DataType::Float64 => {
+                let a = col.as_primitive::<Float64Type>();
+                let s = st.columns.entry(name.clone()).or_insert_with(entry);
+                a.iter().flatten().for_each(|x| s.push(x));
+            }
+            DataType::UInt64 => {
+                let a = col.as_primitive::<UInt64Type>();
+                let s = st.columns.entry(name.clone()).or_insert_with(entry);
+                a.iter().flatten().for_each(|x| s.push(x as f64));
+            }
+            DataType::Int64 => {
+                let a = col.as_primitive::<Int64Type>();
+                let s = st.columns.entry(name.clone()).or_insert_with(entry);
+                a.iter().flatten().for_each(|x| s.push(x as f64));
+            }
+            DataType::FixedSizeList(_, _) => {
+                let a = col.as_fixed_size_list();
+                let s = st.columns.entry(name.clone()).or_insert_with(entry);
+                for r in 0..a.len() {
+                    if a.is_valid(r) {
+                        let v = a.value(r);
+                        v.as_primitive::<Float64Type>().iter().flatten().for_each(|x| s.push(x));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    if let (Some(status), Some(reason)) = (b.column_by_name("status"), b.column_by_name("reason")) {
+        let (status, reason) = (status.as_string::<i32>(), reason.as_string::<i32>());
+        for r in 0..b.num_rows() {
+            st.rows += 1;
+            if status.value(r) == "ok" {
+                st.ok += 1;
+            } else {
+                st.failed += 1;
+                let why = if reason.is_valid(r) { reason_class(reason.value(r)) } else { "unknown".into() };
+                *st.failures_by_reason.entry(why).or_insert(0) += 1;
+            }
+        }
+    }
+}
+
+/// Reads every shard once, streaming batch by batch.
+pub fn compute(files: &[impl AsRef<Path>]) -> Result<DatasetStats, String> {
+    let mut st = DatasetStats::default();
+    for f in files {
+        let f = f.as_ref();
+        let file = std::fs::File::open(f).map_err(|e| format!("cannot open {}: {e}", f.display()))?;
+        let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+            .and_then(|b| b.build())
+            .map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+        for b in reader {
+            accumulate(&mut st, &b.map_err(|e| format!("cannot read {}: {e}", f.display()))?);
+        }
+    }
+    Ok(st)
+}
+
+fn describe_dist(c: &Campaign, key: &str, d: &Distribution) -> String {
+    let u = c.spec(key).unit().si();
+    match d {
+        Distribution::Uniform { low, high } => format!("uniform [{low}, {high}] {u}"),
+        Distribution::LogUniform { low, high } => format!("log-uniform [{low}, {high}] {u}"),
+        Distribution::TruncatedNormal { mean, std, low, high } => {
+            format!("normal({mean}, {std}) on [{low}, {high}] {u}")
+        }
+        Distribution::Choice(v) => {
+            format!("choice of {}", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "))
+        }
+        Distribution::Integer { low, high } => format!("integer in [{low}, {high}]"),
+        Distribution::Grid { low, high, n } => format!("{n}-point grid on [{low}, {high}] {u}"),
+    }
+}
+
+/// The dataset card (README.md in the dataset folder).
+pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# morphgen dataset: {}\n", c.scene.name());
+    let _ = writeln!(s, "{}\n", c.scene.about());
+    if let Some(cs) = cluster_shard {
+        let _ = writeln!(s, "**This folder is cluster shard {cs}: it holds only part of the campaign.**\n");
+    }
+    let _ = writeln!(
+        s,
+        "- samples: {} ({} ok, {} failed, failure rate {:.2} %)\n- design: {:?}, campaign seed {}\n- split fractions: train {}, val {}, test {}\n- files: `shards/part-*.parquet` (zstd), `manifest.json` (row counts, index ranges, SHA-256), `stats.json`, `campaign.toml`\n- morphgen {} , schema version {}\n",
+        st.rows,
+        st.ok,
+        st.failed,
+        if st.rows > 0 { 100.0 * st.failed as f64 / st.rows as f64 } else { 0.0 },
+        c.design,
+        c.seed,
+        c.split[0],
+        c.split[1],
+        c.split[2],
+        env!("CARGO_PKG_VERSION"),
+        super::writer::SCHEMA_VERSION
+    );
+    let _ = writeln!(
+        s,
+        "## Sampled parameters\n\n| column | distribution | observed min | observed max |\n|---|---|---|---|"
+    );
+    for p in &c.sampled {
+        let o = st.columns.get(&p.key);
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {} |",
+            p.key,
+            describe_dist(c, &p.key, &p.dist),
+            o.map_or("–".into(), |o| format!("{:.6e}", o.min)),
+            o.map_or("–".into(), |o| format!("{:.6e}", o.max))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nEvery other scene parameter is a column too (fixed for the campaign); units are in each field's metadata (`unit`).\n"
+    );
+    let _ = writeln!(s, "## Outputs\n\n| column | type | shape |\n|---|---|---|");
+    for n in &c.scalars {
+        let _ = writeln!(s, "| `{}` | float64, null on failure | () |", super::writer::scalar_column(n));
+    }
+    for co in &c.curves {
+        for col in &co.columns {
+            let _ = writeln!(
+                s,
+                "| `{}` | fixed_size_list<float64>, null on failure | ({},) |",
+                super::writer::curve_column(&co.name, col),
+                co.points
+            );
+        }
+    }
+    for f in &c.fields {
+        let _ = writeln!(
+            s,
+            "| `{}` | fixed_size_list<float64>, null on failure (snapshot {}) | ({},) |",
+            super::writer::field_column(&f.name),
+            f.snapshot,
+            f.len
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nAlso: `index`, `seed`, `split`, `status` (ok/failed), `reason`, `steps`, `newton_iterations`, `cutbacks`, `final_residual`, `wall_time_s` (the only column that differs between identical reruns).\n"
+    );
+    let _ = writeln!(s, "## Failures by reason\n");
+    if st.failures_by_reason.is_empty() {
+        let _ = writeln!(s, "none\n");
+    } else {
+        let _ = writeln!(s, "| reason (numbers as #) | rows |\n|---|---|");
+        for (r, n) in &st.failures_by_reason {
+            let _ = writeln!(s, "| {} | {n} |", r.replace('|', "/"));
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "## Loading\n\n```python\nimport pyarrow.dataset as ds\ntable = ds.dataset(\"shards\", format=\"parquet\").to_table()\n\nimport polars as pl\ndf = pl.scan_parquet(\"shards/*.parquet\").filter(pl.col(\"status\") == \"ok\").collect()\n\n# numpy arrays, a PyTorch Dataset and a JAX batch iterator: scripts/morphgen_data.py\n```\n\nRe-run and check one row: `morphgen spot-check <this folder> --index K`."
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn welford_matches_two_pass() {
+        let xs = [1.0, 4.0, -2.5, 8.0, 3.25];
+        let mut s = ColumnStats::default();
+        xs.iter().for_each(|x| s.push(*x));
+        let mean = xs.iter().sum::<f64>() / 5.0;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 4.0;
+        assert!((s.mean - mean).abs() < 1e-14 && (s.std - var.sqrt()).abs() < 1e-14);
+        assert_eq!((s.min, s.max, s.count), (-2.5, 8.0, 5));
+    }
+
+    #[test]
+    fn reasons_group_without_numbers() {
+        assert_eq!(reason_class("step from 3.45 to 3.5 failed: residual 1e-3"), "step from # to # failed: residual #");
+    }
+}

@@ -1,0 +1,279 @@
+//! Parquet shards: the arrow schema of a campaign and the shard writer.
+//!
+//! One row per sample: index, seed, split, every scene parameter as its own column (unit
+//! in the field metadata), status and reason, the scalar outputs, each stored curve
+//! column as FixedSizeList<Float64, points> (the shape is in the type), solver statistics
+//! and wall time. zstd, byte-stream-split and no dictionary on floating-point columns,
+//! small row groups for random access, campaign TOML and versions in the file metadata.
+
+use super::campaign::Campaign;
+use super::row::Row;
+use crate::params::{Kind, Value};
+use arrow_array::builder::{
+    BooleanBuilder, FixedSizeListBuilder, Float64Builder, Int64Builder, ListBuilder, StringBuilder, UInt64Builder,
+};
+use arrow_array::{ArrayRef, RecordBatch};
+use arrow_schema::{DataType, Field, Schema};
+use parquet::arrow::{ArrowSchemaConverter, ArrowWriter};
+use parquet::basic::{Compression, Encoding, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+
+pub const SCHEMA_VERSION: &str = "1";
+
+/// Column name of a stored curve column.
+pub fn curve_column(curve: &str, column: &str) -> String {
+    format!("curve.{curve}.{column}")
+}
+
+pub fn field_column(name: &str) -> String {
+    format!("field.{name}")
+}
+
+pub fn scalar_column(name: &str) -> String {
+    format!("out.{name}")
+}
+
+fn meta(pairs: &[(&str, String)]) -> HashMap<String, String> {
+    pairs.iter().map(|(k, v)| (k.to_string(), v.clone())).collect()
+}
+
+pub fn schema(c: &Campaign) -> Arc<Schema> {
+    let mut fields = vec![
+        Field::new("index", DataType::UInt64, false),
+        Field::new("seed", DataType::UInt64, false),
+        Field::new("split", DataType::Utf8, false),
+    ];
+    for s in &c.specs {
+        let dt = match &s.kind {
+            Kind::Real { .. } => DataType::Float64,
+            Kind::Integer { .. } => DataType::Int64,
+            Kind::Choice(_) => DataType::Utf8,
+            Kind::Bool => DataType::Boolean,
+            Kind::RealList { .. } => DataType::List(Arc::new(Field::new("item", DataType::Float64, true))),
+            Kind::Pattern { .. } => DataType::List(Arc::new(Field::new("item", DataType::Utf8, true))),
+        };
+        fields.push(Field::new(s.key, dt, false).with_metadata(meta(&[
+            ("unit", s.unit().si().to_string()),
+            ("role", if c.is_sampled(s.key) { "sampled input" } else { "fixed input" }.to_string()),
+            ("range", s.range()),
+            ("doc", s.doc.to_string()),
+        ])));
+    }
+    fields.push(Field::new("status", DataType::Utf8, false));
+    fields.push(Field::new("reason", DataType::Utf8, true));
+    for name in &c.scalars {
+        fields.push(
+            Field::new(scalar_column(name), DataType::Float64, true).with_metadata(meta(&[("role", "output".into())])),
+        );
+    }
+    for co in &c.curves {
+        for col in &co.columns {
+            let item = Arc::new(Field::new("item", DataType::Float64, false));
+            fields.push(
+                Field::new(curve_column(&co.name, col), DataType::FixedSizeList(item, co.points as i32), true)
+                    .with_metadata(meta(&[("role", "output curve".into()), ("points", co.points.to_string())])),
+            );
+        }
+    }
+    for f in &c.fields {
+        let item = Arc::new(Field::new("item", DataType::Float64, false));
+        fields.push(
+            Field::new(field_column(&f.name), DataType::FixedSizeList(item, f.len as i32), true)
+                .with_metadata(meta(&[("role", "output field".into()), ("snapshot", f.snapshot.to_string())])),
+        );
+    }
+    for n in ["steps", "newton_iterations", "cutbacks"] {
+        fields.push(Field::new(n, DataType::UInt64, false));
+    }
+    fields.push(Field::new("final_residual", DataType::Float64, false));
+    // The one column that differs between identical reruns.
+    fields.push(
+        Field::new("wall_time_s", DataType::Float64, false)
+            .with_metadata(meta(&[("role", "timing (not reproducible)".into())])),
+    );
+    Arc::new(Schema::new(fields))
+}
+
+pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordBatch, String> {
+    let mut cols: Vec<ArrayRef> = Vec::new();
+    let mut u = UInt64Builder::new();
+    rows.iter().for_each(|r| u.append_value(r.index));
+    cols.push(Arc::new(u.finish()));
+    let mut u = UInt64Builder::new();
+    rows.iter().for_each(|r| u.append_value(r.seed));
+    cols.push(Arc::new(u.finish()));
+    let mut s = StringBuilder::new();
+    rows.iter().for_each(|r| s.append_value(r.split));
+    cols.push(Arc::new(s.finish()));
+    for spec in &c.specs {
+        let get = |r: &Row| r.params.values.get(spec.key).cloned();
+        let arr: ArrayRef = match &spec.kind {
+            Kind::Real { .. } => {
+                let mut b = Float64Builder::new();
+                for r in rows {
+                    b.append_value(match get(r) {
+                        Some(Value::Real(x)) => x,
+                        _ => return Err(format!("row {}: {} is not a real", r.index, spec.key)),
+                    });
+                }
+                Arc::new(b.finish())
+            }
+            Kind::Integer { .. } => {
+                let mut b = Int64Builder::new();
+                for r in rows {
+                    b.append_value(match get(r) {
+                        Some(Value::Integer(x)) => x,
+                        _ => return Err(format!("row {}: {} is not an integer", r.index, spec.key)),
+                    });
+                }
+                Arc::new(b.finish())
+            }
+            Kind::Choice(_) => {
+                let mut b = StringBuilder::new();
+                for r in rows {
+                    match get(r) {
+                        Some(Value::Text(x)) => b.append_value(x),
+                        _ => return Err(format!("row {}: {} is not a string", r.index, spec.key)),
+                    }
+                }
+                Arc::new(b.finish())
+            }
+            Kind::Bool => {
+                let mut b = BooleanBuilder::new();
+                for r in rows {
+                    b.append_value(matches!(get(r), Some(Value::Bool(true))));
+                }
+                Arc::new(b.finish())
+            }
+            Kind::RealList { .. } => {
+                let mut b = ListBuilder::new(Float64Builder::new());
+                for r in rows {
+                    if let Some(Value::RealList(v)) = get(r) {
+                        b.values().append_slice(&v);
+                    }
+                    b.append(true);
+                }
+                Arc::new(b.finish())
+            }
+            Kind::Pattern { .. } => {
+                let mut b = ListBuilder::new(StringBuilder::new());
+                for r in rows {
+                    if let Some(Value::TextList(v)) = get(r) {
+                        for x in v {
+                            b.values().append_value(x);
+                        }
+                    }
+                    b.append(true);
+                }
+                Arc::new(b.finish())
+            }
+        };
+        cols.push(arr);
+    }
+    let mut s = StringBuilder::new();
+    rows.iter().for_each(|r| s.append_value(r.status));
+    cols.push(Arc::new(s.finish()));
+    let mut s = StringBuilder::new();
+    rows.iter().for_each(|r| s.append_option(r.reason.as_deref()));
+    cols.push(Arc::new(s.finish()));
+    for i in 0..c.scalars.len() {
+        let mut b = Float64Builder::new();
+        rows.iter().for_each(|r| b.append_option(r.scalars[i]));
+        cols.push(Arc::new(b.finish()));
+    }
+    let mut k = 0;
+    for co in &c.curves {
+        for _ in &co.columns {
+            cols.push(fixed_list(rows.iter().map(|r| r.curves[k].as_deref()), co.points));
+            k += 1;
+        }
+    }
+    for (i, f) in c.fields.iter().enumerate() {
+        cols.push(fixed_list(rows.iter().map(|r| r.fields[i].as_deref()), f.len));
+    }
+    for f in [|r: &Row| r.steps, |r: &Row| r.newton_iterations, |r: &Row| r.cutbacks] {
+        let mut b = UInt64Builder::new();
+        rows.iter().for_each(|r| b.append_value(f(r)));
+        cols.push(Arc::new(b.finish()));
+    }
+    for f in [|r: &Row| r.final_residual, |r: &Row| r.wall_time_s] {
+        let mut b = Float64Builder::new();
+        rows.iter().for_each(|r| b.append_value(f(r)));
+        cols.push(Arc::new(b.finish()));
+    }
+    RecordBatch::try_new(schema.clone(), cols).map_err(|e| format!("building the record batch: {e}"))
+}
+
+/// FixedSizeList<Float64, len> column; a null slot still owns `len` child values.
+fn fixed_list<'a>(values: impl Iterator<Item = Option<&'a [f64]>>, len: usize) -> ArrayRef {
+    let item = Arc::new(Field::new("item", DataType::Float64, false));
+    let mut b = FixedSizeListBuilder::new(Float64Builder::new(), len as i32).with_field(item);
+    for v in values {
+        match v {
+            Some(v) => {
+                b.values().append_slice(v);
+                b.append(true);
+            }
+            None => {
+                b.values().append_slice(&vec![0.0; len]);
+                b.append(false);
+            }
+        }
+    }
+    Arc::new(b.finish())
+}
+
+pub fn properties(c: &Campaign, schema: &Schema) -> Result<WriterProperties, String> {
+    let zstd = ZstdLevel::try_new(3).map_err(|e| e.to_string())?;
+    let mut b = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(zstd))
+        .set_max_row_group_row_count(Some(c.row_group_rows))
+        .set_created_by(format!("morphgen {}", env!("CARGO_PKG_VERSION")))
+        .set_key_value_metadata(Some(vec![
+            KeyValue::new("morphgen.version".into(), env!("CARGO_PKG_VERSION").to_string()),
+            KeyValue::new("morphgen.schema_version".into(), SCHEMA_VERSION.to_string()),
+            KeyValue::new("morphgen.scene".into(), c.scene.name().to_string()),
+            KeyValue::new("morphgen.campaign".into(), c.text.clone()),
+        ]));
+    let descr = ArrowSchemaConverter::new().convert(schema).map_err(|e| e.to_string())?;
+    for col in descr.columns() {
+        if col.physical_type() == parquet::basic::Type::DOUBLE {
+            let path = ColumnPath::new(col.path().parts().to_vec());
+            b = b
+                .set_column_dictionary_enabled(path.clone(), false)
+                .set_column_encoding(path, Encoding::BYTE_STREAM_SPLIT);
+        }
+    }
+    Ok(b.build())
+}
+
+/// Writes `rows` (sorted by index) to `path` via a temporary file that is fsynced and
+/// renamed, then fsyncs the folder: a crash leaves either the whole shard or none.
+pub fn write_shard(c: &Campaign, path: &Path, rows: &[Row]) -> Result<(), String> {
+    let schema = schema(c);
+    let batch = batch(c, &schema, rows)?;
+    let props = properties(c, &schema)?;
+    let tmp = path.with_extension("parquet.tmp");
+    let file = std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
+    let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(|e| e.to_string())?;
+    w.write(&batch).map_err(|e| format!("writing {}: {e}", tmp.display()))?;
+    let mut file = w.into_inner().map_err(|e| format!("finishing {}: {e}", tmp.display()))?;
+    file.flush().map_err(|e| e.to_string())?;
+    file.sync_all().map_err(|e| format!("fsync {}: {e}", tmp.display()))?;
+    drop(file);
+    std::fs::rename(&tmp, path).map_err(|e| format!("rename to {}: {e}", path.display()))?;
+    sync_dir(path.parent().unwrap_or(Path::new(".")));
+    Ok(())
+}
+
+pub fn sync_dir(dir: &Path) {
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+}

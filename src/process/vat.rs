@@ -1,0 +1,425 @@
+//! The vat under the laser: light and kinetics at every quadrature point of a structured
+//! mesh, marched through the curing time (+ dark time), then the cured stiffness field.
+//!
+//! Time is cut into macro steps (a fraction of the spot's transit time √c/v, landing on
+//! t_c and on output times). Within a macro step each point's kinetics is integrated
+//! with its own light history:
+//! - exact light: I(t) = Ī(x_q, t) T_q, the spot moving continuously; T_q = exp(−∫A) is
+//!   the attenuation, fixed while the absorbance is constant;
+//! - FE light: the nodal solution at the two ends of the macro step, linear in between.
+//!
+//! With state-dependent absorbance the light and the kinetics are coupled through A(C_I, ρ):
+//! a predictor step with the light of the step start, the light recomputed from the
+//! predicted state, and a corrector step with the light varying linearly between the two
+//! (Heun's scheme: second order in the macro step, where freezing the light would be
+//! first order). Constant absorbance builds the light once.
+//!
+//! Points are integrated one after the other: parallelism comes from running dataset
+//! samples side by side.
+
+use super::cure::CureLaw;
+use super::kinetics::{self, Absorbance, Integrator, Kinetics, PointState, Stats};
+use super::laser::{Laser, Surface};
+use super::light::{Light, LightSolver};
+use crate::element::ElementValues;
+use crate::mesh::Mesh;
+
+/// Called after every macro step with the time, the index of the output stop reached
+/// (if any) and the vat.
+pub type Observer<'a> = dyn FnMut(f64, Option<usize>, &mut Vat) -> Result<(), String> + 'a;
+
+/// Macro-step schedule: steps of at most `dt` up to `t_end`, landing on each of `breaks`.
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    pub t_end: f64,
+    pub dt: f64,
+    pub breaks: Vec<f64>,
+}
+
+pub struct Vat {
+    pub kinetics: Kinetics,
+    pub absorbance: Absorbance,
+    pub integrator: Integrator,
+    pub light: Light,
+    pub points: Vec<PointState>,
+    pub time: f64,
+    pub stats: Stats,
+    pub macro_steps: usize,
+    qp_x: Vec<f64>,
+    qp_y: Vec<f64>,
+    /// Light sample at the current time: attenuation (exact) or intensity (FE).
+    now: Vec<f64>,
+    end: Vec<f64>,
+    saved: Vec<PointState>,
+    a_buf: Vec<f64>,
+    /// `now` holds the light sample of the current time.
+    primed: bool,
+}
+
+impl Vat {
+    pub fn new(
+        mesh: &Mesh,
+        values: &ElementValues,
+        kinetics: Kinetics,
+        absorbance: Absorbance,
+        light: LightSolver,
+        integrator: Integrator,
+    ) -> Result<Self, String> {
+        kinetics.validate()?;
+        absorbance.validate()?;
+        integrator.validate()?;
+        let light = Light::new(mesh, values, light)?;
+        let n = light.len();
+        let mut vat = Self {
+            kinetics,
+            absorbance,
+            integrator,
+            light,
+            points: vec![PointState::new(&kinetics); n],
+            time: 0.0,
+            stats: Stats::default(),
+            macro_steps: 0,
+            qp_x: values.xq.iter().map(|p| p[0]).collect(),
+            qp_y: values.xq.iter().map(|p| p[1]).collect(),
+            now: vec![0.0; n],
+            end: vec![0.0; n],
+            saved: Vec::with_capacity(n),
+            a_buf: vec![0.0; n],
+            primed: false,
+        };
+        vat.update_absorbance()?;
+        Ok(vat)
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    pub fn rho(&self, q: usize) -> f64 {
+        self.kinetics.rho(&self.points[q].y)
+    }
+
+    fn is_fe(&self) -> bool {
+        matches!(self.light.solver(), LightSolver::Fe { .. })
+    }
+
+    fn update_absorbance(&mut self) -> Result<bool, String> {
+        if self.absorbance.is_constant() {
+            return self.light.set_uniform_absorbance(self.absorbance.a_pol);
+        }
+        for (a, p) in self.a_buf.iter_mut().zip(&self.points) {
+            *a = self.absorbance.at(&self.kinetics, &p.y);
+        }
+        self.light.set_absorbance(&self.a_buf)
+    }
+
+    /// The light sample of the current absorbance at time t into `end`.
+    fn sample(&mut self, surface: &dyn Surface, t: f64) -> Result<(), String> {
+        if self.is_fe() {
+            self.light.intensity_qp(surface, t, &mut self.end)
+        } else {
+            self.end.copy_from_slice(self.light.attenuation());
+            Ok(())
+        }
+    }
+
+    fn integrate_all(&mut self, surface: &dyn Surface, t0: f64, t1: f64) -> Result<(), String> {
+        let fe = self.is_fe();
+        let span = t1 - t0;
+        for q in 0..self.points.len() {
+            let (a0, a1, x) = (self.now[q], self.end[q], self.qp_x[q]);
+            let lerp = move |t: f64| a0 + (a1 - a0) * ((t - t0) / span).clamp(0.0, 1.0);
+            let r = if fe {
+                kinetics::advance(&self.kinetics, &mut self.points[q], t0, t1, lerp, &self.integrator, &mut self.stats)
+            } else {
+                let i = |t: f64| surface.intensity(x, t) * lerp(t);
+                kinetics::advance(&self.kinetics, &mut self.points[q], t0, t1, i, &self.integrator, &mut self.stats)
+            };
+            r.map_err(|e| format!("point at ({:.4e}, {:.4e}) m: {e}", x, self.qp_y[q]))?;
+        }
+        Ok(())
+    }
+
+    /// Advances every point from the current time to t1 (one macro step).
+    pub fn step(&mut self, surface: &dyn Surface, t1: f64) -> Result<(), String> {
+        let t0 = self.time;
+        if t1 <= t0 {
+            return Ok(());
+        }
+        if !self.primed {
+            self.sample(surface, t0)?;
+            self.now.copy_from_slice(&self.end);
+            self.primed = true;
+        }
+        if self.absorbance.is_constant() {
+            self.sample(surface, t1)?;
+            self.integrate_all(surface, t0, t1)?;
+        } else {
+            self.saved.clear();
+            self.saved.extend_from_slice(&self.points);
+            // Predictor: light of the step start held (FE: its end value from A_n).
+            self.sample(surface, t1)?;
+            if !self.is_fe() {
+                self.end.copy_from_slice(&self.now);
+            }
+            self.integrate_all(surface, t0, t1)?;
+            // Corrector: light recomputed from the predicted state.
+            self.update_absorbance()?;
+            self.sample(surface, t1)?;
+            self.points.copy_from_slice(&self.saved);
+            self.integrate_all(surface, t0, t1)?;
+            self.update_absorbance()?;
+            self.sample(surface, t1)?;
+        }
+        self.now.copy_from_slice(&self.end);
+        self.time = t1;
+        self.macro_steps += 1;
+        Ok(())
+    }
+
+    /// Marches through the schedule; `observe(t, stop, vat)` after every macro step, with
+    /// `Some(i)` when t is `stops[i]`.
+    pub fn run(
+        &mut self,
+        surface: &dyn Surface,
+        schedule: &Schedule,
+        stops: &[f64],
+        observe: &mut Observer,
+    ) -> Result<(), String> {
+        if !(schedule.dt > 0.0 && schedule.t_end >= 0.0) {
+            return Err(format!("vat: invalid macro step {} s or end time {} s", schedule.dt, schedule.t_end));
+        }
+        let tiny = 1e-12 * schedule.t_end.max(1.0);
+        for (i, s) in stops.iter().enumerate() {
+            if *s <= self.time + tiny {
+                let t = self.time;
+                observe(t, Some(i), self)?;
+            }
+        }
+        let mut marks: Vec<f64> = schedule
+            .breaks
+            .iter()
+            .chain(stops)
+            .copied()
+            .filter(|t| *t > self.time + tiny && *t < schedule.t_end)
+            .chain(std::iter::once(schedule.t_end))
+            .collect();
+        marks.sort_by(f64::total_cmp);
+        marks.dedup_by(|a, b| (*a - *b).abs() <= tiny);
+        for &mark in &marks {
+            if mark <= self.time + tiny {
+                continue;
+            }
+            let n = ((mark - self.time) / schedule.dt * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+            let t0 = self.time;
+            for k in 1..=n {
+                let t1 = if k == n { mark } else { t0 + (mark - t0) * k as f64 / n as f64 };
+                self.step(surface, t1)?;
+                let stop = stops.iter().position(|s| (s - t1).abs() <= tiny);
+                observe(t1, if k == n { stop } else { None }, self)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Everything that defines the process of a part.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ProcessParams {
+    pub laser: Laser,
+    pub kinetics: Kinetics,
+    pub absorbance: Absorbance,
+    pub light: LightSolver,
+    pub integrator: Integrator,
+    /// Macro steps per spot transit time √c/v.
+    pub steps_per_spot: usize,
+    pub cure: CureLaw,
+}
+
+impl ProcessParams {
+    /// Thesis sect. 5.5 setup: w = 30 mm, c = 1e-6 m², constant A = 600 1/m, constant rates,
+    /// implicit kinetics, exact light.
+    pub fn thesis(speed: f64, i_max: f64) -> Result<Self, String> {
+        Ok(Self {
+            laser: Laser::new(i_max, speed, 1e-6, 0.03, 0.0)?,
+            kinetics: Kinetics::thesis(),
+            absorbance: Absorbance::constant(600.0),
+            light: LightSolver::Exact,
+            integrator: Integrator::Implicit(kinetics::ImplicitSettings::new(1e-5, f64::INFINITY)),
+            steps_per_spot: 4,
+            cure: CureLaw::thesis(),
+        })
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        Laser::new(self.laser.i_max, self.laser.speed, self.laser.c, self.laser.width, self.laser.dark_time)?;
+        self.kinetics.validate()?;
+        self.absorbance.validate()?;
+        self.integrator.validate()?;
+        self.cure.validate()?;
+        if self.steps_per_spot == 0 {
+            return Err("process: steps per spot transit must be ≥ 1".into());
+        }
+        Ok(())
+    }
+
+    /// Macro step: the spot moves √c / steps_per_spot per step.
+    pub fn macro_dt(&self) -> f64 {
+        self.laser.transit_time() / self.steps_per_spot as f64
+    }
+
+    pub fn schedule(&self) -> Schedule {
+        Schedule { t_end: self.laser.end_time(), dt: self.macro_dt(), breaks: vec![self.laser.curing_time()] }
+    }
+}
+
+/// The cured part at its quadrature points, `[e][q]` as in `ElementValues`.
+#[derive(Clone, Debug)]
+pub struct CureField {
+    pub rho: Vec<f64>,
+    /// Shear modulus G, Pa (the ersatz G_min where uncured).
+    pub g: Vec<f64>,
+    pub uncured: Vec<bool>,
+    /// Volume fraction of uncured material.
+    pub uncured_fraction: f64,
+    pub stats: Stats,
+    pub macro_steps: usize,
+    pub light_recomputations: usize,
+}
+
+impl CureField {
+    pub fn from_rho(rho: Vec<f64>, law: &CureLaw, jxw: &[f64]) -> Self {
+        let s: Vec<_> = rho.iter().map(|r| law.stiffness(*r)).collect();
+        let vol: f64 = jxw.iter().sum();
+        let unc: f64 = s.iter().zip(jxw).filter(|(s, _)| s.uncured).map(|(_, w)| w).sum();
+        Self {
+            g: s.iter().map(|s| s.g).collect(),
+            uncured: s.iter().map(|s| s.uncured).collect(),
+            rho,
+            uncured_fraction: if vol > 0.0 { unc / vol } else { 0.0 },
+            stats: Stats::default(),
+            macro_steps: 0,
+            light_recomputations: 0,
+        }
+    }
+}
+
+/// Cures the part meshed by `mesh` (top edge irradiated, x ∈ [0, w] scanned) and returns
+/// ρ, G and the uncured flag at every quadrature point. `Err` carries the reason when the
+/// process cannot be simulated (bad parameters, an integrator that cannot resolve its step).
+pub fn cure_part(mesh: &Mesh, values: &ElementValues, process: &ProcessParams) -> Result<CureField, String> {
+    process.validate()?;
+    let mut vat = Vat::new(mesh, values, process.kinetics, process.absorbance, process.light, process.integrator)?;
+    vat.run(&process.laser, &process.schedule(), &[], &mut |_, _, _| Ok(()))?;
+    let rho = (0..vat.len()).map(|q| vat.rho(q)).collect();
+    let mut f = CureField::from_rho(rho, &process.cure, &values.jxw);
+    f.stats = vat.stats;
+    f.macro_steps = vat.macro_steps;
+    f.light_recomputations = vat.light.recomputations();
+    Ok(f)
+}
+
+/// Depth (from the surface) at which ρ falls to `rho_gel` along a column of points given
+/// by increasing `depths`, linearly interpolated; 0 when the first point is uncured, the
+/// last depth when every point is cured.
+pub fn gel_depth(depths: &[f64], rho: &[f64], rho_gel: f64) -> f64 {
+    for j in 0..depths.len() {
+        if rho[j] <= rho_gel {
+            if j == 0 {
+                return 0.0;
+            }
+            let s = (rho[j - 1] - rho_gel) / (rho[j - 1] - rho[j]);
+            return depths[j - 1] + s * (depths[j] - depths[j - 1]);
+        }
+    }
+    depths.last().copied().unwrap_or(0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::Quadrature;
+    use crate::mesh::{Axis, Order};
+    use crate::process::kinetics::ImplicitSettings;
+    use crate::process::laser::Uniform;
+
+    /// Photobleaching with A = A_I C_I only (Wegscheider): with ζ = A_I C_I0 d and
+    /// τ = k_pr I0 t, C_I/C_I0 = e^ζ/(e^ζ + e^τ − 1) and I/I0 = e^τ/(e^τ + e^ζ − 1).
+    #[test]
+    fn photobleaching_column_matches_wegscheider() {
+        let depth = 0.01;
+        let mesh =
+            Mesh::structured(&Axis::uniform(0.0, 1e-4, 1), &Axis::uniform(-depth, 0.0, 100), Order::Linear, |_, _| 0);
+        let ev = ElementValues::new(&mesh, &Quadrature::for_order(Order::Linear)).unwrap();
+        let kin = Kinetics::thesis();
+        let absorbance = Absorbance { a_i: 30.0, a_pol: 0.0, a_mon: 0.0 };
+        let integ = Integrator::Implicit(ImplicitSettings::new(1e-6, f64::INFINITY));
+        let mut vat = Vat::new(&mesh, &ev, kin, absorbance, LightSolver::Exact, integ).unwrap();
+        let i0 = 150.0;
+        let surface = Uniform { i0, until: f64::INFINITY };
+        let rate = kin.k_pr * i0;
+        let stops = [1.0 / rate, 3.0 / rate];
+        let sched = Schedule { t_end: stops[1], dt: 0.25, breaks: vec![] };
+        let mut worst = (0.0f64, 0.0f64);
+        let mut seen = 0;
+        let mut intensity = vec![0.0; vat.len()];
+        vat.run(&surface, &sched, &stops, &mut |t, stop, vat| {
+            if stop.is_some() {
+                seen += 1;
+                vat.light.intensity_qp(&surface, t, &mut intensity)?;
+                let tau = rate * t;
+                for (q, p) in ev.xq.iter().enumerate() {
+                    let zeta = 30.0 * kin.c_i0 * (-p[1]);
+                    let ci = zeta.exp() / (zeta.exp() + tau.exp() - 1.0);
+                    let ii = tau.exp() / (tau.exp() + zeta.exp() - 1.0);
+                    worst.0 = worst.0.max((vat.points[q].y[0] / kin.c_i0 - ci).abs() / ci);
+                    worst.1 = worst.1.max((intensity[q] / i0 - ii).abs() / ii);
+                }
+            }
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(seen, 2);
+        // Measured: 5.7e-4 here; 1.9e-4 with 200 cells, 3.7e-5 with 400 cells and Δt/4, while
+        // halving Δt alone changes it by < 10 %: the spatial error (trapezoid optical depth,
+        // end-row lumping) dominates the Heun coupling error.
+        println!("Wegscheider: max relative error C_I {:.2e}, I {:.2e}", worst.0, worst.1);
+        assert!(worst.0 < 1e-3 && worst.1 < 1e-3, "max relative error C_I {:.2e}, I {:.2e}", worst.0, worst.1);
+        // Variable absorbance: the light is rebuilt twice per macro step.
+        assert!(vat.light.recomputations() > vat.macro_steps);
+    }
+
+    #[test]
+    fn gel_depth_interpolates() {
+        let d = [0.0, 1.0, 2.0, 3.0];
+        assert_eq!(gel_depth(&d, &[0.9, 0.5, 0.05, 0.0], 0.1), 1.0 + 0.4 / 0.45);
+        assert_eq!(gel_depth(&d, &[0.05, 0.0, 0.0, 0.0], 0.1), 0.0);
+        assert_eq!(gel_depth(&d, &[0.9, 0.8, 0.7, 0.6], 0.1), 3.0);
+    }
+
+    #[test]
+    fn constant_absorbance_light_built_once_and_matches_point_kinetics() {
+        let p = ProcessParams::thesis(1e-3, 150.0).unwrap();
+        let mesh =
+            Mesh::structured(&Axis::uniform(0.0, 0.03, 6), &Axis::uniform(-0.01, 0.0, 4), Order::Linear, |_, _| 0);
+        let ev = ElementValues::new(&mesh, &Quadrature::for_order(Order::Linear)).unwrap();
+        let f = cure_part(&mesh, &ev, &p).unwrap();
+        assert_eq!(f.light_recomputations, 1);
+        // Each point equals a point-kinetics run under its own exact light history.
+        for q in [0, 37, 95] {
+            let [x, y] = ev.xq[q];
+            let att = (600.0 * y).exp();
+            let tight = Integrator::Implicit(ImplicitSettings::new(1e-9, p.macro_dt()));
+            let mut st = Stats::default();
+            let t = [p.laser.curing_time()];
+            let yq = kinetics::integrate_point(&p.kinetics, |t| p.laser.intensity(x, t) * att, &t, &tight, &mut st)
+                .unwrap()[0];
+            let r = p.kinetics.rho(&yq);
+            assert!((f.rho[q] - r).abs() < 1e-4 * r.max(1e-3), "q {q}: {} vs {r}", f.rho[q]);
+        }
+    }
+}

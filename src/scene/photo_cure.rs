@@ -1,0 +1,437 @@
+//! Cure map of a resin vat under the scanning laser (thesis sect. 5.5.1, MODEL §4–5):
+//! the w × h domain is cured through t_c = w/v (+ dark time); outputs are the c_a/c̄_a,
+//! G/Ḡ and ρ cell fields, the light map, the centre-column depth profiles, the
+//! uncured-zone depth and the process energy Γ.
+//!
+//! [`process_specs`], [`process_from`] and [`cure_part`] are the reusable pieces for the
+//! mechanics scenes built on the cured field.
+//!
+//! params.rs has no units for speed, intensity, absorbance, concentrations or rate
+//! constants: those are plain numbers in SI, the unit named in each description.
+
+use super::photo_point::{failed_output, integrator_from, integrator_specs, kinetics_from, report_from, resin_specs};
+use super::{Curve, PlotSpec, Scene, SceneOutput, Snapshot};
+use crate::element::{ElementValues, Quadrature};
+use crate::mesh::{Axis, Mesh, Order};
+use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::process::cure::CureLaw;
+use crate::process::kinetics::Absorbance;
+use crate::process::laser::Laser;
+use crate::process::light::LightSolver;
+pub use crate::process::vat::{CureField, ProcessParams, cure_part};
+use crate::process::vat::{Vat, gel_depth};
+use crate::solver::stepping::Status;
+use std::collections::BTreeMap;
+
+/// Laser, light, absorbance, resin, kinetics, time resolution and cure-law parameters.
+pub fn process_specs() -> Vec<Spec> {
+    let mut s = vec![
+        Spec::positive("laser.speed", Unit::None, 1e-3, 1.0, "scan speed v, m/s (thesis: 1e-4 or 1e-3)"),
+        Spec::positive("laser.intensity", Unit::None, 150.0, 1e6, "peak surface intensity I_m, W/m2"),
+        Spec::positive("laser.c", Unit::None, 1e-6, 1e-2, "Gaussian spot parameter c, m2 (Ī = I_m/e at √c)"),
+        Spec::real("laser.dark_time", Unit::Time, 0.0, 0.0, 1e5, "time without light after the scan"),
+        Spec::choice("light.solver", &["exact", "fe"], "exact", "exact ray integral or the stabilised FE form"),
+        Spec::real("light.q", Unit::None, 0.1, 0.0, 100.0, "FE artificial diffusion coefficient Q (Q h_e)").assumed(),
+        Spec::choice(
+            "absorbance.case",
+            &["constant", "variable"],
+            "constant",
+            "A = absorbance.a, or A = A_I C_I + A_pol ρ + A_mon (1 − ρ)",
+        ),
+        Spec::real("absorbance.a", Unit::None, 600.0, 0.0, 1e7, "constant absorbance A, 1/m"),
+        Spec::real("absorbance.a_i", Unit::None, 30.0, 0.0, 1e6, "variable: initiator molar absorbance A_I, m2/mol"),
+        Spec::real("absorbance.a_pol", Unit::None, 2400.0, 0.0, 1e7, "variable: cured absorbance A_pol, 1/m"),
+        Spec::real("absorbance.a_mon", Unit::None, 0.0, 0.0, 1e7, "variable: monomer absorbance A_mon, 1/m"),
+        Spec::flag("kinetics.oxygen", false, "oxygen inhibition (Eq. 5.35)"),
+    ];
+    s.extend(resin_specs("constant", 8e-4));
+    s.extend(integrator_specs(1e-3, 0.02));
+    s.extend([
+        Spec::integer("time.steps_per_spot", 4, 1, 10_000, "macro steps while the spot moves by √c (light updates)"),
+        Spec::positive("cure.g_bar", Unit::Pressure, 267e6, 1e12, "modulus of the fully cured polymer Ḡ"),
+        Spec::real("cure.gamma", Unit::None, 3.0, 0.0, 100.0, "stiffening exponent γ"),
+        Spec::positive("cure.rho_gel", Unit::None, 0.1, 1.0, "gel point ρ_gel").assumed(),
+        Spec::positive("cure.g_min_ratio", Unit::None, 1e-6, 1.0, "ersatz modulus of uncured material, G_min/Ḡ"),
+        Spec::real("cure.temperature", Unit::Temperature, 25.0, -273.0, 1000.0, "temperature for c_a = G/(k_B T)")
+            .assumed(),
+    ]);
+    s
+}
+
+/// Reads the process of a part whose scanned length is `width` (m).
+pub fn process_from(p: &Params, width: f64) -> Result<ProcessParams, String> {
+    let laser = Laser::new(
+        p.real("laser.intensity"),
+        p.real("laser.speed"),
+        p.real("laser.c"),
+        width,
+        p.real("laser.dark_time"),
+    )?;
+    let absorbance = if p.text("absorbance.case") == "variable" {
+        Absorbance {
+            a_i: p.real("absorbance.a_i"),
+            a_pol: p.real("absorbance.a_pol"),
+            a_mon: p.real("absorbance.a_mon"),
+        }
+    } else {
+        Absorbance::constant(p.real("absorbance.a"))
+    };
+    let light =
+        if p.text("light.solver") == "fe" { LightSolver::Fe { q: p.real("light.q") } } else { LightSolver::Exact };
+    let process = ProcessParams {
+        laser,
+        kinetics: kinetics_from(p, p.flag("kinetics.oxygen"))?,
+        absorbance,
+        light,
+        integrator: integrator_from(p),
+        steps_per_spot: p.integer("time.steps_per_spot").max(1) as usize,
+        cure: CureLaw {
+            g_bar: p.real("cure.g_bar"),
+            gamma: p.real("cure.gamma"),
+            rho_gel: p.real("cure.rho_gel"),
+            g_min_ratio: p.real("cure.g_min_ratio"),
+            temperature: p.real("cure.temperature") + 273.15,
+        },
+    };
+    process.validate()?;
+    Ok(process)
+}
+
+fn vat_specs() -> Vec<Spec> {
+    vec![
+        Spec::positive("geometry.width", Unit::Length, 0.03, 10.0, "vat width w (scanned length)"),
+        Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "vat depth h (layer thickness)"),
+        Spec::choice("mesh.order", &["linear", "quadratic"], "linear", "element order (Q4 or Q9)"),
+        Spec::integer("mesh.cells_x", 30, 1, 4096, "cells along x"),
+        Spec::integer("mesh.cells_y", 10, 1, 4096, "cells through the depth"),
+        Spec::flag("output.fields", true, "write VTU states (cell fields, light map) at the snapshot times"),
+        Spec {
+            key: "output.snapshots",
+            kind: Kind::RealList { unit: Unit::None, min: 0.0, max: 1.0, open: false },
+            default: Value::RealList(vec![0.5, 1.0]),
+            doc: "snapshot times as fractions t* = t/t_c of the curing time",
+            assumed: false,
+        },
+    ]
+}
+
+/// The vat mesh: x ∈ [0, w], y ∈ [−h, 0], irradiated at y = 0.
+pub fn vat_mesh(width: f64, height: f64, cells_x: usize, cells_y: usize, order: Order) -> Mesh {
+    Mesh::structured(&Axis::uniform(0.0, width, cells_x), &Axis::uniform(-height, 0.0, cells_y), order, |_, _| 0)
+}
+
+/// Quadrature points of the column nearest abscissa x, sorted from the surface down:
+/// (abscissa of the column, point indices).
+pub fn qp_column(values: &ElementValues, x: f64) -> (f64, Vec<usize>) {
+    let xc = values.xq.iter().map(|p| p[0]).min_by(|a, b| (a - x).abs().total_cmp(&(b - x).abs())).unwrap_or(x);
+    let mut idx: Vec<usize> =
+        (0..values.xq.len()).filter(|&q| (values.xq[q][0] - xc).abs() <= 1e-9 * (1.0 + xc.abs())).collect();
+    idx.sort_by(|&a, &b| values.xq[b][1].total_cmp(&values.xq[a][1]));
+    (xc, idx)
+}
+
+fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
+    let nq = values.n_qp;
+    (0..values.jxw.len() / nq)
+        .map(|e| {
+            let (mut s, mut w) = (0.0, 0.0);
+            for q in 0..nq {
+                let k = e * nq + q;
+                s += values.jxw[k] * f(k);
+                w += values.jxw[k];
+            }
+            s / w
+        })
+        .collect()
+}
+
+pub struct PhotoCure;
+
+impl Scene for PhotoCure {
+    fn name(&self) -> &'static str {
+        "photo_cure"
+    }
+    fn about(&self) -> &'static str {
+        "resin vat cured by a scanning Gaussian laser: c_a/c̄_a and G/Ḡ maps, light map, depth profiles, Γ"
+    }
+    fn specs(&self) -> Vec<Spec> {
+        let mut s = vat_specs();
+        s.extend(process_specs());
+        s
+    }
+    fn run(&self, p: &Params) -> Result<SceneOutput, String> {
+        let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
+        let process = process_from(p, w)?;
+        let order = if p.text("mesh.order") == "quadratic" { Order::Quadratic } else { Order::Linear };
+        let mesh = vat_mesh(w, h, p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize, order);
+        let values = ElementValues::new(&mesh, &Quadrature::for_order(order))?;
+        let law = process.cure;
+        let t_c = process.laser.curing_time();
+        let mut stops: Vec<f64> = p.list("output.snapshots").iter().map(|s| s * t_c).collect();
+        if process.laser.dark_time > 0.0 {
+            stops.push(process.laser.end_time());
+        }
+        let labels: Vec<String> = p
+            .list("output.snapshots")
+            .iter()
+            .map(|s| format!("t_star_{s:.2}"))
+            .chain(std::iter::once("end".to_string()))
+            .collect();
+        let fields = p.flag("output.fields");
+        let mut vat =
+            Vat::new(&mesh, &values, process.kinetics, process.absorbance, process.light, process.integrator)?;
+        let mut history = Curve::new("history", &["t", "t_star", "mean_c_a_ratio", "mean_rho"]);
+        history.rows.push(vec![0.0, 0.0, 0.0, 0.0]);
+        let mut snapshots = Vec::new();
+        let volume: f64 = values.jxw.iter().sum();
+        let mut nodal = vec![0.0; mesh.n_nodes()];
+        let laser = process.laser;
+        let result = vat.run(&laser, &process.schedule(), &stops, &mut |t, stop, vat| {
+            let (mut ca, mut rho) = (0.0, 0.0);
+            for q in 0..vat.len() {
+                let r = vat.rho(q);
+                ca += values.jxw[q] * law.chain_ratio(r);
+                rho += values.jxw[q] * r;
+            }
+            if t > 0.0 {
+                history.rows.push(vec![t, t / t_c, ca / volume, rho / volume]);
+            }
+            if let (Some(i), true) = (stop, fields) {
+                vat.light.intensity_nodes(&laser, t, &mut nodal)?;
+                let rho_q: Vec<f64> = (0..vat.len()).map(|q| vat.rho(q)).collect();
+                snapshots.push(Snapshot {
+                    label: labels.get(i).cloned().unwrap_or_else(|| format!("stop_{i}")),
+                    at: t,
+                    displacement: vec![0.0; 2 * mesh.n_nodes()],
+                    point_fields: vec![("I".into(), nodal.clone())],
+                    cell_fields: vec![
+                        ("rho".into(), cell_average(&values, |k| rho_q[k])),
+                        ("c_a_ratio".into(), cell_average(&values, |k| law.chain_ratio(rho_q[k]))),
+                        ("G_ratio".into(), cell_average(&values, |k| law.stiffness(rho_q[k]).g / law.g_bar)),
+                    ],
+                });
+            }
+            Ok(())
+        });
+        if let Err(e) = result {
+            return Ok(failed_output(report_from(&vat.stats, vat.time, Status::Failed(e))));
+        }
+        let rho: Vec<f64> = (0..vat.len()).map(|q| vat.rho(q)).collect();
+        let field = CureField::from_rho(rho, &law, &values.jxw);
+        let (xc, column) = qp_column(&values, 0.5 * w);
+        let mut profile = Curve::new("depth_profile", &["xi", "depth", "rho", "c_a_ratio", "G_ratio"]);
+        let (mut depths, mut rho_col) = (Vec::new(), Vec::new());
+        for &q in &column {
+            let d = -values.xq[q][1];
+            let r = field.rho[q];
+            profile.rows.push(vec![(h - d) / h, d, r, law.chain_ratio(r), field.g[q] / law.g_bar]);
+            depths.push(d);
+            rho_col.push(r);
+        }
+        let cure_depth = gel_depth(&depths, &rho_col, law.rho_gel);
+        let mut scalars = BTreeMap::new();
+        let mean = |f: &dyn Fn(usize) -> f64| (0..field.rho.len()).map(|k| values.jxw[k] * f(k)).sum::<f64>() / volume;
+        scalars.insert("mean_G_ratio".into(), mean(&|k| field.g[k] / law.g_bar));
+        scalars.insert("mean_c_a_ratio".into(), mean(&|k| law.chain_ratio(field.rho[k])));
+        scalars.insert("mean_rho".into(), mean(&|k| field.rho[k]));
+        scalars.insert("uncured_fraction".into(), field.uncured_fraction);
+        scalars.insert("profile_x".into(), xc);
+        scalars.insert("cure_depth".into(), cure_depth);
+        // Below the deepest point of the column everything counts as uncured once the gel
+        // front is inside the column.
+        let all_cured = rho_col.iter().all(|r| *r > law.rho_gel);
+        scalars.insert("uncured_depth".into(), if all_cured { 0.0 } else { h - cure_depth });
+        scalars.insert("Gamma".into(), laser.energy());
+        scalars.insert("Gamma_asymptotic".into(), laser.energy_asymptotic());
+        scalars.insert("t_c".into(), t_c);
+        scalars.insert("light_recomputations".into(), vat.light.recomputations() as f64);
+        scalars.insert("macro_steps".into(), vat.macro_steps as f64);
+        let plots = vec![
+            PlotSpec {
+                file: "depth_profile.png".into(),
+                title: format!("Centre column (x = {:.2} mm): c_a/c̄_a and G/Ḡ vs ξ", xc * 1e3),
+                curve: "depth_profile".into(),
+                x: "xi".into(),
+                y: vec!["c_a_ratio".into(), "G_ratio".into(), "rho".into()],
+                shape: false,
+            },
+            PlotSpec {
+                file: "history.png".into(),
+                title: "Mean chain density C_a/C̄_a during the process".into(),
+                curve: "history".into(),
+                x: "t_star".into(),
+                y: vec!["mean_c_a_ratio".into(), "mean_rho".into()],
+                shape: false,
+            },
+        ];
+        Ok(SceneOutput {
+            scalars,
+            curves: vec![profile, history],
+            mesh: Some(mesh),
+            snapshots,
+            report: report_from(&vat.stats, vat.time, Status::Ok),
+            plots,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::process::kinetics::{ImplicitSettings, Integrator, Stats, integrate_point};
+    use crate::process::laser::Surface;
+
+    fn params(over: &[(&str, &str)]) -> Params {
+        let specs = PhotoCure.specs();
+        let mut p = Params::defaults(&specs);
+        for (k, v) in over {
+            let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
+            p.set(&specs, k, item).unwrap();
+        }
+        p
+    }
+
+    /// The uncured-zone depth equals the depth at which an independent point-kinetics
+    /// calculation, under the exact light history of that depth in the profile column,
+    /// ends exactly at the gel point.
+    #[test]
+    fn uncured_depth_matches_point_kinetics_at_the_gel_dose() {
+        let p = params(&[]);
+        let out = PhotoCure.run(&p).unwrap();
+        assert!(out.report.ok(), "{:?}", out.report.status);
+        let (x, d_scene) = (out.scalars["profile_x"], out.scalars["cure_depth"]);
+        let h = 0.01;
+        assert!(d_scene > 0.5 * h && d_scene < h, "the thesis setup leaves an uncured bottom layer: {d_scene}");
+        assert!((out.scalars["uncured_depth"] - (h - d_scene)).abs() < 1e-15);
+        let process = process_from(&p, 0.03).unwrap();
+        let laser = process.laser;
+        let tight = Integrator::Implicit(ImplicitSettings::new(1e-9, laser.transit_time() / 8.0));
+        let rho_end = |d: f64| {
+            let att = (-600.0 * d).exp();
+            let mut st = Stats::default();
+            let y = integrate_point(
+                &process.kinetics,
+                |t| laser.intensity(x, t) * att,
+                &[laser.end_time()],
+                &tight,
+                &mut st,
+            )
+            .unwrap()[0];
+            process.kinetics.rho(&y)
+        };
+        let (mut lo, mut hi) = (0.0, h);
+        assert!(rho_end(lo) > 0.1 && rho_end(hi) < 0.1);
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if rho_end(mid) > 0.1 { lo = mid } else { hi = mid }
+        }
+        let d_ref = 0.5 * (lo + hi);
+        // The scene interpolates ρ linearly between Gauss points ~0.5 mm apart; near the
+        // front ρ(d) is close to exponential with rate α ≲ A = 600 1/m, so the crossing
+        // moves by at most α Δ²/8 ≈ 0.03 mm.
+        println!("cure depth: scene {:.5} mm, point kinetics {:.5} mm", d_scene * 1e3, d_ref * 1e3);
+        assert!((d_scene - d_ref).abs() < 5e-5, "scene {d_scene} vs reference {d_ref}");
+        // Γ: the closed form of the laser module, and the cure is non-trivial.
+        assert!((out.scalars["Gamma"] - laser.energy()).abs() < 1e-12 * laser.energy());
+        assert!(out.scalars["mean_G_ratio"] > 0.1 && out.scalars["mean_G_ratio"] < 1.0);
+        assert_eq!(out.scalars["light_recomputations"], 1.0);
+        assert_eq!(out.snapshots.len(), 2);
+    }
+
+    #[test]
+    fn slower_scan_cures_more_and_absorbance_orders_the_maps() {
+        let base = PhotoCure.run(&params(&[])).unwrap();
+        let slow = PhotoCure.run(&params(&[("laser.speed", "1e-4")])).unwrap();
+        assert!(slow.scalars["mean_c_a_ratio"] > base.scalars["mean_c_a_ratio"]);
+        assert!(slow.scalars["cure_depth"] >= base.scalars["cure_depth"]);
+        assert!((slow.scalars["Gamma"] / base.scalars["Gamma"] - 10.0).abs() < 1e-12);
+        // Thesis sect. 5.5.1.3: A = 600 cures most, A = 2400 least, the variable case between.
+        let high = PhotoCure.run(&params(&[("absorbance.a", "2400.0")])).unwrap();
+        let var = PhotoCure.run(&params(&[("absorbance.case", "\"variable\"")])).unwrap();
+        assert!(var.report.ok(), "{:?}", var.report.status);
+        let m = |o: &SceneOutput| o.scalars["mean_c_a_ratio"];
+        assert!(m(&base) > m(&var) && m(&var) > m(&high), "{} {} {}", m(&base), m(&var), m(&high));
+        assert!(var.scalars["light_recomputations"] > var.scalars["macro_steps"]);
+    }
+
+    #[test]
+    fn fe_light_and_explicit_kinetics_run_and_explicit_failure_is_a_status() {
+        let fe = PhotoCure.run(&params(&[("light.solver", "\"fe\"")])).unwrap();
+        assert!(fe.report.ok(), "{:?}", fe.report.status);
+        let fe_small_q = PhotoCure.run(&params(&[("light.solver", "\"fe\""), ("light.q", "0.02")])).unwrap();
+        let ex = PhotoCure.run(&params(&[])).unwrap();
+        // The artificial diffusion Q h_e carries light deeper (decay rate ≈ A(1 − Q h_e A)):
+        // on 1 mm cells with Q = 0.1 that is +6 % in the exponent, so FE over-predicts cure,
+        // less so with a smaller Q.
+        let m = |o: &SceneOutput| o.scalars["mean_c_a_ratio"];
+        let (a, a2, b) = (m(&fe), m(&fe_small_q), m(&ex));
+        assert!(a > b && a < 1.15 * b, "FE {a} vs exact {b}");
+        assert!((a2 - b).abs() < (a - b).abs(), "Q = 0.02: {a2}, Q = 0.1: {a}, exact {b}");
+        let coarse = PhotoCure
+            .run(&params(&[
+                ("kinetics.integrator", "\"explicit\""),
+                ("kinetics.dt_explicit", "\"1 s\""),
+                ("time.steps_per_spot", "1"),
+            ]))
+            .unwrap();
+        match &coarse.report.status {
+            Status::Failed(r) => assert!(r.contains("explicit Euler"), "{r}"),
+            Status::Ok => panic!("explicit Euler at 1 s must fail (Δt · 2 m k_t C_R > 1 under the spot)"),
+        }
+        let fine = PhotoCure.run(&params(&[("kinetics.integrator", "\"explicit\"")])).unwrap();
+        assert!(fine.report.ok(), "{:?}", fine.report.status);
+        let (c, d) = (fine.scalars["mean_c_a_ratio"], ex.scalars["mean_c_a_ratio"]);
+        assert!((c - d).abs() < 1e-2 * d, "explicit {c} vs implicit {d}");
+    }
+
+    #[test]
+    fn cure_part_reproduces_the_scene_field() {
+        let p = params(&[]);
+        let process = process_from(&p, 0.03).unwrap();
+        let mesh = vat_mesh(0.03, 0.01, 30, 10, Order::Linear);
+        let values = ElementValues::new(&mesh, &Quadrature::for_order(Order::Linear)).unwrap();
+        let f = cure_part(&mesh, &values, &process).unwrap();
+        assert_eq!(f.g.len(), values.xq.len());
+        for k in 0..f.g.len() {
+            let s = process.cure.stiffness(f.rho[k]);
+            assert_eq!((f.g[k], f.uncured[k]), (s.g, s.uncured));
+        }
+        assert!(f.uncured.iter().any(|u| *u) && f.uncured.iter().any(|u| !*u));
+        let out = PhotoCure.run(&p).unwrap();
+        assert!((f.uncured_fraction - out.scalars["uncured_fraction"]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_process_inputs_are_rejected() {
+        let specs = PhotoCure.specs();
+        let mut p = Params::defaults(&specs);
+        for (key, v, range) in [
+            ("laser.speed", toml::Value::Float(0.0), "(0, 1)"),
+            ("laser.intensity", toml::Value::Float(-10.0), "(0, 1000000)"),
+            ("cure.rho_gel", toml::Value::Float(1.0), "(0, 1)"),
+            ("cure.rho_gel", toml::Value::Float(0.0), "(0, 1)"),
+            ("resin.c_m0", toml::Value::Float(-3000.0), "(0, 1000000)"),
+            ("kinetics.k_p", toml::Value::Float(-0.21), "[0, 1000000000000]"),
+            ("absorbance.a", toml::Value::Float(-600.0), "[0, 10000000]"),
+        ] {
+            let shown = v.to_string();
+            let e = p.set(&specs, key, v).unwrap_err();
+            assert!(e.contains(key) && e.contains(&shown) && e.contains(range), "{e}");
+        }
+    }
+
+    /// The shipped configs parse and state the thesis defaults the scenes declare.
+    #[test]
+    fn shipped_configs_parse_to_the_declared_defaults() {
+        for (file, scene) in [("photo_cure.toml", "photo_cure"), ("photo_point.toml", "photo_point")] {
+            let path = format!("{}/configs/{file}", env!("CARGO_MANIFEST_DIR"));
+            let text = std::fs::read_to_string(&path).unwrap();
+            let (sc, p) = crate::scene::parse_config(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
+            assert_eq!(sc.name(), scene);
+            let defaults = Params::defaults(&sc.specs());
+            for (k, v) in &p.values {
+                assert_eq!(Some(v), defaults.values.get(k), "{file}: {k}");
+            }
+        }
+    }
+}

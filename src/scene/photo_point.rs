@@ -1,0 +1,321 @@
+//! PEGDA point cure (thesis sect. 5.4.1, MODEL §5): a static laser on one point of the
+//! resin surface, ρ(t) for several intensities with and without oxygen inhibition.
+//!
+//! The point sits on the surface, so it sees the surface intensity itself and no light
+//! solve is needed. Also home of the resin/kinetics parameter declarations shared by the
+//! other photopolymerization scenes.
+//!
+//! params.rs has no units for intensity, concentration or rate constants, so those
+//! parameters are plain numbers in SI (the unit is in each description).
+
+use super::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::process::kinetics::{
+    self, DiffusionRates, ImplicitSettings, Integrator, Kinetics, Rates, Stats, integrate_point,
+};
+use crate::solver::stepping::{SolveReport, Status};
+use std::collections::BTreeMap;
+
+const BIG: f64 = 1e12;
+
+/// Resin composition and rate constants: `[resin]` and `[kinetics]` (without the oxygen
+/// switch, which differs per scene). Defaults: the given rate law and k_pr.
+pub fn resin_specs(rates: &str, k_pr: f64) -> Vec<Spec> {
+    let pg = DiffusionRates::pegda250();
+    vec![
+        Spec::real("resin.c_i0", Unit::None, 20.0, 0.0, 1e6, "initial photo-initiator concentration C_I0, mol/m3"),
+        Spec::positive("resin.c_m0", Unit::None, 3000.0, 1e6, "initial monomer concentration C_M0, mol/m3"),
+        Spec::real("resin.c_o0", Unit::None, 1.0, 0.0, 1e6, "initial oxygen concentration C_O0, mol/m3").assumed(),
+        Spec::real("resin.k_pr", Unit::None, k_pr, 0.0, 1e3, "photo-decomposition constant k_pr, m2/J"),
+        Spec::choice(
+            "kinetics.rates",
+            &["constant", "diffusion"],
+            rates,
+            "propagation/termination: constant k_p, k_t or diffusion-controlled (PEGDA-250 law)",
+        ),
+        Spec::real("kinetics.k_p", Unit::None, 0.21, 0.0, BIG, "constant propagation rate k_p, m3/(mol s)"),
+        Spec::real("kinetics.k_t", Unit::None, 0.21, 0.0, BIG, "constant termination rate k_t, m3/(mol s)"),
+        Spec::positive("kinetics.k_p0", Unit::None, pg.k_p0, BIG, "diffusion law: k_p0, m3/(mol s)"),
+        Spec::positive("kinetics.k_pd0", Unit::None, pg.k_pd0, BIG, "diffusion law: k_pD0, m3/(mol s)"),
+        Spec::positive("kinetics.k_tsd", Unit::None, pg.k_tsd, BIG, "diffusion law: k_tSD, m3/(mol s)"),
+        Spec::positive("kinetics.k_ttd0", Unit::None, pg.k_ttd0, BIG, "diffusion law: k_tTD0, m3/(mol s)"),
+        Spec::real("kinetics.d", Unit::None, pg.d, 0.0, 200.0, "diffusion law: exponent d"),
+        Spec::real("kinetics.c_rd", Unit::None, pg.c_rd, 0.0, 1e3, "diffusion law: reaction-diffusion constant C_RD"),
+        Spec::real("kinetics.k_o", Unit::None, 3.5e3, 0.0, BIG, "oxygen inhibition rate k_O, m3/(mol s)").assumed(),
+    ]
+}
+
+/// `[kinetics]` integrator choice and settings.
+pub fn integrator_specs(tolerance: f64, dt_explicit: f64) -> Vec<Spec> {
+    vec![
+        Spec::choice(
+            "kinetics.integrator",
+            &["implicit", "explicit"],
+            "implicit",
+            "implicit (backward Euler, step doubling, error control) or the thesis' explicit Euler",
+        ),
+        Spec::positive(
+            "kinetics.tolerance",
+            Unit::None,
+            tolerance,
+            1.0,
+            "implicit: local error tolerance (ρ per step)",
+        ),
+        Spec::positive("kinetics.dt_explicit", Unit::Time, dt_explicit, 1e4, "explicit: time step Δt"),
+    ]
+}
+
+pub fn kinetics_from(p: &Params, oxygen: bool) -> Result<Kinetics, String> {
+    let rates = if p.text("kinetics.rates") == "diffusion" {
+        Rates::Diffusion(DiffusionRates {
+            k_p0: p.real("kinetics.k_p0"),
+            k_pd0: p.real("kinetics.k_pd0"),
+            k_tsd: p.real("kinetics.k_tsd"),
+            k_ttd0: p.real("kinetics.k_ttd0"),
+            d: p.real("kinetics.d"),
+            c_rd: p.real("kinetics.c_rd"),
+        })
+    } else {
+        Rates::Constant { k_p: p.real("kinetics.k_p"), k_t: p.real("kinetics.k_t") }
+    };
+    let k = Kinetics {
+        c_i0: p.real("resin.c_i0"),
+        c_m0: p.real("resin.c_m0"),
+        c_o0: p.real("resin.c_o0"),
+        m: 2.0,
+        k_pr: p.real("resin.k_pr"),
+        rates,
+        k_o: if oxygen { Some(p.real("kinetics.k_o")) } else { None },
+    };
+    k.validate()?;
+    Ok(k)
+}
+
+pub fn integrator_from(p: &Params) -> Integrator {
+    if p.text("kinetics.integrator") == "explicit" {
+        Integrator::Explicit { dt: p.real("kinetics.dt_explicit") }
+    } else {
+        Integrator::Implicit(ImplicitSettings::new(p.real("kinetics.tolerance"), f64::INFINITY))
+    }
+}
+
+/// SolveReport summing the kinetics work counters.
+pub fn report_from(stats: &Stats, reached: f64, status: Status) -> SolveReport {
+    let mut r = SolveReport::new(0.0);
+    r.status = status;
+    r.steps = stats.steps;
+    r.cutbacks = stats.rejected;
+    r.newton_iterations = stats.newton_iterations;
+    r.reached = reached;
+    r
+}
+
+pub fn failed_output(report: SolveReport) -> SceneOutput {
+    SceneOutput {
+        scalars: BTreeMap::new(),
+        curves: Vec::new(),
+        mesh: None,
+        snapshots: Vec::new(),
+        report,
+        plots: Vec::new(),
+    }
+}
+
+fn label(i: f64) -> String {
+    format!("rho_I{i}")
+}
+
+pub struct PhotoPoint;
+
+impl Scene for PhotoPoint {
+    fn name(&self) -> &'static str {
+        "photo_point"
+    }
+    fn about(&self) -> &'static str {
+        "PEGDA-250 point cure under a static laser: degree of cure ρ(t) for several intensities, with and without oxygen"
+    }
+    fn specs(&self) -> Vec<Spec> {
+        let mut s = vec![
+            Spec {
+                key: "exposure.intensities",
+                kind: Kind::RealList { unit: Unit::None, min: 0.0, max: 1e6, open: true },
+                default: Value::RealList(vec![20.0, 50.0, 100.0]),
+                doc: "surface light intensities I0, W/m2 (one ρ(t) curve each)",
+                assumed: true,
+            },
+            Spec::positive("exposure.time", Unit::Time, 30.0, 1e5, "exposure time").assumed(),
+            Spec::real("exposure.dark_time", Unit::Time, 0.0, 0.0, 1e5, "time without light after the exposure"),
+            Spec::choice(
+                "kinetics.oxygen",
+                &["both", "on", "off"],
+                "both",
+                "oxygen inhibition (Eq. 5.35): curves with it, without it, or both",
+            ),
+        ];
+        s.extend(resin_specs("diffusion", 8.999e-4));
+        s.extend(integrator_specs(1e-5, 1e-4));
+        s.push(Spec::integer("output.samples", 301, 2, 100_000, "output times of the ρ(t) curve"));
+        s
+    }
+    fn run(&self, p: &Params) -> Result<SceneOutput, String> {
+        let intensities = p.list("exposure.intensities").to_vec();
+        if intensities.is_empty() {
+            return Err("key `exposure.intensities`: the list is empty; allowed list of (0, 1000000)".into());
+        }
+        let oxygen: &[bool] = match p.text("kinetics.oxygen") {
+            "on" => &[true],
+            "off" => &[false],
+            _ => &[false, true],
+        };
+        // Validate both variants before any solve.
+        for &o in oxygen {
+            kinetics_from(p, o)?;
+        }
+        let integrator = integrator_from(p);
+        integrator.validate()?;
+        let (t_exp, t_dark) = (p.real("exposure.time"), p.real("exposure.dark_time"));
+        let t_end = t_exp + t_dark;
+        let n = p.integer("output.samples").max(2) as usize;
+        let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
+        // The light switches off at t_exp: the implicit integrator must not step over it.
+        let integrator = match integrator {
+            Integrator::Implicit(s) => Integrator::Implicit(ImplicitSettings { h_max: t_exp.min(t_end), ..s }),
+            e => e,
+        };
+        let mut columns = vec!["t".to_string()];
+        let mut data: Vec<Vec<f64>> = Vec::new();
+        let mut stats = Stats::default();
+        let mut scalars = BTreeMap::new();
+        for &i0 in &intensities {
+            for &o in oxygen {
+                let kin = kinetics_from(p, o)?;
+                let light = |t: f64| if t <= t_exp { i0 } else { 0.0 };
+                let mut grid = times.clone();
+                // Land exactly on the switch-off.
+                let k_off = grid.partition_point(|t| *t < t_exp);
+                if t_dark > 0.0 && grid.get(k_off).is_none_or(|t| *t != t_exp) {
+                    grid.insert(k_off, t_exp);
+                }
+                let ys = match integrate_point(&kin, light, &grid, &integrator, &mut stats) {
+                    Ok(ys) => ys,
+                    Err(e) => {
+                        let reason = format!("I0 = {i0} W/m2, oxygen {}: {e}", if o { "on" } else { "off" });
+                        return Ok(failed_output(report_from(&stats, 0.0, Status::Failed(reason))));
+                    }
+                };
+                let rho: Vec<f64> = grid
+                    .iter()
+                    .zip(&ys)
+                    .filter(|(t, _)| times.binary_search_by(|x| x.total_cmp(t)).is_ok())
+                    .map(|(_, y)| kin.rho(y))
+                    .collect();
+                let name = if o { format!("{}_O2", label(i0)) } else { label(i0) };
+                scalars.insert(format!("{name}_end"), rho.last().copied().unwrap_or(f64::NAN));
+                columns.push(name);
+                data.push(rho);
+            }
+        }
+        let mut curve = Curve { name: "cure".into(), columns: columns.clone(), rows: Vec::new() };
+        for (k, t) in times.iter().enumerate() {
+            let mut row = vec![*t];
+            row.extend(data.iter().map(|c| c.get(k).copied().unwrap_or(f64::NAN)));
+            curve.rows.push(row);
+        }
+        let plots = vec![PlotSpec {
+            file: "rho_vs_t.png".into(),
+            title: "PEGDA point cure: degree of cure".into(),
+            curve: "cure".into(),
+            x: "t".into(),
+            y: columns[1..].to_vec(),
+            shape: false,
+        }];
+        Ok(SceneOutput {
+            scalars,
+            curves: vec![curve],
+            mesh: None,
+            snapshots: Vec::new(),
+            report: report_from(&stats, t_end, Status::Ok),
+            plots,
+        })
+    }
+}
+
+/// ρ(t) under a constant intensity, for callers that need a point reference.
+pub fn point_cure(kin: &Kinetics, i0: f64, times: &[f64], integrator: &Integrator) -> Result<Vec<f64>, String> {
+    let mut st = Stats::default();
+    let ys = kinetics::integrate_point(kin, |_| i0, times, integrator, &mut st)?;
+    Ok(ys.iter().map(|y| kin.rho(y)).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params(over: &[(&str, &str)]) -> Params {
+        let specs = PhotoPoint.specs();
+        let mut p = Params::defaults(&specs);
+        for (k, v) in over {
+            let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
+            p.set(&specs, k, item).unwrap();
+        }
+        p
+    }
+
+    #[test]
+    fn oxygen_delays_and_intensity_accelerates_cure() {
+        let out = PhotoPoint.run(&params(&[])).unwrap();
+        assert!(out.report.ok(), "{:?}", out.report.status);
+        let c = &out.curves[0];
+        let t = c.column("t").unwrap();
+        let no = c.column("rho_I50").unwrap();
+        let o2 = c.column("rho_I50_O2").unwrap();
+        let lo = c.column("rho_I20").unwrap();
+        let hi = c.column("rho_I100").unwrap();
+        for k in 1..t.len() {
+            assert!(o2[k] <= no[k] + 1e-9 && lo[k] <= hi[k] + 1e-9, "t = {}", t[k]);
+            assert!(no[k] >= no[k - 1] - 1e-12, "cure never reverses");
+        }
+        // Independent of the scene plumbing: the same point integrated directly.
+        let kin = kinetics_from(&params(&[]), false).unwrap();
+        let tight = Integrator::Implicit(ImplicitSettings::new(1e-9, 1.0));
+        let r = point_cure(&kin, 50.0, &[30.0], &tight).unwrap()[0];
+        assert!((no[no.len() - 1] - r).abs() < 1e-3, "{} vs {r}", no[no.len() - 1]);
+    }
+
+    #[test]
+    fn explicit_too_coarse_fails_with_reason() {
+        let out = PhotoPoint
+            .run(&params(&[("kinetics.integrator", "\"explicit\""), ("kinetics.dt_explicit", "\"10 ms\"")]))
+            .unwrap();
+        match &out.report.status {
+            Status::Failed(r) => assert!(r.contains("cannot resolve") && r.contains("I0 = 20 W/m2"), "{r}"),
+            // Fast termination (k_t ≈ 3e3) already bounds Δt to ~7 ms without oxygen, k_O C_O to 0.3 ms with it.
+            Status::Ok => panic!("explicit Euler at 10 ms must fail on the PEGDA system"),
+        }
+        // Fine explicit steps agree with the implicit default.
+        let e = PhotoPoint
+            .run(&params(&[
+                ("kinetics.integrator", "\"explicit\""),
+                ("kinetics.dt_explicit", "\"0.1 ms\""),
+                ("exposure.intensities", "[50.0]"),
+            ]))
+            .unwrap();
+        let i = PhotoPoint.run(&params(&[("exposure.intensities", "[50.0]")])).unwrap();
+        assert!(e.report.ok());
+        for key in ["rho_I50_end", "rho_I50_O2_end"] {
+            assert!((e.scalars[key] - i.scalars[key]).abs() < 2e-3, "{key}: {} vs {}", e.scalars[key], i.scalars[key]);
+        }
+    }
+
+    #[test]
+    fn bad_inputs_are_rejected_with_key_value_and_range() {
+        let specs = PhotoPoint.specs();
+        let mut p = Params::defaults(&specs);
+        let e = p.set(&specs, "exposure.intensities", toml::Value::Array(vec![toml::Value::Float(-5.0)])).unwrap_err();
+        assert!(e.contains("exposure.intensities") && e.contains("-5") && e.contains("(0, 1000000)"), "{e}");
+        let e = p.set(&specs, "resin.c_i0", toml::Value::Float(-1.0)).unwrap_err();
+        assert!(e.contains("resin.c_i0") && e.contains("-1") && e.contains("[0, 1000000]"), "{e}");
+        let e = p.set(&specs, "kinetics.k_o", toml::Value::Float(-3.0)).unwrap_err();
+        assert!(e.contains("kinetics.k_o") && e.contains("-3"), "{e}");
+    }
+}
