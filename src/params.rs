@@ -23,6 +23,19 @@ pub enum Unit {
     Time,
     Force,
     Angle,
+    Speed,
+    /// Light intensity, W/m².
+    Intensity,
+    Area,
+    /// Absorbance (inverse length).
+    Absorbance,
+    /// Molar absorbance, m²/mol.
+    MolarAbsorbance,
+    Concentration,
+    /// Second-order rate constant, m³/(mol s).
+    RateConstant,
+    /// Photo-decomposition constant per dose, m²/J.
+    DoseConstant,
 }
 
 impl Unit {
@@ -41,6 +54,14 @@ impl Unit {
             Unit::Time => "s",
             Unit::Force => "N",
             Unit::Angle => "deg",
+            Unit::Speed => "m/s",
+            Unit::Intensity => "W/m2",
+            Unit::Area => "m2",
+            Unit::Absorbance => "1/m",
+            Unit::MolarAbsorbance => "m2/mol",
+            Unit::Concentration => "mol/m3",
+            Unit::RateConstant => "m3/(mol s)",
+            Unit::DoseConstant => "m2/J",
         }
     }
 
@@ -67,6 +88,16 @@ impl Unit {
             Unit::Time => &[("s", 1.0, 0.0), ("ms", 1e-3, 0.0), ("min", 60.0, 0.0)],
             Unit::Force => &[("N", 1.0, 0.0), ("mN", 1e-3, 0.0), ("kN", 1e3, 0.0)],
             Unit::Angle => &[("deg", 1.0, 0.0), ("rad", 180.0 / std::f64::consts::PI, 0.0)],
+            Unit::Speed => &[("m/s", 1.0, 0.0), ("mm/s", 1e-3, 0.0), ("um/s", 1e-6, 0.0), ("µm/s", 1e-6, 0.0)],
+            Unit::Intensity => &[("W/m2", 1.0, 0.0), ("W/m^2", 1.0, 0.0), ("mW/cm2", 10.0, 0.0), ("W/cm2", 1e4, 0.0)],
+            Unit::Area => &[("m2", 1.0, 0.0), ("m^2", 1.0, 0.0), ("mm2", 1e-6, 0.0), ("mm^2", 1e-6, 0.0)],
+            Unit::Absorbance => &[("1/m", 1.0, 0.0), ("1/mm", 1e3, 0.0), ("1/cm", 1e2, 0.0)],
+            Unit::MolarAbsorbance => &[("m2/mol", 1.0, 0.0), ("m^2/mol", 1.0, 0.0), ("L/(mol cm)", 0.1, 0.0)],
+            Unit::Concentration => {
+                &[("mol/m3", 1.0, 0.0), ("mol/m^3", 1.0, 0.0), ("mol/L", 1e3, 0.0), ("mM", 1.0, 0.0)]
+            }
+            Unit::RateConstant => &[("m3/(mol s)", 1.0, 0.0), ("m^3/(mol s)", 1.0, 0.0), ("L/(mol s)", 1e-3, 0.0)],
+            Unit::DoseConstant => &[("m2/J", 1.0, 0.0), ("m^2/J", 1.0, 0.0), ("cm2/mJ", 0.1, 0.0)],
         }
     }
 

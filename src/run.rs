@@ -163,37 +163,30 @@ fn fill(
             vtu::write_vtu(&dir.join(&f), mesh, &s.displacement, &pf, &cf).map_err(|e| io(e, &dir.join(&f)))?;
             pvd.push((s.at, f.clone()));
             files.push(f);
-            for (name, values) in &s.cell_fields {
-                if name == "Q_eff" {
-                    let f = format!("shape_Q_{}.png", s.label);
-                    match plot::field_plot(
-                        &dir.join(&f),
-                        &format!("Q_eff, {}", s.label),
-                        mesh,
-                        &s.displacement,
-                        values,
-                        "Q_eff",
-                    ) {
-                        Ok(()) => files.push(f),
-                        Err(e) => warnings.push(format!("plot {f}: {e}")),
-                    }
-                }
-            }
-            if let Some((_, t)) = s.point_fields.iter().find(|(n, _)| n == "T") {
-                let cells: Vec<f64> = (0..mesh.n_elements())
-                    .map(|e| {
-                        let c = mesh.element(e);
-                        c.iter().map(|&a| t[a]).sum::<f64>() / c.len() as f64
-                    })
-                    .collect();
-                let f = format!("shape_T_{}.png", s.label);
+            // Every field as a picture of the deformed body: cell fields directly,
+            // point fields averaged over each element's nodes.
+            let averaged: Vec<(String, Vec<f64>)> = s
+                .point_fields
+                .iter()
+                .map(|(name, v)| {
+                    let cells = (0..mesh.n_elements())
+                        .map(|e| {
+                            let c = mesh.element(e);
+                            c.iter().map(|&a| v[a]).sum::<f64>() / c.len() as f64
+                        })
+                        .collect();
+                    (name.clone(), cells)
+                })
+                .collect();
+            for (name, values) in s.cell_fields.iter().chain(&averaged) {
+                let f = format!("shape_{name}_{}.png", s.label);
                 match plot::field_plot(
                     &dir.join(&f),
-                    &format!("T (°C), {}", s.label),
+                    &format!("{name}, {}", s.label),
                     mesh,
                     &s.displacement,
-                    &cells,
-                    "T (°C)",
+                    values,
+                    name,
                 ) {
                     Ok(()) => files.push(f),
                     Err(e) => warnings.push(format!("plot {f}: {e}")),

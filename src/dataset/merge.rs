@@ -80,11 +80,6 @@ fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
     let mut problems = Vec::new();
     let resume_hint =
         format!("finish it with `morphgen generate CAMPAIGN --out {d} --shard {} --resume`", label_text(label));
-    if !manifest.complete {
-        problems.push(format!(
-            "{d}: incomplete shard folder (manifest complete = false: generation interrupted); {resume_hint}"
-        ));
-    }
     if (manifest.samples, manifest.shard_rows, manifest.n_shards)
         != (campaign.samples, campaign.shard_rows, campaign.n_shards())
     {
@@ -107,12 +102,20 @@ fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
             problems.push(format!("{d}: the manifest lists {} twice", e.file));
         }
     }
-    for k in (0..campaign.n_shards()).filter(|k| k % n == i) {
+    let mine: Vec<u64> = (0..campaign.n_shards()).filter(|k| k % n == i).collect();
+    if !manifest.complete {
+        let done = mine.iter().filter(|k| listed.contains_key(generate::shard_file(**k).as_str())).count();
+        problems.push(format!(
+            "{d}: incomplete shard folder (manifest complete = false, {done} of {} shard files done: generation interrupted or still running); {resume_hint}",
+            mine.len()
+        ));
+        return Err(problems);
+    }
+    for &k in &mine {
         let rel = generate::shard_file(k);
         let Some(e) = listed.remove(rel.as_str()) else {
-            problems.push(format!(
-                "{d}: shard {rel} is missing from the manifest (incomplete shard folder); {resume_hint}"
-            ));
+            problems
+                .push(format!("{d}: incomplete shard folder: shard {rel} is missing from the manifest; {resume_hint}"));
             continue;
         };
         let lo = k * campaign.shard_rows;
@@ -131,6 +134,13 @@ fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
         Ok(ShardFolder { dir: dir.to_path_buf(), manifest, campaign, label })
     } else {
         Err(problems)
+    }
+}
+
+fn describe_label(m: &Manifest) -> String {
+    match &m.cluster_shard {
+        Some(l) => format!("cluster_shard \"{l}\""),
+        None => "no cluster_shard (a whole dataset, 0/1)".into(),
     }
 }
 
@@ -236,10 +246,10 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<Vec<ShardFolder>, String> {
             }
             if f.label.1 != r.label.1 {
                 problems.push(format!(
-                    "{d}: cluster_shard {} has N = {}, {rd}'s {} has N = {} (all folders must come from one --shard I/N run)",
-                    label_text(f.label),
+                    "{d}: {} has N = {}, {rd}'s {} has N = {} (all folders must come from one --shard I/N run)",
+                    describe_label(m),
                     f.label.1,
-                    label_text(r.label),
+                    describe_label(rm),
                     r.label.1
                 ));
             }
@@ -268,9 +278,9 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<Vec<ShardFolder>, String> {
             .collect();
         if !missing.is_empty() {
             problems.push(format!(
-                "missing shard index {} of {n}: no input folder holds cluster_shard {}",
+                "missing shard index {}: no input folder holds cluster_shard \"{}\" (all N = {n} task folders are needed)",
                 missing.join(", "),
-                missing.join(", ")
+                missing.join("\", \"")
             ));
         }
     }

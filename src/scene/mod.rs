@@ -3,6 +3,8 @@
 pub mod beam;
 pub mod hinge;
 pub mod photo_cure;
+pub mod photo_mech;
+pub mod photo_optimize;
 pub mod photo_point;
 pub mod strip;
 pub mod thermo;
@@ -95,6 +97,9 @@ pub fn registry() -> Vec<Box<dyn Scene>> {
         Box::new(beam::LceCrosslinkBeam),
         Box::new(photo_point::PhotoPoint),
         Box::new(photo_cure::PhotoCure),
+        Box::new(photo_mech::PhotoCantilever),
+        Box::new(photo_mech::PhotoTension),
+        Box::new(photo_optimize::PhotoOptimize),
     ]
 }
 

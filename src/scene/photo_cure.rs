@@ -26,9 +26,9 @@ use std::collections::BTreeMap;
 /// Laser, light, absorbance, resin, kinetics, time resolution and cure-law parameters.
 pub fn process_specs() -> Vec<Spec> {
     let mut s = vec![
-        Spec::positive("laser.speed", Unit::None, 1e-3, 1.0, "scan speed v, m/s (thesis: 1e-4 or 1e-3)"),
-        Spec::positive("laser.intensity", Unit::None, 150.0, 1e6, "peak surface intensity I_m, W/m2"),
-        Spec::positive("laser.c", Unit::None, 1e-6, 1e-2, "Gaussian spot parameter c, m2 (Ī = I_m/e at √c)"),
+        Spec::positive("laser.speed", Unit::Speed, 1e-3, 1.0, "scan speed v, m/s (thesis: 1e-4 or 1e-3)"),
+        Spec::positive("laser.intensity", Unit::Intensity, 150.0, 1e6, "peak surface intensity I_m, W/m2"),
+        Spec::positive("laser.c", Unit::Area, 1e-6, 1e-2, "Gaussian spot parameter c, m2 (Ī = I_m/e at √c)"),
         Spec::real("laser.dark_time", Unit::Time, 0.0, 0.0, 1e5, "time without light after the scan"),
         Spec::choice("light.solver", &["exact", "fe"], "exact", "exact ray integral or the stabilised FE form"),
         Spec::real("light.q", Unit::None, 0.1, 0.0, 100.0, "FE artificial diffusion coefficient Q (Q h_e)").assumed(),
@@ -38,10 +38,17 @@ pub fn process_specs() -> Vec<Spec> {
             "constant",
             "A = absorbance.a, or A = A_I C_I + A_pol ρ + A_mon (1 − ρ)",
         ),
-        Spec::real("absorbance.a", Unit::None, 600.0, 0.0, 1e7, "constant absorbance A, 1/m"),
-        Spec::real("absorbance.a_i", Unit::None, 30.0, 0.0, 1e6, "variable: initiator molar absorbance A_I, m2/mol"),
-        Spec::real("absorbance.a_pol", Unit::None, 2400.0, 0.0, 1e7, "variable: cured absorbance A_pol, 1/m"),
-        Spec::real("absorbance.a_mon", Unit::None, 0.0, 0.0, 1e7, "variable: monomer absorbance A_mon, 1/m"),
+        Spec::real("absorbance.a", Unit::Absorbance, 600.0, 0.0, 1e7, "constant absorbance A, 1/m"),
+        Spec::real(
+            "absorbance.a_i",
+            Unit::MolarAbsorbance,
+            30.0,
+            0.0,
+            1e6,
+            "variable: initiator molar absorbance A_I, m2/mol",
+        ),
+        Spec::real("absorbance.a_pol", Unit::Absorbance, 2400.0, 0.0, 1e7, "variable: cured absorbance A_pol, 1/m"),
+        Spec::real("absorbance.a_mon", Unit::Absorbance, 0.0, 0.0, 1e7, "variable: monomer absorbance A_mon, 1/m"),
         Spec::flag("kinetics.oxygen", false, "oxygen inhibition (Eq. 5.35)"),
     ];
     s.extend(resin_specs("constant", 8e-4));
@@ -158,6 +165,23 @@ impl Scene for PhotoCure {
         let mut s = vat_specs();
         s.extend(process_specs());
         s
+    }
+    fn outputs(&self) -> super::OutputDecl {
+        super::OutputDecl {
+            scalars: vec![
+                "mean_G_ratio",
+                "mean_c_a_ratio",
+                "mean_rho",
+                "uncured_fraction",
+                "cure_depth",
+                "uncured_depth",
+                "Gamma",
+            ],
+            curves: vec![
+                ("depth_profile", vec!["xi", "depth", "rho", "c_a_ratio", "G_ratio"]),
+                ("history", vec!["t", "t_star", "mean_c_a_ratio", "mean_rho"]),
+            ],
+        }
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
@@ -341,12 +365,12 @@ mod tests {
     #[test]
     fn slower_scan_cures_more_and_absorbance_orders_the_maps() {
         let base = PhotoCure.run(&params(&[])).unwrap();
-        let slow = PhotoCure.run(&params(&[("laser.speed", "1e-4")])).unwrap();
+        let slow = PhotoCure.run(&params(&[("laser.speed", "\"0.1 mm/s\"")])).unwrap();
         assert!(slow.scalars["mean_c_a_ratio"] > base.scalars["mean_c_a_ratio"]);
         assert!(slow.scalars["cure_depth"] >= base.scalars["cure_depth"]);
         assert!((slow.scalars["Gamma"] / base.scalars["Gamma"] - 10.0).abs() < 1e-12);
         // Thesis sect. 5.5.1.3: A = 600 cures most, A = 2400 least, the variable case between.
-        let high = PhotoCure.run(&params(&[("absorbance.a", "2400.0")])).unwrap();
+        let high = PhotoCure.run(&params(&[("absorbance.a", "\"2400 1/m\"")])).unwrap();
         let var = PhotoCure.run(&params(&[("absorbance.case", "\"variable\"")])).unwrap();
         assert!(var.report.ok(), "{:?}", var.report.status);
         let m = |o: &SceneOutput| o.scalars["mean_c_a_ratio"];
@@ -406,13 +430,14 @@ mod tests {
         let specs = PhotoCure.specs();
         let mut p = Params::defaults(&specs);
         for (key, v, range) in [
-            ("laser.speed", toml::Value::Float(0.0), "(0, 1)"),
-            ("laser.intensity", toml::Value::Float(-10.0), "(0, 1000000)"),
+            ("laser.speed", toml::Value::String("0 mm/s".into()), "(0, 1) m/s"),
+            ("laser.intensity", toml::Value::String("-10 W/m2".into()), "(0, 1000000) W/m2"),
             ("cure.rho_gel", toml::Value::Float(1.0), "(0, 1)"),
             ("cure.rho_gel", toml::Value::Float(0.0), "(0, 1)"),
-            ("resin.c_m0", toml::Value::Float(-3000.0), "(0, 1000000)"),
-            ("kinetics.k_p", toml::Value::Float(-0.21), "[0, 1000000000000]"),
-            ("absorbance.a", toml::Value::Float(-600.0), "[0, 10000000]"),
+            ("resin.c_m0", toml::Value::String("-3000 mol/m3".into()), "(0, 1000000) mol/m3"),
+            ("kinetics.k_p", toml::Value::String("-0.21 m3/(mol s)".into()), "[0, 1000000000000] m3/(mol s)"),
+            ("absorbance.a", toml::Value::String("-600 1/m".into()), "[0, 10000000] 1/m"),
+            ("laser.speed", toml::Value::Float(1e-3), "no unit"),
         ] {
             let shown = v.to_string();
             let e = p.set(&specs, key, v).unwrap_err();

@@ -23,25 +23,34 @@ const BIG: f64 = 1e12;
 pub fn resin_specs(rates: &str, k_pr: f64) -> Vec<Spec> {
     let pg = DiffusionRates::pegda250();
     vec![
-        Spec::real("resin.c_i0", Unit::None, 20.0, 0.0, 1e6, "initial photo-initiator concentration C_I0, mol/m3"),
-        Spec::positive("resin.c_m0", Unit::None, 3000.0, 1e6, "initial monomer concentration C_M0, mol/m3"),
-        Spec::real("resin.c_o0", Unit::None, 1.0, 0.0, 1e6, "initial oxygen concentration C_O0, mol/m3").assumed(),
-        Spec::real("resin.k_pr", Unit::None, k_pr, 0.0, 1e3, "photo-decomposition constant k_pr, m2/J"),
+        Spec::real(
+            "resin.c_i0",
+            Unit::Concentration,
+            20.0,
+            0.0,
+            1e6,
+            "initial photo-initiator concentration C_I0, mol/m3",
+        ),
+        Spec::positive("resin.c_m0", Unit::Concentration, 3000.0, 1e6, "initial monomer concentration C_M0, mol/m3"),
+        Spec::real("resin.c_o0", Unit::Concentration, 1.0, 0.0, 1e6, "initial oxygen concentration C_O0, mol/m3")
+            .assumed(),
+        Spec::real("resin.k_pr", Unit::DoseConstant, k_pr, 0.0, 1e3, "photo-decomposition constant k_pr, m2/J"),
         Spec::choice(
             "kinetics.rates",
             &["constant", "diffusion"],
             rates,
             "propagation/termination: constant k_p, k_t or diffusion-controlled (PEGDA-250 law)",
         ),
-        Spec::real("kinetics.k_p", Unit::None, 0.21, 0.0, BIG, "constant propagation rate k_p, m3/(mol s)"),
-        Spec::real("kinetics.k_t", Unit::None, 0.21, 0.0, BIG, "constant termination rate k_t, m3/(mol s)"),
-        Spec::positive("kinetics.k_p0", Unit::None, pg.k_p0, BIG, "diffusion law: k_p0, m3/(mol s)"),
-        Spec::positive("kinetics.k_pd0", Unit::None, pg.k_pd0, BIG, "diffusion law: k_pD0, m3/(mol s)"),
-        Spec::positive("kinetics.k_tsd", Unit::None, pg.k_tsd, BIG, "diffusion law: k_tSD, m3/(mol s)"),
-        Spec::positive("kinetics.k_ttd0", Unit::None, pg.k_ttd0, BIG, "diffusion law: k_tTD0, m3/(mol s)"),
+        Spec::real("kinetics.k_p", Unit::RateConstant, 0.21, 0.0, BIG, "constant propagation rate k_p, m3/(mol s)"),
+        Spec::real("kinetics.k_t", Unit::RateConstant, 0.21, 0.0, BIG, "constant termination rate k_t, m3/(mol s)"),
+        Spec::positive("kinetics.k_p0", Unit::RateConstant, pg.k_p0, BIG, "diffusion law: k_p0, m3/(mol s)"),
+        Spec::positive("kinetics.k_pd0", Unit::RateConstant, pg.k_pd0, BIG, "diffusion law: k_pD0, m3/(mol s)"),
+        Spec::positive("kinetics.k_tsd", Unit::RateConstant, pg.k_tsd, BIG, "diffusion law: k_tSD, m3/(mol s)"),
+        Spec::positive("kinetics.k_ttd0", Unit::RateConstant, pg.k_ttd0, BIG, "diffusion law: k_tTD0, m3/(mol s)"),
         Spec::real("kinetics.d", Unit::None, pg.d, 0.0, 200.0, "diffusion law: exponent d"),
         Spec::real("kinetics.c_rd", Unit::None, pg.c_rd, 0.0, 1e3, "diffusion law: reaction-diffusion constant C_RD"),
-        Spec::real("kinetics.k_o", Unit::None, 3.5e3, 0.0, BIG, "oxygen inhibition rate k_O, m3/(mol s)").assumed(),
+        Spec::real("kinetics.k_o", Unit::RateConstant, 3.5e3, 0.0, BIG, "oxygen inhibition rate k_O, m3/(mol s)")
+            .assumed(),
     ]
 }
 
@@ -138,7 +147,7 @@ impl Scene for PhotoPoint {
         let mut s = vec![
             Spec {
                 key: "exposure.intensities",
-                kind: Kind::RealList { unit: Unit::None, min: 0.0, max: 1e6, open: true },
+                kind: Kind::RealList { unit: Unit::Intensity, min: 0.0, max: 1e6, open: true },
                 default: Value::RealList(vec![20.0, 50.0, 100.0]),
                 doc: "surface light intensities I0, W/m2 (one ρ(t) curve each)",
                 assumed: true,
@@ -297,10 +306,10 @@ mod tests {
             .run(&params(&[
                 ("kinetics.integrator", "\"explicit\""),
                 ("kinetics.dt_explicit", "\"0.1 ms\""),
-                ("exposure.intensities", "[50.0]"),
+                ("exposure.intensities", "[\"50 W/m2\"]"),
             ]))
             .unwrap();
-        let i = PhotoPoint.run(&params(&[("exposure.intensities", "[50.0]")])).unwrap();
+        let i = PhotoPoint.run(&params(&[("exposure.intensities", "[\"50 W/m2\"]")])).unwrap();
         assert!(e.report.ok());
         for key in ["rho_I50_end", "rho_I50_O2_end"] {
             assert!((e.scalars[key] - i.scalars[key]).abs() < 2e-3, "{key}: {} vs {}", e.scalars[key], i.scalars[key]);
@@ -311,11 +320,15 @@ mod tests {
     fn bad_inputs_are_rejected_with_key_value_and_range() {
         let specs = PhotoPoint.specs();
         let mut p = Params::defaults(&specs);
-        let e = p.set(&specs, "exposure.intensities", toml::Value::Array(vec![toml::Value::Float(-5.0)])).unwrap_err();
-        assert!(e.contains("exposure.intensities") && e.contains("-5") && e.contains("(0, 1000000)"), "{e}");
-        let e = p.set(&specs, "resin.c_i0", toml::Value::Float(-1.0)).unwrap_err();
-        assert!(e.contains("resin.c_i0") && e.contains("-1") && e.contains("[0, 1000000]"), "{e}");
-        let e = p.set(&specs, "kinetics.k_o", toml::Value::Float(-3.0)).unwrap_err();
+        let e = p
+            .set(&specs, "exposure.intensities", toml::Value::Array(vec![toml::Value::String("-5 W/m2".into())]))
+            .unwrap_err();
+        assert!(e.contains("exposure.intensities") && e.contains("-5") && e.contains("(0, 1000000) W/m2"), "{e}");
+        let e = p.set(&specs, "resin.c_i0", toml::Value::String("-1 mol/m3".into())).unwrap_err();
+        assert!(e.contains("resin.c_i0") && e.contains("-1") && e.contains("[0, 1000000] mol/m3"), "{e}");
+        let e = p.set(&specs, "resin.c_i0", toml::Value::Float(20.0)).unwrap_err();
+        assert!(e.contains("resin.c_i0") && e.contains("no unit"), "{e}");
+        let e = p.set(&specs, "kinetics.k_o", toml::Value::String("-3 m3/(mol s)".into())).unwrap_err();
         assert!(e.contains("kinetics.k_o") && e.contains("-3"), "{e}");
     }
 }

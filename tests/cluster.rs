@@ -1,0 +1,433 @@
+//! Cluster runs: `generate --shard I/N` into one folder per task, then `merge` into one
+//! dataset equal to a single-process run; every refusal of merge; rerunning a killed or
+//! damaged task with `--resume`.
+
+use arrow_array::RecordBatch;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_morphgen"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("morphgen-cluster-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// 40 samples in 5 shard files of 8 rows.
+const STRIP: &str = r#"
+[campaign]
+scene = "lce_strip"
+samples = 40
+seed = 7
+design = "lhs"
+shard_rows = 8
+row_group_rows = 4
+
+[sample."material.t_ni"]
+dist = "uniform"
+low = "60 degC"
+high = "100 degC"
+
+[sample."material.c"]
+dist = "log_uniform"
+low = "2 K"
+high = "20 K"
+
+[sample."material.director"]
+dist = "choice"
+values = ["x", "y"]
+
+[outputs]
+scalars = ["lambda_par_end"]
+curves = [{ name = "strip", columns = ["T", "lambda_par"], points = 12 }]
+"#;
+
+/// Slow enough (a few tens of ms per sample) to kill a task part-way.
+const BEAM: &str = r#"
+[campaign]
+scene = "lce_beam"
+samples = 24
+seed = 3
+design = "sobol"
+shard_rows = 2
+
+[fixed.heating]
+mode = "uniform"
+t_end = "80 degC"
+dt = "1 s"
+
+[fixed.mesh]
+order = "quadratic"
+cells_x = 4
+cells_y = 1
+
+[fixed.output]
+shape_ratios = [1.2]
+fields = false
+curve_step = "2 K"
+
+[sample."design.t_ni_y"]
+dist = "uniform"
+low = "40 degC"
+high = "70 degC"
+
+[outputs]
+scalars = ["tip_x_end", "tip_y_end"]
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn generate(campaign: &Path, out: &Path, extra: &[&str]) -> Output {
+    bin().arg("generate").arg(campaign).arg("--out").arg(out).arg("--quiet").args(extra).output().unwrap()
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "{}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+}
+
+fn merge(inputs: &[&Path], out: &Path) -> Output {
+    bin().arg("merge").args(inputs).arg("--out").arg(out).output().unwrap()
+}
+
+/// One folder per task I of N.
+fn shards(campaign: &Path, dir: &Path, n: u64) -> Vec<PathBuf> {
+    (0..n)
+        .map(|i| {
+            let s = dir.join(format!("shard-{i}"));
+            ok(&generate(campaign, &s, &["--shard", &format!("{i}/{n}"), "--threads", "2", "--resume"]));
+            s
+        })
+        .collect()
+}
+
+/// Every file below `dir` with its bytes (relative paths).
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(p.strip_prefix(root).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    for (rel, bytes) in snapshot(from) {
+        let p = to.join(rel);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, bytes).unwrap();
+    }
+}
+
+/// Every row, in index order, without the wall-time column.
+fn content(dir: &Path) -> Vec<RecordBatch> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("shards"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    files.sort();
+    let mut out = Vec::new();
+    for f in files {
+        let r = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap()).unwrap().build().unwrap();
+        for b in r {
+            let b = b.unwrap();
+            let keep: Vec<usize> =
+                (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
+            out.push(b.project(&keep).unwrap());
+        }
+    }
+    out
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// A manifest without the shard checksums (the shards hold wall times, so they differ
+/// between runs).
+fn manifest_sans_sha(dir: &Path) -> serde_json::Value {
+    let mut m = json(&dir.join("manifest.json"));
+    for s in m["shards"].as_array_mut().unwrap() {
+        s.as_object_mut().unwrap().remove("sha256");
+    }
+    m
+}
+
+fn stats_sans_wall(dir: &Path) -> serde_json::Value {
+    let mut s = json(&dir.join("stats.json"));
+    assert!(s["columns"].as_object_mut().unwrap().remove("wall_time_s").is_some());
+    s
+}
+
+fn validate(dir: &Path) {
+    ok(&bin().arg("validate").arg(dir).output().unwrap());
+}
+
+/// The merged dataset is the single-process dataset, and merging again gives the same bytes.
+fn assert_equals_single_run(merged: &Path, single: &Path) {
+    validate(merged);
+    let rows = content(merged);
+    assert_eq!(rows.iter().map(|b| b.num_rows()).sum::<usize>(), 40);
+    assert_eq!(rows, content(single));
+    assert_eq!(manifest_sans_sha(merged), manifest_sans_sha(single));
+    assert!(json(&merged.join("manifest.json"))["cluster_shard"].is_null());
+    assert_eq!(stats_sans_wall(merged), stats_sans_wall(single));
+    assert_eq!(std::fs::read(merged.join("README.md")).unwrap(), std::fs::read(single.join("README.md")).unwrap());
+    assert_eq!(std::fs::read(merged.join("campaign.toml")).unwrap(), STRIP.as_bytes());
+}
+
+#[test]
+fn merge_equals_a_single_process_run() {
+    let d = scratch("happy");
+    let cfg = write(&d, "strip.toml", STRIP);
+    let single = d.join("single");
+    ok(&generate(&cfg, &single, &["--threads", "1"]));
+    for n in [3u64, 6] {
+        // 6 tasks for 5 shard files: one task has nothing to do and still takes part.
+        let parts = shards(&cfg, &d.join(format!("n{n}")), n);
+        let before: Vec<_> = parts.iter().map(|p| snapshot(p)).collect();
+        let inputs: Vec<&Path> = parts.iter().rev().map(|p| p.as_path()).collect(); // any order
+        let merged = d.join(format!("merged-{n}"));
+        let o = merge(&inputs, &merged);
+        ok(&o);
+        assert!(String::from_utf8_lossy(&o.stdout).contains("40 rows in 5 shard files"));
+        assert_equals_single_run(&merged, &single);
+        // Same inputs into a fresh folder (here: an existing empty one): the same files.
+        let again = d.join(format!("again-{n}"));
+        std::fs::create_dir_all(&again).unwrap();
+        ok(&merge(&inputs, &again));
+        assert_eq!(snapshot(&merged), snapshot(&again));
+        // The inputs are untouched, and no temporary folder is left next to --out.
+        let after: Vec<_> = parts.iter().map(|p| snapshot(p)).collect();
+        assert!(before == after, "merge changed an input folder");
+        let leftovers: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+    }
+    // A whole run is a cluster run of one task.
+    let whole = d.join("whole");
+    ok(&merge(&[&single], &whole));
+    assert_equals_single_run(&whole, &single);
+}
+
+/// Runs a merge that must be refused: exit 2, stderr naming every needle, `out` not
+/// created, the inputs byte-identical, no temporary folder left.
+fn refused(inputs: &[&Path], out: &Path, needles: &[&str]) {
+    let before: Vec<_> = inputs.iter().filter(|p| p.is_dir()).map(|p| snapshot(p)).collect();
+    let out_before = out.is_dir().then(|| snapshot(out));
+    let o = merge(inputs, out);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{needles:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{err:?} lacks {n:?}");
+    }
+    let after: Vec<_> = inputs.iter().filter(|p| p.is_dir()).map(|p| snapshot(p)).collect();
+    assert!(before == after, "{needles:?}: an input folder changed");
+    assert_eq!(out.is_dir().then(|| snapshot(out)), out_before, "{needles:?}: --out changed");
+    let parent = out.parent().unwrap();
+    let tmp_prefix = format!(".{}.merge-", out.file_name().unwrap().to_string_lossy());
+    assert!(
+        std::fs::read_dir(parent).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().starts_with(&tmp_prefix)),
+        "{needles:?}: temporary folder left behind"
+    );
+}
+
+#[test]
+fn merge_refuses_bad_inputs_and_leaves_them_untouched() {
+    let d = scratch("refuse");
+    let cfg = write(&d, "strip.toml", STRIP);
+    let p = shards(&cfg, &d.join("three"), 3);
+    let (s0, s1, s2) = (p[0].as_path(), p[1].as_path(), p[2].as_path());
+    let out = d.join("out");
+    let n = |p: &Path| p.display().to_string();
+
+    // Missing and duplicate indices.
+    refused(&[s0, s2], &out, &["missing shard index 1/3"]);
+    let s2b = d.join("shard-2-copy");
+    copy_dir(s2, &s2b);
+    refused(&[s0, s1, s2, &s2b], &out, &["duplicate shard index 2/3", &n(s2), &n(&s2b)]);
+    refused(&[s0, s1, s2, s2], &out, &["given twice"]);
+
+    // A folder of another campaign, and one of a run with another N.
+    let other_cfg = write(&d, "other.toml", &STRIP.replace("seed = 7", "seed = 8"));
+    let other = d.join("other-2");
+    ok(&generate(&other_cfg, &other, &["--shard", "2/3"]));
+    refused(&[s0, s1, &other], &out, &["campaign mismatch", &n(&other)]);
+    let rows_cfg = write(&d, "rows.toml", &STRIP.replace("samples = 40", "samples = 48"));
+    let rows = d.join("rows-2");
+    ok(&generate(&rows_cfg, &rows, &["--shard", "2/3"]));
+    refused(&[s0, s1, &rows], &out, &["campaign mismatch", "samples = 48", &n(&rows)]);
+    let four = d.join("four-3");
+    ok(&generate(&cfg, &four, &["--shard", "3/4"]));
+    refused(&[s0, s1, s2, &four], &out, &["N = 4", "N = 3", &n(&four)]);
+
+    // Incomplete folders: the manifest not marked complete, or a shard not listed.
+    let inc = d.join("incomplete-1");
+    copy_dir(s1, &inc);
+    let mut m = json(&inc.join("manifest.json"));
+    m["complete"] = serde_json::Value::Bool(false);
+    std::fs::write(inc.join("manifest.json"), serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    refused(&[s0, &inc, s2], &out, &["incomplete shard folder", &n(&inc), "--shard 1/3 --resume"]);
+    let short = d.join("short-1");
+    copy_dir(s1, &short);
+    let mut m = json(&short.join("manifest.json"));
+    m["shards"].as_array_mut().unwrap().pop();
+    std::fs::write(short.join("manifest.json"), serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    refused(&[s0, &short, s2], &out, &["shards/part-00004.parquet is missing from the manifest", &n(&short)]);
+
+    // A shard file whose bytes do not match the manifest, and one that is gone.
+    let bad = d.join("corrupt-1");
+    copy_dir(s1, &bad);
+    let f = bad.join("shards/part-00004.parquet");
+    let mut bytes = std::fs::read(&f).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x5a;
+    std::fs::write(&f, bytes).unwrap();
+    refused(&[s0, &bad, s2], &out, &["checksum mismatch", &n(&bad), "part-00004.parquet"]);
+    let gone = d.join("gone-1");
+    copy_dir(s1, &gone);
+    std::fs::remove_file(gone.join("shards/part-00001.parquet")).unwrap();
+    refused(&[s0, &gone, s2], &out, &[&n(&gone), "part-00001.parquet", "cannot read"]);
+
+    // campaign.toml edited after the run.
+    let edited = d.join("edited-0");
+    copy_dir(s0, &edited);
+    std::fs::write(edited.join("campaign.toml"), STRIP.replace("seed = 7", "seed = 9")).unwrap();
+    refused(&[&edited, s1, s2], &out, &["does not match the manifest's campaign_sha256", &n(&edited)]);
+
+    // Not a shard folder at all.
+    let plain = d.join("plain");
+    std::fs::create_dir_all(&plain).unwrap();
+    refused(&[s0, s1, &plain], &out, &["no manifest.json", &n(&plain)]);
+    refused(&[s0, s1, &d.join("nowhere")], &out, &["does not exist", "nowhere"]);
+
+    // --out: non-empty, a file, inside an input.
+    std::fs::create_dir_all(&out).unwrap();
+    write(&out, "keep.txt", "mine");
+    refused(&[s0, s1, s2], &out, &["not empty", &n(&out)]);
+    assert_eq!(std::fs::read_to_string(out.join("keep.txt")).unwrap(), "mine");
+    let file = write(&d, "a-file", "x");
+    refused(&[s0, s1, s2], &file, &["is not a folder"]);
+    refused(&[s0, s1, s2], &s1.join("merged"), &["inside the input folder", &n(s1)]);
+    assert!(!s1.join("merged").exists());
+
+    // After all that, the good folders still merge.
+    let fine = d.join("fine");
+    ok(&merge(&[s0, s1, s2], &fine));
+    validate(&fine);
+}
+
+#[test]
+fn a_damaged_or_repeated_task_is_finished_by_resume() {
+    let d = scratch("resume");
+    let cfg = write(&d, "strip.toml", STRIP);
+    let single = d.join("single");
+    ok(&generate(&cfg, &single, &[]));
+    let p = shards(&cfg, &d.join("three"), 3);
+
+    // A finished task run again: nothing is recomputed and no file changes.
+    let before = snapshot(&p[1]);
+    let o = generate(&cfg, &p[1], &["--shard", "1/3", "--resume"]);
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("0 computed in 0 shards, 2 shards reused"));
+    assert!(before == snapshot(&p[1]), "rerunning a finished task changed its folder");
+
+    // Task 1 as a crash leaves it: its last shard file unwritten (a temporary file left
+    // over), the manifest listing only the first and not complete.
+    std::fs::remove_file(p[1].join("shards/part-00004.parquet")).unwrap();
+    write(&p[1], "shards/part-00004.parquet.tmp", "half a shard");
+    let mut m = json(&p[1].join("manifest.json"));
+    m["complete"] = serde_json::Value::Bool(false);
+    m["shards"].as_array_mut().unwrap().pop();
+    std::fs::write(p[1].join("manifest.json"), serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    // Task 2's shard file damaged on disk.
+    let f = p[2].join("shards/part-00002.parquet");
+    let len = std::fs::metadata(&f).unwrap().len();
+    std::fs::OpenOptions::new().write(true).open(&f).unwrap().set_len(len / 2).unwrap();
+
+    let out = d.join("merged");
+    let inputs: Vec<&Path> = p.iter().map(|p| p.as_path()).collect();
+    refused(&inputs, &out, &["incomplete shard folder", "1 of 2 shard files done", &p[1].display().to_string()]);
+    ok(&generate(&cfg, &p[1], &["--shard", "1/3", "--resume"]));
+    refused(&inputs, &out, &["checksum mismatch", &p[2].display().to_string(), "part-00002.parquet"]);
+    // The cluster reruns the tasks exactly as the job script does.
+    for (i, s) in p.iter().enumerate() {
+        ok(&generate(&cfg, s, &["--shard", &format!("{i}/3"), "--resume", "--threads", "1"]));
+    }
+    assert!(!p[1].join("shards/part-00004.parquet.tmp").exists());
+    ok(&merge(&inputs, &out));
+    assert_equals_single_run(&out, &single);
+}
+
+#[test]
+fn a_task_killed_mid_run_is_finished_by_resume_and_merges() {
+    let d = scratch("kill");
+    let cfg = write(&d, "beam.toml", BEAM);
+    let single = d.join("single");
+    ok(&generate(&cfg, &single, &["--threads", "2"]));
+    let s0 = d.join("shard-0");
+    ok(&generate(&cfg, &s0, &["--shard", "0/2", "--threads", "2"]));
+    let s1 = d.join("shard-1");
+    // SIGKILL task 1 once its manifest lists a first shard (so part of its work is done).
+    let mut killed = false;
+    for _ in 0..5 {
+        let mut child = bin()
+            .arg("generate")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&s1)
+            .args(["--shard", "1/2", "--threads", "1", "--quiet", "--force"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let t0 = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none() && t0.elapsed().as_secs() < 60 {
+            let started = std::fs::read_to_string(s1.join("manifest.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .is_some_and(|m| m["shards"].as_array().is_some_and(|a| !a.is_empty()));
+            if started {
+                child.kill().unwrap();
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        child.wait().unwrap();
+        if json(&s1.join("manifest.json"))["complete"] == serde_json::Value::Bool(false) {
+            killed = true;
+            break;
+        }
+    }
+    assert!(killed, "task 1 always finished before it could be killed; the test did not exercise resume");
+    let out = d.join("merged");
+    refused(&[&s0, &s1], &out, &["incomplete shard folder", &s1.display().to_string()]);
+    let o = generate(&cfg, &s1, &["--shard", "1/2", "--resume", "--threads", "2"]);
+    ok(&o);
+    assert!(!String::from_utf8_lossy(&o.stdout).contains(" 0 shards reused"), "resume reused nothing");
+    ok(&merge(&[&s0, &s1], &out));
+    validate(&out);
+    assert_eq!(content(&out), content(&single));
+    assert_eq!(manifest_sans_sha(&out), manifest_sans_sha(&single));
+    assert_eq!(std::fs::read(out.join("README.md")).unwrap(), std::fs::read(single.join("README.md")).unwrap());
+}
