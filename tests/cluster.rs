@@ -207,7 +207,7 @@ fn merge_equals_a_single_process_run() {
         let merged = d.join(format!("merged-{n}"));
         let o = merge(&inputs, &merged);
         ok(&o);
-        assert!(String::from_utf8_lossy(&o.stdout).contains("40 rows in 5 shard files"));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("40 rows in 5 shard files (5 hard-linked, 0 copied)"));
         assert_equals_single_run(&merged, &single);
         // Same inputs into a fresh folder (here: an existing empty one): the same files.
         let again = d.join(format!("again-{n}"));
@@ -223,6 +223,21 @@ fn merge_equals_a_single_process_run() {
             .filter(|n| n.starts_with('.'))
             .collect();
         assert!(leftovers.is_empty(), "{leftovers:?}");
+    }
+    // Across filesystems the shard files are copied, not linked: the same dataset.
+    let shm = Path::new("/dev/shm");
+    let dev = |p: &Path| std::os::unix::fs::MetadataExt::dev(&std::fs::metadata(p).unwrap());
+    if shm.is_dir() && dev(shm) != dev(&d) {
+        let parts: Vec<PathBuf> = (0..3).map(|i| d.join(format!("n3/shard-{i}"))).collect();
+        let inputs: Vec<&Path> = parts.iter().map(|p| p.as_path()).collect();
+        let copied = shm.join(format!("morphgen-cluster-{}-copied", std::process::id()));
+        let _ = std::fs::remove_dir_all(&copied);
+        let o = merge(&inputs, &copied);
+        ok(&o);
+        assert!(String::from_utf8_lossy(&o.stdout).contains("(0 hard-linked, 5 copied)"));
+        let same = snapshot(&copied) == snapshot(&d.join("merged-3"));
+        std::fs::remove_dir_all(&copied).unwrap();
+        assert!(same, "a copied merge differs from a linked one");
     }
     // A whole run is a cluster run of one task.
     let whole = d.join("whole");

@@ -383,3 +383,22 @@ fn fields_are_stored_with_their_shape() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no field \"Q\""));
 }
+
+#[test]
+fn resume_accepts_a_folder_killed_before_its_first_manifest() {
+    let d = scratch("early");
+    let cfg = write(&d, "strip.toml", STRIP);
+    let out = d.join("ds");
+    std::fs::create_dir_all(out.join("shards")).unwrap();
+    std::fs::write(out.join("campaign.toml"), STRIP).unwrap();
+    std::fs::write(out.join("shards/part-00000.parquet.tmp"), b"partial").unwrap();
+    let o = generate(&cfg, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A foreign file in the folder still blocks it.
+    let other = d.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), b"mine").unwrap();
+    let o = generate(&cfg, &other, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(std::fs::read(other.join("notes.txt")).unwrap(), b"mine");
+}

@@ -148,6 +148,7 @@ JobCompType=jobcomp/filetxt
 JobCompLoc=$WORK/log/jobcomp.log
 DependencyParameters=kill_invalid_depend
 MpiDefault=none
+MailProg=/bin/true
 ReturnToService=2
 MinJobAge=900
 $node NodeAddr=127.0.0.1 State=UNKNOWN
@@ -260,6 +261,39 @@ grep -q "clearing them" "$run/logs/generate-${array_job}_4.out" ||
 [[ ! -e $run/shard-1/shards/part-00007.parquet.tmp ]] || die "task 1 left its temporary file"
 echo "  task 1: $(tail -n 1 "$run/logs/generate-${array_job}_1.out")"
 echo "  merge:  $(tr '\n' ' ' <"$run"/logs/merge-"$merge_job".out)"
+
+# ---- a repeated task ---------------------------------------------------------------
+# Rerunning one index (a requeue or a manual resubmit) reuses its finished shards and
+# changes no shard file. N must then be given (the array holds one task only); without
+# it the task refuses to guess.
+sums_before=$(cd "$run/shard-2" && sha256sum shards/*.parquet manifest.json)
+wait_job() {
+  local t0=$SECONDS
+  while [[ -n $(squeue -h -j "$1" 2>/dev/null) ]]; do
+    ((SECONDS - t0 > TIMEOUT)) && die "job $1 not finished after $TIMEOUT s"
+    sleep 1
+  done
+  scontrol -o show job "$1" | grep -o 'JobState=[A-Z_]* .*ExitCode=[0-9:]*' | sed 's/ .* / /'
+}
+rerun=$(sbatch --parsable --array=2 --cpus-per-task=1 --export="ALL,MORPHGEN=$BIN,MORPHGEN_SHARDS=$TASKS" \
+  --output="$run/logs/rerun-%A_%a.out" "$here/generate_array.sbatch" "$campaign" "$run")
+rerun=${rerun%%;*}
+jobs_submitted+=("$rerun")
+st=$(wait_job "$rerun")
+[[ $st == "JobState=COMPLETED ExitCode=0:0" ]] || die "rerun of task 2 (job $rerun): $st"
+grep -q "0 computed in 0 shards, 2 shards reused" "$run/logs/rerun-${rerun}_2.out" ||
+  die "rerun of task 2 recomputed: $(cat "$run/logs/rerun-${rerun}_2.out")"
+[[ $(cd "$run/shard-2" && sha256sum shards/*.parquet manifest.json) == "$sums_before" ]] ||
+  die "rerunning task 2 changed its shard files or manifest"
+echo "  rerun of task 2 (job $rerun): $(tail -n 1 "$run/logs/rerun-${rerun}_2.out")"
+guess=$(sbatch --parsable --array=2 --cpus-per-task=1 --export="ALL,MORPHGEN=$BIN" \
+  --output="$run/logs/guess-%A_%a.out" "$here/generate_array.sbatch" "$campaign" "$run")
+guess=${guess%%;*}
+jobs_submitted+=("$guess")
+st=$(wait_job "$guess")
+[[ $st == "JobState=FAILED ExitCode=2:0" ]] || die "a lone --array=2 without MORPHGEN_SHARDS should exit 2: $st"
+grep -q "MORPHGEN_SHARDS" "$run/logs/guess-${guess}_2.out" || die "no hint in $(cat "$run/logs/guess-${guess}_2.out")"
+echo "  lone --array=2 without MORPHGEN_SHARDS: refused ($(cat "$run/logs/guess-${guess}_2.out"))"
 
 # ---- the merged dataset --------------------------------------------------------------
 "$BIN" validate "$run/dataset" || die "morphgen validate $run/dataset failed"

@@ -140,6 +140,10 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
                 dir.display()
             )));
         }
+        (None, true, false) if nonempty && only_own_leftovers(dir, c) => {
+            // Killed after creating the folder but before the first manifest: nothing
+            // but this campaign's own first files is there, so resuming is safe.
+        }
         (None, _, false) if nonempty => {
             return Err(input(format!(
                 "--out {}: the folder is not empty and holds no morphgen dataset; choose an empty or new folder",
@@ -171,8 +175,28 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             }
         }
     }
-    let _ = c;
     Ok(done)
+}
+
+/// True when `dir` holds only what a generation of campaign `c` writes before its first
+/// manifest: campaign.toml (same text), an empty or temp-only shards/ folder.
+fn only_own_leftovers(dir: &Path, c: &Campaign) -> bool {
+    let Ok(rd) = std::fs::read_dir(dir) else { return false };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let ok = match name.as_str() {
+            "campaign.toml" => std::fs::read_to_string(e.path()).is_ok_and(|t| t == c.text),
+            "campaign.tmp" | "manifest.tmp" => true,
+            "shards" => std::fs::read_dir(e.path())
+                .map(|d| d.flatten().all(|f| f.file_name().to_string_lossy().ends_with(".tmp")))
+                .unwrap_or(false),
+            _ => false,
+        };
+        if !ok {
+            return false;
+        }
+    }
+    true
 }
 
 impl Options {

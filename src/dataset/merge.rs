@@ -34,7 +34,6 @@ pub struct MergeSummary {
 struct ShardFolder {
     dir: PathBuf,
     manifest: Manifest,
-    campaign: Campaign,
     /// (I, N) of `cluster_shard`; a folder without a label (a whole run) is 0/1.
     label: (u64, u64),
 }
@@ -53,8 +52,12 @@ fn parse_label(s: Option<&str>) -> Result<(u64, u64), String> {
     }
 }
 
+/// Campaigns parsed so far, by the SHA-256 of their text (parsing may run a probe
+/// simulation, so each distinct campaign is parsed once, not once per folder).
+type Campaigns = BTreeMap<String, Campaign>;
+
 /// Reads and checks one input folder on its own; problems are prefixed with the folder.
-fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
+fn read_folder(dir: &Path, campaigns: &mut Campaigns) -> Result<ShardFolder, Vec<String>> {
     let d = dir.display();
     if !dir.is_dir() {
         let what = if dir.exists() { "is not a folder" } else { "does not exist" };
@@ -75,7 +78,11 @@ fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
             short(&manifest.campaign_sha256)
         )]);
     }
-    let campaign = Campaign::parse(&text).map_err(|e| vec![format!("{d}: campaign.toml: {e}")])?;
+    if !campaigns.contains_key(&sha) {
+        let c = Campaign::parse(&text).map_err(|e| vec![format!("{d}: campaign.toml: {e}")])?;
+        campaigns.insert(sha.clone(), c);
+    }
+    let campaign = &campaigns[&sha];
     let label = parse_label(manifest.cluster_shard.as_deref()).map_err(|e| vec![format!("{d}: manifest {e}")])?;
     let mut problems = Vec::new();
     let resume_hint =
@@ -130,11 +137,7 @@ fn read_folder(dir: &Path) -> Result<ShardFolder, Vec<String>> {
     for f in listed.keys() {
         problems.push(format!("{d}: the manifest lists {f}, which is not a shard file of task {}", label_text(label)));
     }
-    if problems.is_empty() {
-        Ok(ShardFolder { dir: dir.to_path_buf(), manifest, campaign, label })
-    } else {
-        Err(problems)
-    }
+    if problems.is_empty() { Ok(ShardFolder { dir: dir.to_path_buf(), manifest, label }) } else { Err(problems) }
 }
 
 fn describe_label(m: &Manifest) -> String {
@@ -203,8 +206,9 @@ fn check_out(out: &Path, inputs: &[PathBuf]) -> Result<(), String> {
     Ok(())
 }
 
-/// Checks all inputs together; returns them sorted by shard index I.
-fn check_inputs(inputs: &[PathBuf]) -> Result<Vec<ShardFolder>, String> {
+/// Checks all inputs together; returns them sorted by shard index I, with their campaign.
+fn check_inputs(inputs: &[PathBuf]) -> Result<(Vec<ShardFolder>, Campaign), String> {
+    let mut campaigns = Campaigns::new();
     let mut problems = Vec::new();
     let mut seen: BTreeMap<PathBuf, &Path> = BTreeMap::new();
     for dir in inputs {
@@ -214,7 +218,7 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<Vec<ShardFolder>, String> {
     }
     let mut folders = Vec::new();
     for dir in inputs {
-        match read_folder(dir) {
+        match read_folder(dir, &mut campaigns) {
             Ok(f) => folders.push(f),
             Err(p) => problems.extend(p),
         }
@@ -286,7 +290,8 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<Vec<ShardFolder>, String> {
     }
     if problems.is_empty() {
         folders.sort_by_key(|f| f.label.0);
-        Ok(folders)
+        let c = folders.first().and_then(|f| campaigns.remove(&f.manifest.campaign_sha256));
+        c.map(|c| (folders, c)).ok_or_else(|| "merge: no input folder could be read".to_string())
     } else {
         Err(format!("merge refused ({} problem(s)); nothing was written:\n  {}", problems.len(), problems.join("\n  ")))
     }
@@ -345,9 +350,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, GenError> {
         return Err(input("merge: give at least one shard folder".into()));
     }
     check_out(out, inputs).map_err(input)?;
-    let folders = check_inputs(inputs).map_err(input)?;
+    let (folders, c) = check_inputs(inputs).map_err(input)?;
     let first = &folders[0];
-    let c = &first.campaign;
 
     // Assemble next to --out (same filesystem, so the final rename is atomic).
     let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "dataset".into());
@@ -408,7 +412,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, GenError> {
     let st = stats::compute(&files).map_err(fail)?;
     let text = serde_json::to_string_pretty(&st).map_err(|e| fail(e.to_string()))?;
     generate::write_atomic(&tmp.path.join("stats.json"), text.as_bytes()).map_err(fail)?;
-    generate::write_atomic(&tmp.path.join("README.md"), stats::card(c, &st, None).as_bytes()).map_err(fail)?;
+    generate::write_atomic(&tmp.path.join("README.md"), stats::card(&c, &st, None).as_bytes()).map_err(fail)?;
     let m = &first.manifest;
     let manifest = Manifest {
         morphgen_version: m.morphgen_version.clone(),

@@ -83,7 +83,8 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let midline = solid.mesh.row_nodes_near(h / 2.0);
     let tip = solid.mesh.nearest_node([l, 0.0]);
     let mut tm = ThermoMechanical::new(solid, materials, heating, p)?;
-    let (times, snap_idx) = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+    let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+    let (times, snap_idx, on_curve) = (&stops.times, &stops.snapshots, &stops.on_curve);
     let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
     let p0 = tm.solid.mesh.nodes[tip];
     path.rows.push(vec![0.0, heating.t_start, p0[0], p0[1]]);
@@ -96,9 +97,11 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let mut snapshots = Vec::new();
     let mut min_gap = f64::INFINITY;
     let fields = p.flag("output.fields");
-    let report = tm.run(&times, &mut |tm, i, time| {
+    let report = tm.run(times, &mut |tm, i, time| {
         let pt = tm.solid.position(tip);
-        path.rows.push(vec![time, tm.heating.bottom(time), pt[0], pt[1]]);
+        if on_curve[i] {
+            path.rows.push(vec![time, tm.heating.bottom(time), pt[0], pt[1]]);
+        }
         if let Some(ct) = &tm.solid.contact {
             for &n in &ct.nodes {
                 min_gap = min_gap.min(tm.solid.position(n)[1] - ct.plane_y);

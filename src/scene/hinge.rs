@@ -147,14 +147,15 @@ impl Scene for LceHinge {
             })
             .collect();
         let mut tm = ThermoMechanical::new(solid, materials, heating, p)?;
-        let (times, snap_idx) = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+        let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+        let (times, snap_idx, on_curve) = (&stops.times, &stops.snapshots, &stops.on_curve);
         let mut rot = Curve::new("rotation", &["time", "T_B", "T_hinge_mean", "rotation_deg"]);
         let mut profiles = Curve::new("centerline_profiles", &["T_B", "y", "T", "Q_eff", "strain_x"]);
         // The stress-free start state: no rotation.
         rot.rows.push(vec![0.0, heating.t_start, heating.t_start, 0.0]);
         let mut snapshots = Vec::new();
         let fields = p.flag("output.fields");
-        let report = tm.run(&times, &mut |tm, i, time| {
+        let report = tm.run(times, &mut |tm, i, time| {
             let (pa, pb) = (tm.solid.position(a), tm.solid.position(bnode));
             // atan2 wraps at ±180°: unwrap against the previous stop so rolled-up
             // hinges report their full rotation.
@@ -175,7 +176,9 @@ impl Scene for LceHinge {
                 }
             }
             let tb = tm.heating.bottom(time);
-            rot.rows.push(vec![time, tb, tsum / n, angle]);
+            if on_curve[i] {
+                rot.rows.push(vec![time, tb, tsum / n, angle]);
+            }
             if let Some(k) = snap_idx.iter().position(|&s| s == i) {
                 for &e in &centre {
                     let conn = tm.solid.mesh.element(e);

@@ -22,7 +22,8 @@
 //! right edge; the ties are kept as options (`bar.kind = "tie_x" | "tie_xy"`): `tie_x`
 //! with a roller at x = 0 is the homogeneous uniaxial test of the verification suite.
 //!
-//! **Uncured material** (ρ ≤ ρ_gel) carries the ersatz modulus G_min = `cure.g_min_ratio` Ḡ.
+//! **Uncured material** (ρ ≤ ρ_gel) carries the ersatz modulus G_min = `cure.g_min_ratio` Ḡ
+//! (default 1e-4 here, not MODEL's 1e-6: see [`mechanics_process_specs`]).
 //! The sample is flagged (`uncured_path` = 1) when no edge-connected chain of cured cells
 //! joins the loaded cells to the clamped edge, i.e. when the load can only be carried
 //! through ersatz material, and `load_point_uncured` = 1 when the force is applied to
@@ -172,12 +173,11 @@ impl Part {
         let (nx, ny) = self.cells;
         let y = Axis::uniform(-self.height, 0.0, ny);
         match self.bar() {
-            Some((bw, _)) => Mesh::structured(
-                &Axis::from_widths(0.0, &[self.width, bw], &[nx, 1]),
-                &y,
-                self.order,
-                |ix, _| if ix == 0 { PART } else { BAR },
-            ),
+            Some((bw, _)) => {
+                Mesh::structured(&Axis::from_widths(0.0, &[self.width, bw], &[nx, 1]), &y, self.order, |ix, _| {
+                    if ix == 0 { PART } else { BAR }
+                })
+            }
             None => self.mesh(),
         }
     }
@@ -189,7 +189,7 @@ impl Part {
         (cx < self.cells.0).then_some(cy * self.cells.0 + cx)
     }
 
-    /// Grid columns of the part's right edge and the body grid step per cell.
+    /// Grid column (in the body mesh) of the part's right edge x = w.
     fn right_column(&self) -> usize {
         let st = if self.order == Order::Quadratic { 2 } else { 1 };
         self.cells.0 * st
@@ -220,7 +220,11 @@ impl Part {
         let body = self.body_mesh();
         let nq = Quadrature::for_order(self.order).points.len();
         if field.g.len() != self.cells.0 * self.cells.1 * nq {
-            return Err(format!("stiffness field has {} values for {} points", field.g.len(), self.cells.0 * self.cells.1 * nq));
+            return Err(format!(
+                "stiffness field has {} values for {} points",
+                field.g.len(),
+                self.cells.0 * self.cells.1 * nq
+            ));
         }
         let mut laws = Vec::with_capacity(body.n_elements() * nq);
         for e in 0..body.n_elements() {
@@ -265,7 +269,9 @@ impl Part {
             // The load acts on the right edge of the part (the bar's inner face).
             Loading::Tension { .. } => *right
                 .iter()
-                .min_by(|&&a, &&c| (body.nodes[a][1] - target[1]).abs().total_cmp(&(body.nodes[c][1] - target[1]).abs()))
+                .min_by(|&&a, &&c| {
+                    (body.nodes[a][1] - target[1]).abs().total_cmp(&(body.nodes[c][1] - target[1]).abs())
+                })
                 .unwrap_or(&right[0]),
             Loading::Cantilever { .. } => body.nearest_node(target),
         };
@@ -284,11 +290,7 @@ impl Part {
             &mut |s, _, lf| {
                 let (pt, pb) = (s.position(top), s.position(bottom));
                 let rotation_deg = (-(pt[0] - pb[0])).atan2(pt[1] - pb[1]).to_degrees();
-                points.push(LoadPoint {
-                    force: lf * force,
-                    u: [s.u[2 * monitor], s.u[2 * monitor + 1]],
-                    rotation_deg,
-                });
+                points.push(LoadPoint { force: lf * force, u: [s.u[2 * monitor], s.u[2 * monitor + 1]], rotation_deg });
             },
         );
         Ok(Loaded { points, report, solid, monitor })
@@ -335,8 +337,8 @@ impl Part {
         let loaded: Vec<usize> = match self.loading {
             Loading::Cantilever { point } => {
                 // Cells whose closure contains the loaded node.
-                let node = self.mesh().nearest_node(point);
                 let mesh = self.mesh();
+                let node = mesh.nearest_node(point);
                 (0..nx * ny).filter(|&e| mesh.element(e).contains(&node)).collect()
             }
             Loading::Tension { .. } => (0..ny).map(|cy| cy * nx + nx - 1).collect(),
@@ -400,10 +402,10 @@ pub enum Test {
     Tension,
 }
 
-fn positive_list(key: &'static str, doc: &'static str) -> Spec {
+fn positive_list(key: &'static str, unit: Unit, max: f64, doc: &'static str) -> Spec {
     Spec {
         key,
-        kind: Kind::RealList { unit: Unit::None, min: 0.0, max: 1e6, open: true },
+        kind: Kind::RealList { unit, min: 0.0, max, open: true },
         default: Value::RealList(Vec::new()),
         doc,
         assumed: false,
@@ -444,8 +446,13 @@ pub fn part_specs(test: Test) -> Vec<Spec> {
         Test::Tension => s.extend([
             Spec::positive("load.force", Unit::Force, 500.0, 1e6, "largest horizontal force F on the bar"),
             Spec::real("load.y", Unit::Length, -0.005, -10.0, 0.0, "height of the load on the bar (thesis: −h/2)"),
-            Spec::choice("support.left", &["clamped", "roller"], "clamped", "x = 0 clamped, or u_x = 0 with one pinned node")
-                .assumed(),
+            Spec::choice(
+                "support.left",
+                &["clamped", "roller"],
+                "clamped",
+                "x = 0 clamped, or u_x = 0 with one pinned node",
+            )
+            .assumed(),
             Spec::choice(
                 "bar.kind",
                 &["rigid", "tie_x", "tie_xy"],
@@ -470,8 +477,18 @@ fn output_specs() -> Vec<Spec> {
     vec![
         Spec::integer("output.points", 20, 1, 10_000, "load levels on the F–δ curve (equally spaced in F)"),
         Spec::flag("output.fields", true, "write VTU states and pictures of the loaded part and its reference"),
-        positive_list("compare.speeds", "extra setups: scan speeds v, m/s (paired with compare.intensities)"),
-        positive_list("compare.intensities", "extra setups: peak intensities I_m, W/m2 (a single value is reused)"),
+        positive_list(
+            "compare.speeds",
+            Unit::Speed,
+            1.0,
+            "extra setups: scan speeds v (paired with compare.intensities)",
+        ),
+        positive_list(
+            "compare.intensities",
+            Unit::Intensity,
+            1e6,
+            "extra setups: peak intensities I_m (a list of one value is reused for every speed)",
+        ),
     ]
 }
 
@@ -553,7 +570,13 @@ pub fn source_from(p: &Params, width: f64) -> Result<Source, String> {
 }
 
 /// The stiffness field; `Err` when the cure cannot be simulated (a status, not an input error).
-pub fn field_of(part: &Part, mesh: &Mesh, values: &ElementValues, source: &Source, gamma: f64) -> Result<PartField, String> {
+pub fn field_of(
+    part: &Part,
+    mesh: &Mesh,
+    values: &ElementValues,
+    source: &Source,
+    gamma: f64,
+) -> Result<PartField, String> {
     match source {
         Source::Uniform(r) => Ok(uniform_field(part, *r, gamma)),
         Source::Process(pr) => cure_part(mesh, values, pr).map(PartField::from).map_err(|e| format!("cure: {e}")),
@@ -594,7 +617,26 @@ pub struct PhotoTension;
 fn specs_for(test: Test) -> Vec<Spec> {
     let mut s = part_specs(test);
     s.extend(output_specs());
-    s.extend(process_specs());
+    s.extend(mechanics_process_specs());
+    s
+}
+
+/// The process parameters of `photo_cure`, with the ersatz modulus the mechanics needs.
+///
+/// MODEL §4.3 sets G_min = 1e-6 Ḡ. Loaded, cells that soft fold over (they cost no energy
+/// the Newton line search can see next to 267 MPa material) and the solve stalls at a few
+/// newtons for the thesis' A4 part. At 1e-4 Ḡ every thesis setup converges, and δ moves by
+/// at most 0.7 % between 1e-5 and 1e-4 where both converge (at most 0.8 % more at 1e-3):
+/// the ersatz still carries nothing that shows.
+pub fn mechanics_process_specs() -> Vec<Spec> {
+    let mut s = process_specs();
+    for sp in s.iter_mut() {
+        if sp.key == "cure.g_min_ratio" {
+            sp.default = Value::Real(1e-4);
+            sp.doc = "ersatz modulus of uncured material G_min/Ḡ (1e-4 for the mechanics, MODEL: 1e-6)";
+            sp.assumed = true;
+        }
+    }
     s
 }
 
@@ -647,7 +689,8 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
     let source = source_from(p, w)?;
     let (speeds, intensities) = (p.list("compare.speeds").to_vec(), p.list("compare.intensities").to_vec());
     let n_cmp = speeds.len().max(intensities.len());
-    let pairs_ok = n_cmp == 0 || (speeds.len() == n_cmp || speeds.len() == 1) && (intensities.len() == n_cmp || intensities.len() == 1);
+    let pairs_ok = n_cmp == 0
+        || (speeds.len() == n_cmp || speeds.len() == 1) && (intensities.len() == n_cmp || intensities.len() == 1);
     if !pairs_ok {
         return Err(format!(
             "keys `compare.speeds` ({} values) and `compare.intensities` ({} values): allowed equal lengths, or one list with a single value",
@@ -770,7 +813,15 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
         let label = setup_label(v, i);
         let same_as_base = matches!(&source, Source::Process(b) if **b == pr);
         if same_as_base {
-            setups.push(Setup { label, speed: v, intensity: i, field: None, loaded: None, gamma: pr.laser.energy(), failure: None });
+            setups.push(Setup {
+                label,
+                speed: v,
+                intensity: i,
+                field: None,
+                loaded: None,
+                gamma: pr.laser.energy(),
+                failure: None,
+            });
             continue;
         }
         let (f, l, failure) = match cure_part(&mesh, &values, &pr) {
@@ -789,10 +840,8 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
     }
     let prefix = if test == Test::Cantilever { "dY" } else { "dX" };
     let mut cmp_cols = vec!["F".to_string(), format!("{prefix}_fc")];
-    let mut cmp_data: Vec<Vec<f64>> = vec![
-        fc.points.iter().map(|lp| lp.force).collect(),
-        fc.points.iter().map(|lp| delta(test, lp)).collect(),
-    ];
+    let mut cmp_data: Vec<Vec<f64>> =
+        vec![fc.points.iter().map(|lp| lp.force).collect(), fc.points.iter().map(|lp| delta(test, lp)).collect()];
     let mut prof_cols = vec!["xi".to_string()];
     let mut prof_data: Vec<Vec<f64>> = vec![column.iter().map(|&q| (h + values.xq[q][1]) / h).collect()];
     let mut table = Curve::new(
@@ -939,8 +988,12 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
         let uname = if test == Test::Cantilever { "u_y_over_delta_fc" } else { "u_x_over_delta_fc" };
         // Cantilever deflection is downward: the map shows −u_y/δ̄ so it is positive.
         let sign = if test == Test::Cantilever { -1.0 } else { 1.0 };
-        let bar_ratio = part.bar().map_or(1.0, |b| b.1);
-        for (label, fld, sol) in [("part", &field, &loaded.solid), ("fully_cured", &uniform_field(&part, 1.0, gamma), &fc.solid)] {
+        // Bar cells are drawn as fully cured (1): their true G/Ḡ (1e3) would flatten the
+        // colour scale of the part.
+        let bar_ratio = 1.0;
+        for (label, fld, sol) in
+            [("part", &field, &loaded.solid), ("fully_cured", &uniform_field(&part, 1.0, gamma), &fc.solid)]
+        {
             let n = sol.mesh.n_nodes();
             snapshots.push(Snapshot {
                 label: label.into(),

@@ -33,8 +33,10 @@
 //! The forward model does not depend on the weight, so evaluations are cached and shared
 //! by the map and every weight's search.
 
-use super::photo_cure::{cure_part, process_specs};
-use super::photo_mech::{Part, PartField, Test, part_from, part_specs, process_at, relaxation_ratio, uniform_field};
+use super::photo_cure::cure_part;
+use super::photo_mech::{
+    Part, PartField, Test, mechanics_process_specs, part_from, part_specs, process_at, relaxation_ratio, uniform_field,
+};
 use super::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
 use crate::element::ElementValues;
 use crate::mesh::Mesh;
@@ -133,27 +135,60 @@ pub struct SearchResult {
     pub stop: Stop,
 }
 
+/// The objective on a batch of design points (`Err` only for inputs that cannot run).
+pub type BatchObjective<'a> = dyn Fn(&[[f64; 2]]) -> Result<Vec<f64>, String> + Sync + 'a;
+
 fn clamp01(x: [f64; 2]) -> [f64; 2] {
     [x[0].clamp(0.0, 1.0), x[1].clamp(0.0, 1.0)]
 }
 
-/// Central-difference gradient and Hessian of `h` about x (stencil shifted inside the box).
-fn derivatives(
-    h: &dyn Fn(&[[f64; 2]]) -> Result<Vec<f64>, String>,
-    x: [f64; 2],
-    s: f64,
-) -> Result<([f64; 2], [[f64; 2]; 2]), String> {
-    let c = [x[0].clamp(s, 1.0 - s), x[1].clamp(s, 1.0 - s)];
-    let pts = [
-        c,
-        [c[0] + s, c[1]],
-        [c[0] - s, c[1]],
-        [c[0], c[1] + s],
-        [c[0], c[1] - s],
-        [c[0] + s, c[1] + s],
-        [c[0] - s, c[1] - s],
-    ];
-    let f = h(&pts)?;
+/// Finite-difference gradient and Hessian of `h` at x.
+///
+/// Inside the box: central differences on the 7-point [`stencil`] (shifted inward by up
+/// to one step near a face). On a face, the derivative across it is first probed one-sided
+/// (one point inward); when it points out of the box that coordinate is held by the
+/// search, and only the derivatives along the face are needed, taken on the face itself
+/// (central, 2 more points): the optimum of this problem lies on the slow-scan face, and a
+/// stencil shifted off it sees a different slope there (Γ ∝ 1/v changes by ~2 across it).
+fn derivatives(h: &BatchObjective, x: [f64; 2], s: f64) -> Result<([f64; 2], [[f64; 2]; 2]), String> {
+    let on_face = [x[0] <= 0.0 || x[0] >= 1.0, x[1] <= 0.0 || x[1] >= 1.0];
+    if on_face[0] || on_face[1] {
+        let inward = |i: usize| if x[i] <= 0.0 { 1.0 } else { -1.0 };
+        let mut pts = vec![x];
+        for i in 0..2 {
+            if on_face[i] {
+                let mut y = x;
+                y[i] += inward(i) * s;
+                pts.push(y);
+            }
+        }
+        let f = h(&pts)?;
+        let mut g = [0.0; 2];
+        let mut k = 1;
+        let mut held = [false; 2];
+        for i in 0..2 {
+            if on_face[i] {
+                g[i] = (f[k] - f[0]) / (inward(i) * s);
+                held[i] = g[i] * inward(i) > 0.0;
+                k += 1;
+            }
+        }
+        if held == on_face {
+            let mut hm = [[0.0; 2]; 2];
+            for j in (0..2).filter(|&j| !held[j]) {
+                let cj = x[j].clamp(s, 1.0 - s);
+                let (mut a, mut b, mut c) = (x, x, x);
+                a[j] = cj - s;
+                b[j] = cj;
+                c[j] = cj + s;
+                let fj = h(&[a, b, c])?;
+                g[j] = (fj[2] - fj[0]) / (2.0 * s);
+                hm[j][j] = (fj[2] - 2.0 * fj[1] + fj[0]) / (s * s);
+            }
+            return Ok((g, hm));
+        }
+    }
+    let f = h(&stencil(x, s))?;
     let g = [(f[1] - f[2]) / (2.0 * s), (f[3] - f[4]) / (2.0 * s)];
     let h11 = (f[1] - 2.0 * f[0] + f[2]) / (s * s);
     let h22 = (f[3] - 2.0 * f[0] + f[4]) / (s * s);
@@ -191,19 +226,26 @@ fn newton_direction(g: [f64; 2], hm: [[f64; 2]; 2], free: [bool; 2]) -> [f64; 2]
 
 /// Projected modified Newton with line search from `start` (module docs). `h` evaluates
 /// a batch of points; `Err` aborts the search (input errors only).
-pub fn minimise(
-    h: &dyn Fn(&[[f64; 2]]) -> Result<Vec<f64>, String>,
-    start: [f64; 2],
-    set: &Search,
-) -> Result<SearchResult, String> {
+///
+/// When neither direction gives a decrease the finite-difference step is cut by 4 (once)
+/// before the search is declared stalled: near the slow-scan face Γ ∝ 1/v
+/// changes by a factor ~2 across one stencil, and the coarse derivatives there can point
+/// the wrong way.
+pub fn minimise(h: &BatchObjective, start: [f64; 2], set: &Search) -> Result<SearchResult, String> {
     let mut x = clamp01(start);
     let mut hx = h(&[x])?[0];
-    let mut path = Vec::new();
-    for _ in 0..set.max_iterations {
-        let (g, hm) = derivatives(h, x, set.fd_step)?;
+    let mut path: Vec<Iterate> = Vec::new();
+    let mut s = set.fd_step;
+    let mut refinements = 0;
+    let mut k = 0;
+    while k < set.max_iterations {
+        let (g, hm) = derivatives(h, x, s)?;
         let pg = clamp01([x[0] - g[0], x[1] - g[1]]);
         let pg_norm = ((pg[0] - x[0]).powi(2) + (pg[1] - x[1]).powi(2)).sqrt();
-        path.push(Iterate { x, h: hx, grad_norm: pg_norm });
+        match path.last_mut() {
+            Some(last) if last.x == x => last.grad_norm = pg_norm,
+            _ => path.push(Iterate { x, h: hx, grad_norm: pg_norm }),
+        }
         if pg_norm < set.tolerance {
             return Ok(SearchResult { path, stop: Stop::Gradient });
         }
@@ -222,38 +264,59 @@ pub fn minimise(
             // The box has unit size: a longer step only moves along a face.
             let len = dir[0].abs().max(dir[1].abs());
             let dir = if len > 1.0 { [dir[0] / len, dir[1] / len] } else { dir };
-            let mut gam = 1.0;
-            for _ in 0..=set.max_halvings {
-                let y = clamp01([x[0] + gam * dir[0], x[1] + gam * dir[1]]);
-                let dx = [y[0] - x[0], y[1] - x[1]];
-                if dx[0].abs().max(dx[1].abs()) < 1e-12 {
-                    break;
-                }
+            let trials: Vec<([f64; 2], [f64; 2])> = (0..=set.max_halvings)
+                .map(|j| {
+                    let gam = 0.5f64.powi(j as i32);
+                    let y = clamp01([x[0] + gam * dir[0], x[1] + gam * dir[1]]);
+                    (y, [y[0] - x[0], y[1] - x[1]])
+                })
+                .take_while(|(_, dx)| dx[0].abs().max(dx[1].abs()) >= 1e-12)
+                .collect();
+            for (y, dx) in trials {
                 let hy = h(&[y])?[0];
                 if hy <= hx + 1e-4 * (g[0] * dx[0] + g[1] * dx[1]) {
                     accepted = Some((y, hy));
                     break 'dirs;
                 }
-                gam *= 0.5;
             }
         }
         let Some((y, hy)) = accepted else {
+            if refinements < 1 {
+                refinements += 1;
+                s *= 0.25;
+                continue;
+            }
             return Ok(SearchResult { path, stop: Stop::Stalled });
         };
         let step = ((y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2)).sqrt();
         x = y;
         hx = hy;
+        k += 1;
         if step < 1e-4 {
             path.push(Iterate { x, h: hx, grad_norm: pg_norm });
             return Ok(SearchResult { path, stop: Stop::Step });
         }
     }
-    let (g, _) = derivatives(h, x, set.fd_step)?;
+    let (g, _) = derivatives(h, x, s)?;
     let pg = clamp01([x[0] - g[0], x[1] - g[1]]);
     let pg_norm = ((pg[0] - x[0]).powi(2) + (pg[1] - x[1]).powi(2)).sqrt();
     path.push(Iterate { x, h: hx, grad_norm: pg_norm });
     let stop = if pg_norm < set.tolerance { Stop::Gradient } else { Stop::MaxIterations };
     Ok(SearchResult { path, stop })
+}
+
+/// The 7-point stencil [`derivatives`] evaluates about x.
+fn stencil(x: [f64; 2], s: f64) -> [[f64; 2]; 7] {
+    let c = [x[0].clamp(s, 1.0 - s), x[1].clamp(s, 1.0 - s)];
+    [
+        c,
+        [c[0] + s, c[1]],
+        [c[0] - s, c[1]],
+        [c[0], c[1] + s],
+        [c[0], c[1] - s],
+        [c[0] + s, c[1] + s],
+        [c[0] - s, c[1] - s],
+    ]
 }
 
 /// The forward model with its cache.
@@ -366,11 +429,16 @@ impl Scene for PhotoOptimize {
     fn specs(&self) -> Vec<Spec> {
         let mut s: Vec<Spec> = part_specs(Test::Tension).into_iter().filter(|s| !s.key.starts_with("cure.")).collect();
         s.extend([
-            Spec::positive("design.v_min", Unit::None, 3.75e-5, 1.0, "smallest scan speed v_min, m/s"),
-            Spec::positive("design.v_max", Unit::None, 1e-3, 1.0, "largest scan speed v_max, m/s"),
-            Spec::positive("design.i_min", Unit::None, 1.0, 1e6, "smallest peak intensity I_m,min, W/m2"),
-            Spec::positive("design.i_max", Unit::None, 450.0, 1e6, "largest peak intensity I_m,max, W/m2"),
-            Spec::choice("optimize.objective", &["h1", "h2"], "h1", "h1: compliance + energy (Eq. 5.22); h2: relaxation + energy (Eq. 5.24)"),
+            Spec::positive("design.v_min", Unit::Speed, 3.75e-5, 1.0, "smallest scan speed v_min"),
+            Spec::positive("design.v_max", Unit::Speed, 1e-3, 1.0, "largest scan speed v_max"),
+            Spec::positive("design.i_min", Unit::Intensity, 1.0, 1e6, "smallest peak intensity I_m,min"),
+            Spec::positive("design.i_max", Unit::Intensity, 450.0, 1e6, "largest peak intensity I_m,max"),
+            Spec::choice(
+                "optimize.objective",
+                &["h1", "h2"],
+                "h1",
+                "h1: compliance + energy (Eq. 5.22); h2: relaxation + energy (Eq. 5.24)",
+            ),
             list_spec("optimize.weights", &[0.2, 1.0, 5.0, 10.0], 0.0, 1e6, "energy weights a (h1) or β (h2)"),
             list_spec("optimize.start", &[0.5, 0.5], 0.0, 1.0, "start (v′, I′_m) in the normalised box"),
             Spec::integer("optimize.max_iterations", 15, 1, 1000, "Newton iterations per weight"),
@@ -380,13 +448,18 @@ impl Scene for PhotoOptimize {
             Spec::flag("output.fields", true, "VTU states and pictures of the optimal parts (one per weight)"),
         ]);
         // The cure keys except the process design variables, which the search sets.
-        s.extend(process_specs().into_iter().filter(|s| s.key != "laser.speed" && s.key != "laser.intensity"));
+        s.extend(
+            mechanics_process_specs().into_iter().filter(|s| s.key != "laser.speed" && s.key != "laser.intensity"),
+        );
         // A coarser default than the single-part scenes: the search runs ~10² parts.
         for sp in s.iter_mut() {
             match sp.key {
-                "mesh.cells_x" => sp.default = Value::Integer(10),
-                "mesh.cells_y" => sp.default = Value::Integer(4),
+                "mesh.cells_x" => sp.default = Value::Integer(8),
+                "mesh.cells_y" => sp.default = Value::Integer(3),
+                "solver.rel_tol" => sp.default = Value::Real(1e-8),
                 "solver.initial_step" => sp.default = Value::Real(0.1),
+                // δ moves by 3e-4 relative against 1e-3 and smoothly in (v, I_m), at half the cost.
+                "kinetics.tolerance" => sp.default = Value::Real(1e-2),
                 _ => {}
             }
         }
@@ -453,7 +526,7 @@ impl Scene for PhotoOptimize {
             max_iterations: p.integer("optimize.max_iterations") as usize,
             fd_step: p.real("optimize.fd_step"),
             tolerance: p.real("optimize.tolerance"),
-            max_halvings: 12,
+            max_halvings: 6,
         };
         let (fwd, fc_report) = Forward::new(&part, p, design)?;
         if !fc_report.ok() {
@@ -480,8 +553,17 @@ impl Scene for PhotoOptimize {
         map.columns = cols;
         for (x, e) in grid.iter().zip(&evals) {
             let (v, i) = design.physical(*x);
-            let mut row =
-                vec![x[0], x[1], v, i, e.delta, e.delta_prime, e.gamma_prime, e.tau_prime, if e.solved { 1.0 } else { 0.0 }];
+            let mut row = vec![
+                x[0],
+                x[1],
+                v,
+                i,
+                e.delta,
+                e.delta_prime,
+                e.gamma_prime,
+                e.tau_prime,
+                if e.solved { 1.0 } else { 0.0 },
+            ];
             row.extend(weights.iter().map(|a| objective.value(e, *a)));
             map.rows.push(row);
         }
@@ -505,12 +587,20 @@ impl Scene for PhotoOptimize {
                 "stop",
             ],
         );
-        let mut paths = Vec::new();
-        for &a in &weights {
-            let h = |xs: &[[f64; 2]]| -> Result<Vec<f64>, String> {
-                Ok(fwd.eval(xs)?.iter().map(|e| objective.value(e, a)).collect())
-            };
-            let r = minimise(&h, start, &search)?;
+        // Every search starts with the same stencil: evaluate it once for all of them, then
+        // run the searches side by side (results do not depend on the order).
+        fwd.eval(&stencil(clamp01(start), search.fd_step))?;
+        fwd.eval(&[clamp01(start)])?;
+        let paths: Vec<SearchResult> = weights
+            .par_iter()
+            .map(|&a| {
+                let h = |xs: &[[f64; 2]]| -> Result<Vec<f64>, String> {
+                    Ok(fwd.eval(xs)?.iter().map(|e| objective.value(e, a)).collect())
+                };
+                minimise(&h, start, &search)
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        for (&a, r) in weights.iter().zip(&paths) {
             for (k, it) in r.path.iter().enumerate() {
                 let (v, i) = design.physical(it.x);
                 path_c.rows.push(vec![a, k as f64, it.x[0], it.x[1], v, i, it.h, it.grad_norm]);
@@ -531,7 +621,6 @@ impl Scene for PhotoOptimize {
                 (r.path.len() - 1) as f64,
                 r.stop.code(),
             ]);
-            paths.push(r);
         }
 
         // Picture of the paths: one x/y pair per weight, padded with its optimum so all
@@ -592,9 +681,15 @@ impl Scene for PhotoOptimize {
 
         let mut s = BTreeMap::new();
         let first = &optima.rows[0];
-        for (k, name) in
-            [(3, "v_opt"), (4, "I_opt"), (1, "v_prime_opt"), (2, "I_prime_opt"), (5, "h_opt"), (6, "delta_prime_opt"), (7, "Gamma_prime_opt")]
-        {
+        for (k, name) in [
+            (3, "v_opt"),
+            (4, "I_opt"),
+            (1, "v_prime_opt"),
+            (2, "I_prime_opt"),
+            (5, "h_opt"),
+            (6, "delta_prime_opt"),
+            (7, "Gamma_prime_opt"),
+        ] {
             s.insert(name.to_string(), first[k]);
         }
         s.insert("delta_fc".into(), fwd.delta_fc);
@@ -607,17 +702,12 @@ impl Scene for PhotoOptimize {
                 let x = r.path[r.path.len() - 1].x;
                 let Some((field, l)) = fwd.solve(x)? else { continue };
                 let body = l.solid.mesh.clone();
-                let bar_ratio = match part.loading {
-                    super::photo_mech::Loading::Tension { bar: super::photo_mech::Bar::Rigid { g_ratio, .. }, .. } => {
-                        g_ratio
-                    }
-                    _ => 1.0,
-                };
+                // Bar cells drawn as fully cured (1), not at their 1e3 × Ḡ.
                 let ca = part.cell_field(
                     &body,
                     &fwd.values,
                     |k| if field.uncured[k] { 0.0 } else { field.g[k] / part.g_bar },
-                    bar_ratio,
+                    1.0,
                 );
                 let nn = body.n_nodes();
                 let scale = if fwd.delta_fc != 0.0 { fwd.delta_fc } else { 1.0 };
@@ -625,7 +715,10 @@ impl Scene for PhotoOptimize {
                     label: format!("optimum_a{label}"),
                     at: *weights.get(snapshots.len()).unwrap_or(&0.0),
                     displacement: l.solid.u.clone(),
-                    point_fields: vec![("u_x_over_delta_fc".into(), (0..nn).map(|k| l.solid.u[2 * k] / scale).collect())],
+                    point_fields: vec![(
+                        "u_x_over_delta_fc".into(),
+                        (0..nn).map(|k| l.solid.u[2 * k] / scale).collect(),
+                    )],
                     cell_fields: vec![("c_a_ratio".into(), ca)],
                 });
                 mesh_out = Some(body);

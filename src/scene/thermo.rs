@@ -242,28 +242,35 @@ impl ThermoMechanical {
     }
 }
 
-/// Stop times for a curve sampled every `curve_step` of T_B plus the requested
-/// snapshot temperatures; returns (times, index of each snapshot in times).
-pub fn stop_times(h: &Heating, curve_step: f64, snapshot_temps: &[f64]) -> (Vec<f64>, Vec<usize>) {
+/// The stops of a heating run: the curve samples every `curve_step` of T_B (plus the
+/// end of a hold) and the snapshot temperatures.
+pub struct Stops {
+    pub times: Vec<f64>,
+    /// Index into `times` of each snapshot temperature.
+    pub snapshots: Vec<usize>,
+    /// Whether stop i is a curve sample. Snapshot-only stops stay out of the curves, so
+    /// every sample of a campaign shares one curve grid whatever its snapshot temperatures.
+    pub on_curve: Vec<bool>,
+}
+
+pub fn stop_times(h: &Heating, curve_step: f64, snapshot_temps: &[f64]) -> Stops {
     let n = ((h.t_end - h.t_start).abs() / curve_step).ceil().max(1.0) as usize;
-    let mut times: Vec<f64> = (1..=n).map(|i| h.ramp_time() * i as f64 / n as f64).collect();
+    let mut curve: Vec<f64> = (1..=n).map(|i| h.ramp_time() * i as f64 / n as f64).collect();
     if h.hold > 0.0 {
-        times.push(h.duration());
+        curve.push(h.duration());
     }
-    for &t in snapshot_temps {
-        times.push(h.time_of(t));
-    }
+    let tol = 1e-9 * h.duration().max(1.0);
+    let mut times = curve.clone();
+    times.extend(snapshot_temps.iter().map(|&t| h.time_of(t)));
     times.sort_by(f64::total_cmp);
-    times.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * h.duration().max(1.0));
+    times.dedup_by(|a, b| (*a - *b).abs() < tol);
     times.retain(|&t| t > 0.0);
-    let idx = snapshot_temps
-        .iter()
-        .map(|&t| {
-            let tt = h.time_of(t);
-            times.iter().enumerate().min_by(|a, b| (a.1 - tt).abs().total_cmp(&(b.1 - tt).abs())).map_or(0, |x| x.0)
-        })
-        .collect();
-    (times, idx)
+    let nearest = |tt: f64| {
+        times.iter().enumerate().min_by(|a, b| (a.1 - tt).abs().total_cmp(&(b.1 - tt).abs())).map_or(0, |x| x.0)
+    };
+    let snapshots = snapshot_temps.iter().map(|&t| nearest(h.time_of(t))).collect();
+    let on_curve = times.iter().map(|t| curve.iter().any(|c| (c - t).abs() < tol)).collect();
+    Stops { times, snapshots, on_curve }
 }
 
 impl ThermoMechanical {
