@@ -258,25 +258,27 @@ impl Spec {
             (toml::Value::Integer(i), Unit::None) => *i as f64,
             (toml::Value::Float(_) | toml::Value::Integer(_), u) => {
                 return Err(format!(
-                    "key `{}`: value {item} has no unit; write it as a string with a unit, e.g. \"{item} {}\" (accepted: {})",
+                    "key `{}`: value {item} has no unit; write it as a string with a unit, e.g. \"{item} {}\" (accepted: {}); allowed {}",
                     self.key,
                     u.table().first().map_or("", |x| x.0),
-                    u.accepted()
+                    u.accepted(),
+                    self.range()
                 ));
             }
             (toml::Value::String(s), u) if u != Unit::None => {
-                u.parse(s).map_err(|e| format!("key `{}`: {e}", self.key))?
+                u.parse(s).map_err(|e| format!("key `{}`: {e}; allowed {}", self.key, self.range()))?
             }
             _ => {
                 return Err(format!(
-                    "key `{}`: expected {}, found {} `{item}`",
+                    "key `{}`: expected {}, found {} `{item}`; allowed {}",
                     self.key,
                     if unit == Unit::None {
                         "a number".to_string()
                     } else {
                         format!("a quantity with a unit ({})", unit.accepted())
                     },
-                    item.type_str()
+                    item.type_str(),
+                    self.range()
                 ));
             }
         };
@@ -289,7 +291,11 @@ impl Spec {
     }
 
     fn parse(&self, item: &toml::Value) -> Result<Value, String> {
-        let wrong = |what: &str| format!("key `{}`: expected {what}, found {} `{item}`", self.key, item.type_str());
+        let wrong = |what: &str| {
+            let range = self.range();
+            let allowed = if range == what { String::new() } else { format!("; allowed {range}") };
+            format!("key `{}`: expected {what}, found {} `{item}`{allowed}", self.key, item.type_str())
+        };
         match &self.kind {
             Kind::Real { unit, min, max, open } => Ok(Value::Real(self.parse_real(item, *unit, *min, *max, *open)?)),
             Kind::RealList { unit, min, max, open } => {
@@ -370,12 +376,7 @@ impl Params {
             for (k, item) in inner {
                 let full = format!("{section}.{k}");
                 let Some(spec) = specs.iter().find(|s| s.key == full) else {
-                    let known: Vec<&str> = specs
-                        .iter()
-                        .filter(|s| s.key.starts_with(&format!("{section}.")))
-                        .map(|s| &s.key[section.len() + 1..])
-                        .collect();
-                    return Err(format!("unknown key `{full}`; keys of [{section}]: {}", known.join(", ")));
+                    return Err(unknown_key(specs, &full));
                 };
                 values.insert(full, spec.parse(item)?);
             }
@@ -389,7 +390,7 @@ impl Params {
 
     /// Overrides one value (used by campaigns and tests), checked against its spec.
     pub fn set(&mut self, specs: &[Spec], key: &str, item: toml::Value) -> Result<(), String> {
-        let spec = specs.iter().find(|s| s.key == key).ok_or_else(|| format!("unknown key `{key}`"))?;
+        let spec = specs.iter().find(|s| s.key == key).ok_or_else(|| unknown_key(specs, key))?;
         self.values.insert(key.to_string(), spec.parse(&item)?);
         Ok(())
     }
@@ -427,6 +428,20 @@ impl Params {
             Some(Value::TextList(v)) => v,
             _ => &[],
         }
+    }
+}
+
+/// "unknown key" naming the keys of its section, or the sections when that is unknown too.
+fn unknown_key(specs: &[Spec], full: &str) -> String {
+    let section = full.split_once('.').map_or(full, |x| x.0);
+    let known: Vec<&str> =
+        specs.iter().filter_map(|s| s.key.strip_prefix(section).and_then(|k| k.strip_prefix('.'))).collect();
+    if known.is_empty() {
+        let mut sections: Vec<&str> = specs.iter().filter_map(|s| s.key.split_once('.').map(|x| x.0)).collect();
+        sections.dedup();
+        format!("unknown key `{full}`; sections: {}", sections.join(", "))
+    } else {
+        format!("unknown key `{full}`; keys of [{section}]: {}", known.join(", "))
     }
 }
 

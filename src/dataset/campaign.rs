@@ -67,7 +67,9 @@ fn check_keys(t: &toml::Table, ctx: &str, allowed: &[&str]) -> Result<(), String
 
 fn positive_int(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, max: i64) -> Result<i64, String> {
     let v = match (t.get(key), default) {
-        (Some(v), _) => v.as_integer().ok_or_else(|| format!("key `{ctx}.{key}`: expected an integer, found `{v}`"))?,
+        (Some(v), _) => v
+            .as_integer()
+            .ok_or_else(|| format!("key `{ctx}.{key}`: expected an integer, found `{v}`; allowed [1, {max}]"))?,
         (None, Some(d)) => d,
         (None, None) => return Err(format!("missing key `{ctx}.{key}`")),
     };
@@ -83,8 +85,15 @@ impl Campaign {
         check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split"])?;
         let c = root.get("campaign").and_then(|v| v.as_table()).ok_or("missing section [campaign]")?;
         check_keys(c, "campaign", &["name", "scene", "samples", "seed", "design", "shard_rows", "row_group_rows"])?;
-        let name = get(c, "scene", "campaign")?.as_str().ok_or("key `campaign.scene`: expected a scene name string")?;
         let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
+        let scene_v = get(c, "scene", "campaign")?;
+        let name = scene_v.as_str().ok_or_else(|| {
+            format!(
+                "key `campaign.scene`: expected a scene name string, found {} `{scene_v}`; scenes: {}",
+                scene_v.type_str(),
+                names.join(", ")
+            )
+        })?;
         let scene = scene::find(name)
             .ok_or_else(|| format!("key `campaign.scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
         let specs = scene.specs();
@@ -366,9 +375,11 @@ fn parse_dist(spec: &Spec, def: &toml::Table) -> Result<Distribution, String> {
     let bounds = |d: &toml::Table| -> Result<(f64, f64), String> {
         let (lo, hi) = (real_bound(spec, d, "low")?, real_bound(spec, d, "high")?);
         if lo >= hi {
+            let u =
+                if spec.unit() == crate::params::Unit::None { String::new() } else { format!(" {}", spec.unit().si()) };
             return Err(format!(
-                "key `sample.\"{key}\"`: inverted bounds low = {lo} ≥ high = {hi} ({})",
-                spec.unit().si()
+                "key `sample.\"{key}\"`: inverted bounds low = {lo}{u} ≥ high = {hi}{u}; allowed low < high within {}",
+                spec.range()
             ));
         }
         Ok((lo, hi))
@@ -404,8 +415,12 @@ fn parse_dist(spec: &Spec, def: &toml::Table) -> Result<Distribution, String> {
         }
         "grid" => {
             let (low, high) = bounds(def)?;
-            let n = def.get("n").and_then(|v| v.as_integer()).filter(|n| *n >= 1 && *n <= 1_000_000);
-            let n = n.ok_or_else(|| format!("key `sample.\"{key}\".n`: expected an integer in [1, 1000000]"))? as usize;
+            let nv = def
+                .get("n")
+                .ok_or_else(|| format!("missing key `sample.\"{key}\".n` (grid points, integer in [1, 1000000])"))?;
+            let n = nv.as_integer().filter(|n| *n >= 1 && *n <= 1_000_000).ok_or_else(|| {
+                format!("key `sample.\"{key}\".n`: value `{nv}` is out of range; allowed integer in [1, 1000000]")
+            })? as usize;
             Distribution::Grid { low, high, n }
         }
         "integer" => {
@@ -422,7 +437,10 @@ fn parse_dist(spec: &Spec, def: &toml::Table) -> Result<Distribution, String> {
             };
             let (low, high) = (int("low")?, int("high")?);
             if low > high {
-                return Err(format!("key `sample.\"{key}\"`: inverted bounds low = {low} > high = {high}"));
+                return Err(format!(
+                    "key `sample.\"{key}\"`: inverted bounds low = {low} > high = {high}; allowed low ≤ high within {}",
+                    spec.range()
+                ));
             }
             Distribution::Integer { low, high }
         }

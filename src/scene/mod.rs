@@ -110,12 +110,18 @@ pub fn find(name: &str) -> Option<Box<dyn Scene>> {
 /// Reads a scene config: `scene = "name"` plus one section per topic.
 pub fn parse_config(text: &str) -> Result<(Box<dyn Scene>, Params), String> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
+    let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
     let name = match table.get("scene") {
         Some(toml::Value::String(s)) => s.clone(),
-        Some(v) => return Err(format!("key `scene`: expected a scene name string, found {} `{v}`", v.type_str())),
+        Some(v) => {
+            return Err(format!(
+                "key `scene`: expected a scene name string, found {} `{v}`; scenes: {}",
+                v.type_str(),
+                names.join(", ")
+            ));
+        }
         None => return Err("missing key `scene` (the scene name; see `morphgen scenes`)".into()),
     };
-    let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
     let scene =
         find(&name).ok_or_else(|| format!("key `scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
     let params = Params::from_table(&table, &scene.specs(), &["scene"])?;
