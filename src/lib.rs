@@ -7,12 +7,14 @@
 pub mod assembly;
 pub mod dataset;
 pub mod element;
+pub mod fidelity;
 pub mod heat;
 pub mod material;
 pub mod mesh;
 pub mod output;
 pub mod params;
 pub mod process;
+pub mod reissner;
 pub mod run;
 pub mod scene;
 pub mod solid;

@@ -32,6 +32,22 @@ enum Command {
         /// Override a parameter: --set section.key=value (TOML value, e.g. 'material.c="8 K"').
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Accuracy preset (replaces the config's `fidelity`): draft, standard or reference.
+        #[arg(long)]
+        fidelity: Option<String>,
+    },
+    /// Measure each preset's (and each swept knob's) error against `reference` and its cost.
+    Fidelity {
+        /// A campaign (samples drawn from its design) or a scene config (one sample).
+        config: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Number of design points of a campaign.
+        #[arg(long, default_value_t = 4)]
+        samples: u64,
+        /// Also run the standard preset with one knob at each value: KEY=V1,V2,… (TOML values).
+        #[arg(long = "sweep", value_name = "KEY=V1,V2")]
+        sweep: Vec<String>,
     },
     /// List scenes with their parameters, units, defaults and ranges.
     Scenes {
@@ -110,10 +126,14 @@ fn main() -> ExitCode {
 
 fn execute(cmd: Command) -> Result<(), RunError> {
     match cmd {
-        Command::Run { config, out, set } => {
+        Command::Run { config, out, set, fidelity } => {
             let text = run::read_config(&config)?;
-            let (sc, mut p) =
-                scene::parse_config(&text).map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
+            let level = fidelity
+                .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
+                .transpose()
+                .map_err(RunError::Input)?;
+            let (sc, mut p) = scene::parse_config_at(&text, level)
+                .map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
             let specs = sc.specs();
             for kv in &set {
                 let (k, v) = kv
@@ -147,7 +167,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             let all = scene::registry();
             let mut shown = 0;
             for s in all.iter().filter(|s| name.as_deref().is_none_or(|n| n == s.name())) {
-                say!("{}: {}\n{}", s.name(), s.about(), params::describe(&s.specs()));
+                say!("{}: {}\n{}{}", s.name(), s.about(), params::describe(&s.specs()), describe_presets(s.as_ref()));
                 shown += 1;
             }
             if shown == 0 {
@@ -158,6 +178,31 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                     names.join(", ")
                 )));
             }
+            Ok(())
+        }
+        Command::Fidelity { config, out, samples, sweep } => {
+            use morphgen::fidelity;
+            if samples == 0 {
+                return Err(RunError::Input("--samples: value 0 is out of range; allowed at least 1".into()));
+            }
+            let text = run::read_config(&config)?;
+            run::check_out(&out, "fidelity.md")?;
+            let sweeps = sweep
+                .iter()
+                .map(|s| fidelity::Sweep::parse(s))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(RunError::Input)?;
+            let (sc, set) = fidelity::samples_from(&text, samples)
+                .map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
+            // Check every variant's parameters before the first (long) run.
+            for v in fidelity::variants(&sweeps) {
+                fidelity::params_at(sc.as_ref(), &set[0], &v).map_err(RunError::Input)?;
+            }
+            let study = fidelity::run_study(sc.as_ref(), &set, &sweeps, &mut |m| eprintln!("{m}"))
+                .map_err(RunError::Failure)?;
+            run::write_folder(&out, "fidelity.md", |dir| study.write(dir).map_err(RunError::Failure))?;
+            say!("{}", study.markdown());
+            say!("-> {}", out.display());
             Ok(())
         }
         Command::Generate { campaign, out, threads, shard, resume, force, quiet } => {
@@ -262,4 +307,20 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             Ok(())
         }
     }
+}
+
+/// The knobs each preset sets and the headline output, for `morphgen scenes`.
+fn describe_presets(s: &dyn scene::Scene) -> String {
+    let mut out = String::new();
+    for level in scene::Fidelity::ALL {
+        let knobs: Vec<String> = s.preset(level).iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let knobs = if knobs.is_empty() { "the defaults above".to_string() } else { knobs.join(", ") };
+        out.push_str(&format!("  fidelity {:<10} {knobs}\n", level.name()));
+    }
+    let headline = match s.headline() {
+        scene::Headline::Scalar(n) => n.to_string(),
+        scene::Headline::Curve(c) => format!("curve {c}"),
+    };
+    out.push_str(&format!("  headline output     {headline}\n"));
+    out
 }

@@ -352,8 +352,12 @@ impl Params {
     /// Reads the sections of a config table against `specs`; `skip` lists top-level keys
     /// handled elsewhere (e.g. "scene").
     pub fn from_table(table: &toml::Table, specs: &[Spec], skip: &[&str]) -> Result<Self, String> {
-        let mut values: BTreeMap<String, Value> =
-            specs.iter().map(|s| (s.key.to_string(), s.default.clone())).collect();
+        Self::from_table_over(Self::defaults(specs), table, specs, skip)
+    }
+
+    /// As [`Params::from_table`], starting from `base` instead of the defaults (a preset).
+    pub fn from_table_over(base: Params, table: &toml::Table, specs: &[Spec], skip: &[&str]) -> Result<Self, String> {
+        let mut values = base.values;
         for (section, content) in table {
             if skip.contains(&section.as_str()) {
                 continue;

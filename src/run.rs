@@ -71,16 +71,34 @@ pub fn write_results(
     wall: f64,
     config_text: &str,
 ) -> Result<(), RunError> {
+    write_folder(out, "summary.json", |dir| fill(dir, scene, params, result, wall, config_text))
+}
+
+/// Refuses an `out` that exists, is not empty and does not hold `marker`; commands that
+/// compute for long check this before they start.
+pub fn check_out(out: &Path, marker: &str) -> Result<(), RunError> {
     if out.exists() {
-        let is_result = out.join("summary.json").is_file();
+        let is_result = out.join(marker).is_file();
         let empty = fs::read_dir(out).map(|mut d| d.next().is_none()).unwrap_or(false);
         if !is_result && !empty {
             return Err(RunError::Input(format!(
-                "--out {}: the folder exists and is not a morphgen result (no summary.json); choose another folder",
+                "--out {}: the folder exists and is not a morphgen result (no {marker}); choose another folder",
                 out.display()
             )));
         }
     }
+    Ok(())
+}
+
+/// Builds a result folder under a temporary name and renames it into place. An existing
+/// `out` is replaced only when empty or when it holds `marker` (a previous result of
+/// the same command); anything else is left untouched.
+pub fn write_folder(
+    out: &Path,
+    marker: &str,
+    fill: impl FnOnce(&Path) -> Result<(), RunError>,
+) -> Result<(), RunError> {
+    check_out(out, marker)?;
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     fs::create_dir_all(parent)
         .map_err(|e| RunError::Input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
@@ -89,7 +107,7 @@ pub fn write_results(
     let _ = fs::remove_dir_all(&tmp);
     fs::create_dir_all(&tmp)
         .map_err(|e| RunError::Input(format!("--out {}: folder is not writable: {e}", out.display())))?;
-    let r = fill(&tmp, scene, params, result, wall, config_text);
+    let r = fill(&tmp);
     if let Err(e) = r {
         let _ = fs::remove_dir_all(&tmp);
         return Err(e);

@@ -268,7 +268,7 @@ fn cases() -> Vec<Case> {
             "campaign: unknown key",
             "seed = 1",
             "seed = 1\nthreads = 4",
-            "error: {D}/c.toml: unknown key `campaign.threads`; keys of [campaign]: name, scene, samples, seed, design, shard_rows, row_group_rows",
+            "error: {D}/c.toml: unknown key `campaign.threads`; keys of [campaign]: name, scene, samples, seed, design, shard_rows, row_group_rows, fidelity",
         ),
         campaign(
             "campaign: samples wrong type",
@@ -448,6 +448,59 @@ fn cases() -> Vec<Case> {
             "error: merge refused (1 problem(s)); nothing was written:\n  {D}: no manifest.json (not a folder written by morphgen generate)",
         ),
         cli("unknown subcommand", "", &["simulate"], "error: unrecognized subcommand 'simulate'"),
+        // Fidelity presets and studies.
+        scene_cfg(
+            "unknown preset",
+            &format!("{HINGE}fidelity = \"fast\"\n"),
+            "error: {D}/c.toml: key `fidelity`: value \"fast\" is not allowed; allowed one of draft, standard, reference",
+        ),
+        scene_cfg(
+            "preset not a string",
+            &format!("{HINGE}fidelity = 2\n"),
+            "error: {D}/c.toml: key `fidelity`: expected a string, found integer `2`; allowed one of draft, standard, reference",
+        ),
+        cli(
+            "--fidelity unknown",
+            HINGE,
+            &["run", "{D}/c.toml", "--out", "{D}/out", "--fidelity", "best"],
+            "error: key `--fidelity`: value \"best\" is not allowed; allowed one of draft, standard, reference",
+        ),
+        campaign(
+            "campaign: unknown preset",
+            "design = \"lhs\"",
+            "design = \"lhs\"\nfidelity = \"ultra\"",
+            "error: {D}/c.toml: key `campaign.fidelity`: value \"ultra\" is not allowed; allowed one of draft, standard, reference",
+        ),
+        cli(
+            "fidelity: sweep of an unknown key",
+            STRIP,
+            &["fidelity", "{D}/c.toml", "--out", "{D}/out", "--sweep", "mesh.cells=4,8"],
+            "error: --sweep: unknown key `mesh.cells`; sections: material, heating, output",
+        ),
+        cli(
+            "fidelity: sweep without values",
+            STRIP,
+            &["fidelity", "{D}/c.toml", "--out", "{D}/out", "--sweep", "material.c"],
+            "error: --sweep material.c: expected section.key=v1,v2,…",
+        ),
+        cli(
+            "fidelity: sweep value out of range",
+            STRIP,
+            &["fidelity", "{D}/c.toml", "--out", "{D}/out", "--sweep", "material.q0=0.5,1.5"],
+            "error: --sweep: key `material.q0`: value 1.5 is out of range; allowed [0, 0.999]",
+        ),
+        cli(
+            "fidelity: zero samples",
+            STRIP,
+            &["fidelity", "{D}/c.toml", "--out", "{D}/out", "--samples", "0"],
+            "error: --samples: value 0 is out of range; allowed at least 1",
+        ),
+        cli(
+            "fidelity: out is a foreign folder",
+            STRIP,
+            &["fidelity", "{D}/c.toml", "--out", "{D}"],
+            "error: --out {D}: the folder exists and is not a morphgen result (no fidelity.md); choose another folder",
+        ),
     ]
 }
 

@@ -84,7 +84,11 @@ impl Campaign {
         let root: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
         check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split"])?;
         let c = root.get("campaign").and_then(|v| v.as_table()).ok_or("missing section [campaign]")?;
-        check_keys(c, "campaign", &["name", "scene", "samples", "seed", "design", "shard_rows", "row_group_rows"])?;
+        check_keys(
+            c,
+            "campaign",
+            &["name", "scene", "samples", "seed", "design", "shard_rows", "row_group_rows", "fidelity"],
+        )?;
         let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
         let scene_v = get(c, "scene", "campaign")?;
         let name = scene_v.as_str().ok_or_else(|| {
@@ -119,7 +123,14 @@ impl Campaign {
             Some(v) => v.as_table().ok_or("key `fixed`: expected a [fixed] section")?,
             None => &empty,
         };
-        let base = Params::from_table(fixed, &specs, &[]).map_err(|e| format!("[fixed]: {e}"))?;
+        // The preset sets the numerical knobs; [fixed] overrides any of them.
+        let fidelity = match c.get("fidelity") {
+            Some(v) => scene::Fidelity::parse("campaign.fidelity", v)?,
+            None => scene::Fidelity::Standard,
+        };
+        let mut preset = Params::defaults(&specs);
+        scene::apply_preset(scene.as_ref(), fidelity, &mut preset)?;
+        let base = Params::from_table_over(preset, fixed, &specs, &[]).map_err(|e| format!("[fixed]: {e}"))?;
 
         let mut sampled = Vec::new();
         if let Some(s) = root.get("sample") {

@@ -28,7 +28,17 @@ fn geometry_specs() -> Vec<Spec> {
             "cantilever",
             "clamped at X = 0, or resting on a rigid frictionless plane (δy ≥ 0 at Y = 0)",
         ),
+        model_spec(),
     ]
+}
+
+fn model_spec() -> Spec {
+    Spec::choice(
+        "model.beam",
+        &["fe", "reissner"],
+        "fe",
+        "2D plane-stress finite elements, or the geometrically exact (Reissner) beam: cantilever only, fibres through the thickness, heat through the thickness",
+    )
 }
 
 fn order_specs(t_ni: f64) -> Vec<Spec> {
@@ -137,25 +147,175 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
         mesh: Some(tm.solid.mesh.clone()),
         snapshots,
         report,
-        plots: vec![
-            PlotSpec {
-                file: "midline.png".into(),
-                title: "Midline shapes".into(),
-                curve: "midline".into(),
-                x: String::new(),
-                y: shape_cols,
-                shape: true,
-            },
-            PlotSpec {
-                file: "tip_path.png".into(),
-                title: "Path of P = (L, 0)".into(),
-                curve: "tip_path".into(),
-                x: String::new(),
-                y: vec!["x_P".into(), "y_P".into()],
-                shape: true,
-            },
-        ],
+        plots: beam_plots(shape_cols),
     })
+}
+
+/// The beam-theory fidelity level (src/reissner.rs): the same stops, curves and scalars
+/// as the FE run. `material_at(block, y)` gives the material of block `block` (a stretch
+/// of uniform cross-section) at height y; `interfaces` are the material jumps in y.
+fn run_reissner(
+    p: &Params,
+    blocks: &[(f64, f64)],
+    interfaces: &[f64],
+    material_at: &dyn Fn(usize, f64) -> Material,
+    t_ni_ref: f64,
+    midline_x: Vec<f64>,
+) -> Result<SceneOutput, String> {
+    use crate::reissner::{Beam, Section};
+    use crate::solver::stepping::{SolveReport, Status};
+    if p.text("support.kind") != "cantilever" {
+        return Err(format!(
+            "key `model.beam`: value \"reissner\" needs support.kind = \"cantilever\" (the beam has no contact), found \"{}\"; allowed: fe",
+            p.text("support.kind")
+        ));
+    }
+    let heating = Heating::from_params(p)?;
+    let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
+    let snaps: Vec<f64> = p.list("output.shape_ratios").iter().map(|r| r * t_ni_ref).collect();
+    thermo::check_within("output.shape_ratios", &snaps, &heating)?;
+    // Fibre layers: material jumps, the reference axis h/2 and `cells_y` sublayers per half.
+    let ny = p.integer("mesh.cells_y") as usize;
+    let mut bounds: Vec<f64> = (0..=2 * ny).map(|i| h * i as f64 / (2 * ny) as f64).collect();
+    bounds.extend(interfaces.iter().filter(|y| **y > 0.0 && **y < h));
+    bounds.sort_by(f64::total_cmp);
+    bounds.dedup_by(|a, b| (*a - *b).abs() < 1e-12 * h);
+    let sections: Vec<Section> = blocks
+        .iter()
+        .enumerate()
+        .map(|(k, &(x0, x1))| Section::layered(x0, x1, &bounds, 4, |y| material_at(k, y)))
+        .collect();
+    let mut beam = Beam::new(sections, h / 2.0, heating.t_start);
+    // Heat through the thickness: one column of linear cells, the same heat solver.
+    let column = Mesh::structured(
+        &Axis::uniform(0.0, l, 1),
+        &Axis::uniform(0.0, h, 4 * ny),
+        crate::mesh::Order::Linear,
+        |_, _| 0,
+    );
+    let mut left = column.side_nodes(Side::Left);
+    left.sort_by(|a, b| column.nodes[*a][1].total_cmp(&column.nodes[*b][1]));
+    let ys: Vec<f64> = left.iter().map(|&n| column.nodes[n][1]).collect();
+    let history = if heating.conduction {
+        let values = crate::element::ElementValues::new(&column, &Quadrature::for_order(column.order))?;
+        let tb = |t: f64| heating.bottom(t);
+        Some(crate::heat::solve(
+            &column,
+            &values,
+            &heating.props,
+            &column.side_nodes(Side::Bottom),
+            &tb,
+            crate::heat::Schedule { t_initial: heating.t_start, t_end: heating.duration(), dt: heating.dt },
+        )?)
+    } else {
+        None
+    };
+    let mut nodal = Vec::new();
+    let mut profile = |time: f64, out: &mut Vec<f64>| match &history {
+        Some(hist) => {
+            hist.at(time, &mut nodal);
+            out.clear();
+            out.extend(left.iter().map(|&n| nodal[n]));
+        }
+        None => {
+            out.clear();
+            out.resize(ys.len(), heating.bottom(time));
+        }
+    };
+    let interp = |temps: &[f64], y: f64| {
+        let k = ys.partition_point(|v| *v <= y).clamp(1, ys.len() - 1);
+        let w = ((y - ys[k - 1]) / (ys[k] - ys[k - 1])).clamp(0.0, 1.0);
+        temps[k - 1] + w * (temps[k] - temps[k - 1])
+    };
+    let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+    let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
+    path.rows.push(vec![0.0, heating.t_start, l, 0.0]);
+    let mut cols = vec!["X".to_string()];
+    for r in p.list("output.shape_ratios") {
+        cols.push(format!("x@{r}"));
+        cols.push(format!("y@{r}"));
+    }
+    let mut shapes: Vec<Vec<f64>> = midline_x.iter().map(|&x| vec![x]).collect();
+    let mut report = SolveReport::new(0.0);
+    // Equilibrium is local in time too (hyperelastic, unloaded): sub-steps only bound the
+    // change between warm starts, by the same largest T_B step as the FE march.
+    let max_dt = p.real("solver.max_step") / heating.rate;
+    let mut temps = Vec::new();
+    let mut t_prev = 0.0;
+    'stops: for (i, &time) in stops.times.iter().enumerate() {
+        let n_sub = ((time - t_prev) / max_dt).ceil().max(1.0) as usize;
+        for j in 1..=n_sub {
+            let t = t_prev + (time - t_prev) * j as f64 / n_sub as f64;
+            profile(t, &mut temps);
+            match beam.update(&|y| interp(&temps, y)) {
+                Ok(its) => {
+                    report.steps += 1;
+                    report.newton_iterations += its;
+                    report.reached = t;
+                }
+                Err(e) => {
+                    report.status = Status::Failed(format!("at T_B = {:.3} °C: {e}", heating.bottom(t)));
+                    break 'stops;
+                }
+            }
+        }
+        t_prev = time;
+        let tip = beam.position([l, 0.0]);
+        if stops.on_curve[i] {
+            path.rows.push(vec![time, heating.bottom(time), tip[0], tip[1]]);
+        }
+        for _ in stops.snapshots.iter().filter(|s| **s == i) {
+            for row in shapes.iter_mut() {
+                let x = beam.position([row[0], h / 2.0]);
+                row.extend_from_slice(&x);
+            }
+        }
+    }
+    let complete = report.status == Status::Ok && shapes.first().is_some_and(|r| r.len() == cols.len());
+    let mut scalars = BTreeMap::new();
+    if let Some(last) = path.rows.last() {
+        scalars.insert("tip_x_end".into(), last[2]);
+        scalars.insert("tip_y_end".into(), last[3]);
+    }
+    scalars.insert("n_fibres".into(), (bounds.len() - 1) as f64 * 4.0);
+    let shape_cols: Vec<String> = cols[1..].to_vec();
+    Ok(SceneOutput {
+        scalars,
+        curves: vec![
+            Curve { name: "midline".into(), columns: cols, rows: if complete { shapes } else { Vec::new() } },
+            path,
+        ],
+        mesh: None,
+        snapshots: Vec::new(),
+        report,
+        plots: beam_plots(shape_cols),
+    })
+}
+
+fn beam_plots(shape_cols: Vec<String>) -> Vec<PlotSpec> {
+    vec![
+        PlotSpec {
+            file: "midline.png".into(),
+            title: "Midline shapes".into(),
+            curve: "midline".into(),
+            x: String::new(),
+            y: shape_cols,
+            shape: true,
+        },
+        PlotSpec {
+            file: "tip_path.png".into(),
+            title: "Path of P = (L, 0)".into(),
+            curve: "tip_path".into(),
+            x: String::new(),
+            y: vec!["x_P".into(), "y_P".into()],
+            shape: true,
+        },
+    ]
+}
+
+/// X of the midline nodes of the FE mesh, so both models report the same shape grid.
+fn midline_x(mesh: &Mesh, h: f64) -> Vec<f64> {
+    mesh.row_nodes_near(h / 2.0).iter().map(|&n| mesh.nodes[n][0]).collect()
 }
 
 fn qp_count(mesh: &Mesh) -> usize {
@@ -215,6 +375,12 @@ impl Scene for LceBeam {
             curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
         }
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        thermo::preset(level, [(4, 1), (24, 4)])
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("tip_y_end")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let wl = p.real("design.block_width");
         let nb = (1.0 / wl).round() as usize;
@@ -243,31 +409,30 @@ impl Scene for LceBeam {
         );
         let base = OrderLaw { q0: p.real("material.q0"), t_ni: 0.0, c: p.real("material.c") };
         let g = p.real("material.g");
+        let material = |block: usize, layer: usize| match layer_of(block, layer) {
+            b'x' => Material::Lce(Lce {
+                order: OrderLaw { t_ni: t_ni(block, "design.t_ni_x"), ..base },
+                g,
+                effectiveness: None,
+                director: Director::InPlane(0.0),
+            }),
+            b'y' => Material::Lce(Lce {
+                order: OrderLaw { t_ni: t_ni(block, "design.t_ni_y"), ..base },
+                g,
+                effectiveness: None,
+                director: Director::InPlane(std::f64::consts::FRAC_PI_2),
+            }),
+            _ => Material::Passive(g),
+        };
+        if p.text("model.beam") == "reissner" {
+            let blocks: Vec<(f64, f64)> =
+                (0..nb).map(|k| (k as f64 * l / nb as f64, (k + 1) as f64 * l / nb as f64)).collect();
+            let at = |block: usize, y: f64| material(block, usize::from(y >= h / 2.0));
+            return run_reissner(p, &blocks, &[h / 2.0], &at, p.real("material.t_ni"), midline_x(&mesh, h));
+        }
         let nq = qp_count(&mesh);
-        let materials = mesh
-            .tags
-            .iter()
-            .flat_map(|&t| {
-                let block = t as usize / 2;
-                let kind = layer_of(block, t as usize % 2);
-                let m = match kind {
-                    b'x' => Material::Lce(Lce {
-                        order: OrderLaw { t_ni: t_ni(block, "design.t_ni_x"), ..base },
-                        g,
-                        effectiveness: None,
-                        director: Director::InPlane(0.0),
-                    }),
-                    b'y' => Material::Lce(Lce {
-                        order: OrderLaw { t_ni: t_ni(block, "design.t_ni_y"), ..base },
-                        g,
-                        effectiveness: None,
-                        director: Director::InPlane(std::f64::consts::FRAC_PI_2),
-                    }),
-                    _ => Material::Passive(g),
-                };
-                std::iter::repeat_n(m, nq)
-            })
-            .collect();
+        let materials =
+            mesh.tags.iter().flat_map(|&t| std::iter::repeat_n(material(t as usize / 2, t as usize % 2), nq)).collect();
         run_beam(p, mesh, materials, p.real("material.t_ni"))
     }
 }
@@ -318,6 +483,12 @@ impl Scene for LceCrosslinkBeam {
             curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
         }
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        thermo::preset(level, [(16, 1), (96, 6)])
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("tip_y_end")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;
         let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
@@ -336,6 +507,23 @@ impl Scene for LceCrosslinkBeam {
         };
         let mesh = Mesh::structured(&Axis::uniform(0.0, l, nx), &y_axis, thermo::order_from(p), |_, iy| iy as u32);
         let order = OrderLaw { q0: p.real("material.q0"), t_ni: p.real("material.t_ni"), c: p.real("material.c") };
+        let h1 = h * p.real("design.thickness_ratio") / (1.0 + p.real("design.thickness_ratio"));
+        if p.text("model.beam") == "reissner" {
+            let g_at = |y: f64| {
+                if graded {
+                    g1 * (1.0 + (1.0 / ratio - 1.0) * y / h)
+                } else if y < h1 {
+                    g1
+                } else {
+                    g1 / ratio
+                }
+            };
+            let at = |_: usize, y: f64| {
+                Material::Lce(Lce { order, g: g_at(y), effectiveness: Some(eff), director: Director::InPlane(0.0) })
+            };
+            let interfaces = if graded { Vec::new() } else { vec![h1] };
+            return run_reissner(p, &[(0.0, l)], &interfaces, &at, order.t_ni, midline_x(&mesh, h));
+        }
         let quad = Quadrature::for_order(mesh.order);
         let values = crate::element::ElementValues::new(&mesh, &quad)?;
         let mut materials = Vec::with_capacity(values.xq.len());

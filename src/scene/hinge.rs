@@ -83,6 +83,18 @@ impl Scene for LceHinge {
             curves: vec![("rotation", vec!["time", "T_B", "T_hinge_mean", "rotation_deg"])],
         }
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        let mut k = thermo::preset(level, [(4, 1), (24, 6)]);
+        match level {
+            super::Fidelity::Draft => k.push(("mesh.tile_cells_x", 2.into())),
+            super::Fidelity::Reference => k.push(("mesh.tile_cells_x", 12.into())),
+            super::Fidelity::Standard => {}
+        }
+        k
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("rotation_end_deg")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let heating = Heating::from_params(p)?;
         let order = match p.text("material.ink") {

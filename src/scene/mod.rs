@@ -75,6 +75,50 @@ pub struct OutputDecl {
     pub curves: Vec<(&'static str, Vec<&'static str>)>,
 }
 
+/// Accuracy/cost presets. Each scene maps a level to the numerical knobs it sets (mesh,
+/// element order, step sizes, integrator tolerances, light solver); a config's own keys
+/// override the preset, so every knob stays reachable. `Standard` is the spec defaults.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Fidelity {
+    Draft,
+    Standard,
+    Reference,
+}
+
+impl Fidelity {
+    pub const ALL: [Fidelity; 3] = [Fidelity::Draft, Fidelity::Standard, Fidelity::Reference];
+    pub fn name(self) -> &'static str {
+        match self {
+            Fidelity::Draft => "draft",
+            Fidelity::Standard => "standard",
+            Fidelity::Reference => "reference",
+        }
+    }
+    /// Reads the value of key `key` ("fidelity", "campaign.fidelity", "--fidelity").
+    pub fn parse(key: &str, v: &toml::Value) -> Result<Self, String> {
+        let s = v.as_str().ok_or_else(|| {
+            format!(
+                "key `{key}`: expected a string, found {} `{v}`; allowed one of draft, standard, reference",
+                v.type_str()
+            )
+        })?;
+        Self::ALL.into_iter().find(|f| f.name() == s).ok_or_else(|| {
+            format!("key `{key}`: value \"{s}\" is not allowed; allowed one of draft, standard, reference")
+        })
+    }
+}
+
+/// The knob values of one preset: (parameter key, TOML value as a config would write it).
+pub type Preset = Vec<(&'static str, toml::Value)>;
+
+/// The output a fidelity study judges a scene by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Headline {
+    Scalar(&'static str),
+    /// Every column but the first of a curve, compared row by row.
+    Curve(&'static str),
+}
+
 pub trait Scene: Sync {
     fn name(&self) -> &'static str;
     fn about(&self) -> &'static str;
@@ -86,6 +130,22 @@ pub trait Scene: Sync {
     fn outputs(&self) -> OutputDecl {
         OutputDecl::default()
     }
+    /// The knobs each fidelity level sets (empty for `Standard`: the defaults).
+    fn preset(&self, level: Fidelity) -> Preset {
+        let _ = level;
+        Vec::new()
+    }
+    /// The output that fidelity studies and the default preset are judged by.
+    fn headline(&self) -> Headline;
+}
+
+/// Applies a preset's knobs to `params` (the preset overrides what is there).
+pub fn apply_preset(scene: &dyn Scene, level: Fidelity, params: &mut Params) -> Result<(), String> {
+    let specs = scene.specs();
+    for (key, v) in scene.preset(level) {
+        params.set(&specs, key, v).map_err(|e| format!("preset {} of {}: {e}", level.name(), scene.name()))?;
+    }
+    Ok(())
 }
 
 pub fn registry() -> Vec<Box<dyn Scene>> {
@@ -107,8 +167,15 @@ pub fn find(name: &str) -> Option<Box<dyn Scene>> {
     registry().into_iter().find(|s| s.name() == name)
 }
 
-/// Reads a scene config: `scene = "name"` plus one section per topic.
+/// Reads a scene config: `scene = "name"`, optional `fidelity = "draft" | "standard" |
+/// "reference"`, plus one section per topic.
 pub fn parse_config(text: &str) -> Result<(Box<dyn Scene>, Params), String> {
+    parse_config_at(text, None)
+}
+
+/// As [`parse_config`], with `level` (e.g. from `--fidelity`) replacing the config's own
+/// `fidelity`. The config's keys override the preset.
+pub fn parse_config_at(text: &str, level: Option<Fidelity>) -> Result<(Box<dyn Scene>, Params), String> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
     let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
     let name = match table.get("scene") {
@@ -124,6 +191,14 @@ pub fn parse_config(text: &str) -> Result<(Box<dyn Scene>, Params), String> {
     };
     let scene =
         find(&name).ok_or_else(|| format!("key `scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
-    let params = Params::from_table(&table, &scene.specs(), &["scene"])?;
+    let fidelity = match (level, table.get("fidelity")) {
+        (Some(l), _) => l,
+        (None, Some(v)) => Fidelity::parse("fidelity", v)?,
+        (None, None) => Fidelity::Standard,
+    };
+    let specs = scene.specs();
+    let mut base = Params::defaults(&specs);
+    apply_preset(scene.as_ref(), fidelity, &mut base)?;
+    let params = Params::from_table_over(base, &table, &specs, &["scene", "fidelity"])?;
     Ok((scene, params))
 }

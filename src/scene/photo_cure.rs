@@ -183,6 +183,12 @@ impl Scene for PhotoCure {
             ],
         }
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        super::photo_mech::cure_preset(level, [(15, 5), (90, 30)])
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("mean_c_a_ratio")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
         let process = process_from(p, w)?;

@@ -41,7 +41,7 @@
 
 use super::photo_cure::{CureField, ProcessParams, cure_part, process_from, process_specs, qp_column, vat_mesh};
 use super::photo_point::{failed_output, report_from};
-use super::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
+use super::{Curve, Fidelity, OutputDecl, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
 use crate::assembly::DofMapBuilder;
 use crate::element::{ElementValues, Quadrature};
 use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
@@ -640,6 +640,33 @@ pub fn mechanics_process_specs() -> Vec<Spec> {
     s
 }
 
+/// Presets of the cure: mesh (draft, reference), light updates per spot and the kinetics
+/// tolerance. Standard is the spec defaults.
+pub fn cure_preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
+    let (c, steps, tol) = match level {
+        Fidelity::Standard => return Vec::new(),
+        Fidelity::Draft => (cells[0], 2, 1e-2),
+        Fidelity::Reference => (cells[1], 12, 1e-5),
+    };
+    vec![
+        ("mesh.cells_x", c.0.into()),
+        ("mesh.cells_y", c.1.into()),
+        ("time.steps_per_spot", steps.into()),
+        ("kinetics.tolerance", tol.into()),
+    ]
+}
+
+/// Cure presets plus the load stepping of the mechanics.
+pub fn mech_preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
+    let mut k = cure_preset(level, cells);
+    match level {
+        Fidelity::Draft => k.push(("solver.max_step", 0.5.into())),
+        Fidelity::Reference => k.push(("solver.max_step", 0.1.into())),
+        Fidelity::Standard => {}
+    }
+    k
+}
+
 fn decl(test: Test) -> OutputDecl {
     let common = [
         "F_end",
@@ -1026,6 +1053,12 @@ impl Scene for PhotoCantilever {
     fn outputs(&self) -> OutputDecl {
         decl(Test::Cantilever)
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        mech_preset(level, [(8, 3), (45, 15)])
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("delta_y_end")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(Test::Cantilever, p)
     }
@@ -1043,6 +1076,12 @@ impl Scene for PhotoTension {
     }
     fn outputs(&self) -> OutputDecl {
         decl(Test::Tension)
+    }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        mech_preset(level, [(8, 3), (45, 15)])
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("delta_x_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(Test::Tension, p)

@@ -489,6 +489,12 @@ impl Scene for PhotoOptimize {
             ],
         }
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        super::photo_mech::mech_preset(level, [(6, 2), (15, 5)])
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("h_opt")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let part = part_from(p, Test::Tension)?;
         let design = Design {

@@ -166,6 +166,16 @@ impl Scene for PhotoPoint {
         s.push(Spec::integer("output.samples", 301, 2, 100_000, "output times of the ρ(t) curve"));
         s
     }
+    fn preset(&self, level: super::Fidelity) -> super::Preset {
+        match level {
+            super::Fidelity::Draft => vec![("kinetics.tolerance", 1e-3.into())],
+            super::Fidelity::Standard => Vec::new(),
+            super::Fidelity::Reference => vec![("kinetics.tolerance", 1e-8.into())],
+        }
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Curve("cure")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let intensities = p.list("exposure.intensities").to_vec();
         if intensities.is_empty() {

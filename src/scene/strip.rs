@@ -120,6 +120,10 @@ impl Scene for LceStrip {
             curves: vec![("strip", vec!["T", "Q_eff", "lambda_par", "lambda_perp", "lambda_x", "lambda_y"])],
         }
     }
+    // A closed-form material point: no discretisation knob, so every preset is the same.
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("lambda_par_end")
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let m = Lce { order: order_from(p), g: 1.0, effectiveness: None, director: director_from(p) };
         let (t0, t1) = (p.real("heating.t_start"), p.real("heating.t_end"));
@@ -166,6 +170,9 @@ impl Scene for LceStripCrosslink {
                 ("contraction_vs_g", vec!["G", "phi", "lambda_par_end", "contraction"]),
             ],
         }
+    }
+    fn headline(&self) -> super::Headline {
+        super::Headline::Scalar("contraction_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;

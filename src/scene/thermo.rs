@@ -8,6 +8,7 @@ use crate::material::Law;
 use crate::material::lce::Lce;
 use crate::mesh::Side;
 use crate::params::{Params, Spec, Unit};
+use crate::scene::{Fidelity, Preset};
 use crate::solid::Solid;
 use crate::solver::newton::NewtonSettings;
 use crate::solver::stepping::{self, SolveReport, StepControl};
@@ -300,6 +301,24 @@ pub fn mesh_specs(cells_x: i64, cells_y: i64) -> Vec<Spec> {
         Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
         Spec::integer("mesh.cells_x", cells_x, 1, 4096, "cells along x per block"),
         Spec::integer("mesh.cells_y", cells_y, 1, 1024, "cells through the thickness per layer"),
+    ]
+}
+
+/// Presets of the thermo-mechanical FE scenes: `cells` gives (cells_x, cells_y) of the
+/// draft and reference meshes; the heat step and the largest T_B step follow the level. Standard is the spec defaults.
+pub fn preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
+    // The Newton tolerance stays at its default: tighter ones stall at round-off on
+    // fine meshes and buy nothing against the discretisation error.
+    let (c, dt, step) = match level {
+        Fidelity::Standard => return Vec::new(),
+        Fidelity::Draft => (cells[0], "0.5 s", "10 K"),
+        Fidelity::Reference => (cells[1], "0.05 s", "1 K"),
+    };
+    vec![
+        ("mesh.cells_x", c.0.into()),
+        ("mesh.cells_y", c.1.into()),
+        ("heating.dt", dt.into()),
+        ("solver.max_step", step.into()),
     ]
 }
 
