@@ -6,7 +6,7 @@
 use crate::assembly::{DofMapBuilder, FIXED, SparsePattern};
 use crate::element::ElementValues;
 use crate::mesh::Mesh;
-use crate::solver::linear::SparseLu;
+use crate::solver::linear::SymmetricSolver;
 
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct ThermalProperties {
@@ -78,6 +78,7 @@ pub fn solve(
     t_boundary: &dyn Fn(f64) -> f64,
     schedule: Schedule,
 ) -> Result<ThermalHistory, String> {
+    let _phase = crate::profile::scope(crate::profile::Phase::Heat);
     let Schedule { t_initial, t_end, dt } = schedule;
     if !(dt > 0.0 && t_end >= 0.0) {
         return Err(format!("heat: invalid time step {dt} or end time {t_end}"));
@@ -117,7 +118,7 @@ pub fn solve(
         full.add_element(e, &ae, &mut a_full);
         red.add_element(e, &ae, &mut a_red);
     }
-    let mut lu = SparseLu::new(&red)?;
+    let mut lu = SymmetricSolver::new(&red)?;
     lu.factor(&a_red)?;
     let n_steps = (t_end / dt).ceil().max(1.0) as usize;
     let mut temp = vec![t_initial; nn];

@@ -4,7 +4,9 @@
 // Index loops mirror the tensor index notation of the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod alloc;
 pub mod assembly;
+pub mod bench;
 pub mod dataset;
 pub mod element;
 pub mod fidelity;
@@ -14,6 +16,7 @@ pub mod mesh;
 pub mod output;
 pub mod params;
 pub mod process;
+pub mod profile;
 pub mod reissner;
 pub mod run;
 pub mod scene;

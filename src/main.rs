@@ -13,6 +13,10 @@ macro_rules! say {
     }};
 }
 
+// Counts allocations and peak memory for `morphgen bench`.
+#[global_allocator]
+static ALLOC: morphgen::alloc::Counting = morphgen::alloc::Counting;
+
 /// Forward simulations of programmable polymers, written as data.
 #[derive(Parser)]
 #[command(name = "morphgen", version, about)]
@@ -35,6 +39,26 @@ enum Command {
         /// Accuracy preset (replaces the config's `fidelity`): draft, standard or reference.
         #[arg(long)]
         fidelity: Option<String>,
+    },
+    /// Time per sample by scene and preset with its split, throughput, mesh scaling and hot paths.
+    Bench {
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+        /// Repeats per measurement (the median is reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Also time the reference preset (slow).
+        #[arg(long)]
+        reference: bool,
+        /// Highest thread count of the throughput test (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Only these scenes (repeatable; default: every scene with a config).
+        #[arg(long = "scene")]
+        scenes: Vec<String>,
+        /// Folder of the scene configs and configs/quickstart.toml.
+        #[arg(long, default_value = "configs")]
+        configs: PathBuf,
     },
     /// Measure each preset's (and each swept knob's) error against `reference` and its cost.
     Fidelity {
@@ -178,6 +202,24 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                     names.join(", ")
                 )));
             }
+            Ok(())
+        }
+        Command::Bench { out, repeats, reference, threads, scenes, configs } => {
+            use morphgen::bench;
+            run::check_out(&out, "bench.md")?;
+            let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
+            if let Some(bad) = scenes.iter().find(|s| !names.contains(&s.as_str())) {
+                return Err(RunError::Input(format!("--scene: unknown scene \"{bad}\"; scenes: {}", names.join(", "))));
+            }
+            if repeats == 0 {
+                return Err(RunError::Input("--repeats: value 0 is out of range; allowed at least 1".into()));
+            }
+            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let opts = bench::Options { repeats, reference, threads, scenes, configs };
+            let report = bench::run(&opts, &mut |m| eprintln!("{m}")).map_err(RunError::Failure)?;
+            run::write_folder(&out, "bench.md", |dir| report.write(dir).map_err(RunError::Failure))?;
+            say!("{}", report.markdown());
+            say!("-> {}", out.display());
             Ok(())
         }
         Command::Fidelity { config, out, samples, sweep } => {

@@ -6,7 +6,7 @@ use crate::assembly::{DofMap, FIXED, SparsePattern};
 use crate::element::{ElementValues, Quadrature};
 use crate::material::Law;
 use crate::mesh::Mesh;
-use crate::solver::linear::SparseLu;
+use crate::solver::linear::SymmetricSolver;
 
 /// A force on one node component, N; scaled by the solid's load factor.
 #[derive(Clone, Copy, Debug)]
@@ -69,7 +69,7 @@ pub struct Solid {
     pub contact: Option<Contact>,
     /// Displacement of every node component (fixed ones stay 0).
     pub u: Vec<f64>,
-    pub(crate) lu: SparseLu,
+    pub(crate) lu: SymmetricSolver,
     pub(crate) k_values: Vec<f64>,
     pub(crate) r: Vec<f64>,
 }
@@ -84,7 +84,7 @@ impl Solid {
             return Err(format!("{} laws for {} quadrature points", laws.len(), mesh.n_elements() * values.n_qp));
         }
         let pattern = SparsePattern::new(&dofs, mesh.n_elements(), |e| mesh.element(e).to_vec());
-        let lu = SparseLu::new(&pattern)?;
+        let lu = SymmetricSolver::new(&pattern)?;
         let n = mesh.n_nodes() * 2;
         Ok(Self {
             k_values: vec![0.0; pattern.nnz()],
@@ -129,6 +129,7 @@ impl Solid {
     /// Assembles R = f_int − λ f_ext + f_contact (into `self.r`) and, optionally, the
     /// tangent (into the value slots) at displacement `u`.
     pub fn assemble(&mut self, u: &[f64], with_tangent: bool) -> Result<ResidualNorms, AssemblyError> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Assembly);
         let npe = self.values.nodes_per_element;
         let nd = 2 * npe;
         self.r.iter_mut().for_each(|v| *v = 0.0);

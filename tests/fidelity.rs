@@ -80,7 +80,7 @@ fn fidelity_command_on_point_kinetics() {
     let _ = std::fs::remove_dir_all(&dir);
     let cfg = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/photo_point.toml");
     let out = Command::new(env!("CARGO_BIN_EXE_morphgen"))
-        .args(["fidelity", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--sweep", "kinetics.tolerance=1e-4"])
+        .args(["fidelity", cfg.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--sweep", "kinetics.tolerance=1e-3"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -93,7 +93,7 @@ fn fidelity_command_on_point_kinetics() {
         rows.as_array().unwrap().iter().find(|r| r["label"] == label).unwrap()["headline_error"].as_f64().unwrap()
     };
     assert_eq!(err("reference"), 0.0);
-    let (draft, standard, mid) = (err("draft"), err("standard"), err("kinetics.tolerance=0.0001"));
+    let (draft, standard, mid) = (err("draft"), err("standard"), err("kinetics.tolerance=0.001"));
     assert!(draft > mid && mid > standard, "error decreases with the tolerance: {draft} {mid} {standard}");
     assert!(standard < 0.01, "standard within 1 % of reference: {standard}");
     assert!(draft < 0.1, "draft error {draft}");

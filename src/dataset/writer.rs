@@ -256,6 +256,7 @@ pub fn properties(c: &Campaign, schema: &Schema) -> Result<WriterProperties, Str
 /// Writes `rows` (sorted by index) to `path` via a temporary file that is fsynced and
 /// renamed, then fsyncs the folder: a crash leaves either the whole shard or none.
 pub fn write_shard(c: &Campaign, path: &Path, rows: &[Row]) -> Result<(), String> {
+    let _phase = crate::profile::scope(crate::profile::Phase::Write);
     let schema = schema(c);
     let batch = batch(c, &schema, rows)?;
     let props = properties(c, &schema)?;

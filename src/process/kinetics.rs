@@ -246,6 +246,10 @@ pub enum Integrator {
         dt: f64,
     },
     Implicit(ImplicitSettings),
+    /// ROS3P (Lang & Verwer 2001): third-order, L-stable linearly implicit Rosenbrock with
+    /// an embedded second-order error estimate. One Jacobian and one 4×4 LU per step,
+    /// three stage solves, no Newton iteration.
+    Rosenbrock(ImplicitSettings),
 }
 
 impl Integrator {
@@ -260,6 +264,7 @@ impl Integrator {
             Integrator::Implicit(s) if !(s.h_max > 0.0 && s.h_min > 0.0 && s.h_min <= s.h_max) => {
                 Err(format!("implicit integrator: steps h_min {} s, h_max {} s invalid", s.h_min, s.h_max))
             }
+            Integrator::Rosenbrock(s) => Integrator::Implicit(s).validate(),
             _ => Ok(()),
         }
     }
@@ -313,7 +318,123 @@ pub fn advance<F: Fn(f64) -> f64>(
     match *integrator {
         Integrator::Explicit { dt } => explicit(kin, p, t0, t1, dt, &intensity, stats),
         Integrator::Implicit(s) => implicit(kin, p, t0, t1, &s, &intensity, stats),
+        Integrator::Rosenbrock(s) => rosenbrock(kin, p, t0, t1, &s, &intensity, stats),
     }
+}
+
+/// ROS3P in the form G K_i = f(t + α_i h, y + Σ a_ij K_j) + Σ (c_ij/h) K_j + γ_i h ∂f/∂t,
+/// G = I/(γ h) − J, y⁺ = y + Σ m_j K_j, error Σ (m_j − m̂_j) K_j (Hairer–Wanner's
+/// transformed coefficients; γ = 1/2 + √3/6).
+mod ros3p {
+    pub const GAMMA: f64 = 7.886751345948129e-1;
+    pub const A21: f64 = 1.267949192431123;
+    pub const A31: f64 = 1.267949192431123;
+    pub const C21: f64 = -1.607695154586736;
+    pub const C31: f64 = -3.464101615137755;
+    pub const C32: f64 = -1.732050807568877;
+    pub const ALPHA: [f64; 3] = [0.0, 1.0, 1.0];
+    pub const GAMMAS: [f64; 3] = [7.886751345948129e-1, -2.113248654051871e-1, -1.077350269189626];
+    pub const M: [f64; 3] = [2.0, 5.773502691896258e-1, 4.226497308103742e-1];
+    pub const E: [f64; 3] = [2.0 - 2.113248654051871, 5.773502691896258e-1 - 1.0, 0.0];
+}
+
+fn rosenbrock<F: Fn(f64) -> f64>(
+    kin: &Kinetics,
+    p: &mut PointState,
+    t0: f64,
+    t1: f64,
+    s: &ImplicitSettings,
+    intensity: &F,
+    stats: &mut Stats,
+) -> Result<(), String> {
+    use ros3p::*;
+    let scale = kin.scales();
+    let mut t = t0;
+    let mut h = if p.h > 0.0 { p.h } else { (1e-6 * (t1 - t0)).max(s.h_min) };
+    while t < t1 {
+        h = h.min(s.h_max);
+        let last = t1 - t <= h * (1.0 + 1e-12);
+        let step = if last { t1 - t } else { h };
+        let y = p.y;
+        let i0 = intensity(t);
+        // ∂f/∂t enters through the light only: ∂f/∂I · dI/dt at the step start (a
+        // forward difference: the light is clamped, not extrapolated, before t0).
+        let dt_fd = 1e-6 * step;
+        let di_dt = (intensity(t + dt_fd) - i0) / dt_fd;
+        let dfdt = State::new(-kin.k_pr * y[0], kin.m * kin.k_pr * y[0], 0.0, 0.0) * di_dt;
+        let g = Matrix4::identity() / (GAMMA * step) - kin.jacobian(&y, i0);
+        stats.newton_iterations += 1;
+        let stages = g.lu();
+        let solve = |rhs: State| stages.solve(&rhs);
+        let k1 = solve(kin.rhs(&y, i0) + dfdt * (GAMMAS[0] * step));
+        let k2 = k1.and_then(|k1| {
+            let y2 = y + k1 * A21;
+            solve(kin.rhs(&y2, intensity(t + ALPHA[1] * step)) + k1 * (C21 / step) + dfdt * (GAMMAS[1] * step))
+        });
+        let k3 = k1.zip(k2).and_then(|(k1, k2)| {
+            let y3 = y + k1 * A31;
+            solve(
+                kin.rhs(&y3, intensity(t + ALPHA[2] * step))
+                    + k1 * (C31 / step)
+                    + k2 * (C32 / step)
+                    + dfdt * (GAMMAS[2] * step),
+            )
+        });
+        let mut w = [0.0; 4];
+        for k in 0..4 {
+            w[k] = s.tol * (y[k].abs() + scale[k]);
+        }
+        let verdict = match (k1, k2, k3) {
+            (Some(k1), Some(k2), Some(k3)) => {
+                let next = y + k1 * M[0] + k2 * M[1] + k3 * M[2];
+                let est = k1 * E[0] + k2 * E[1] + k3 * E[2];
+                let err = (0..4).map(|k| (est[k] / w[k]).abs()).fold(0.0, f64::max);
+                // An undershoot beyond the tolerance (a species being exhausted) is an
+                // error like any other; within it the value is clipped at zero.
+                let negative = (0..4).any(|k| next[k] < -w[k]);
+                if err.is_finite() && err <= 1.0 && !negative && (0..4).all(|k| next[k].is_finite()) {
+                    Some((next.map(|v| v.max(0.0)), err))
+                } else {
+                    h = if err.is_finite() && !negative {
+                        step * (0.9 / err.cbrt()).clamp(0.2, 0.9)
+                    } else {
+                        0.25 * step
+                    };
+                    None
+                }
+            }
+            _ => {
+                h = 0.25 * step;
+                None
+            }
+        };
+        match verdict {
+            Some((mut next, err)) => {
+                // Oxygen below 1e-12 C_O0 is exhausted (see `explicit`).
+                if next[3] < 1e-12 * kin.c_o0 {
+                    next[3] = 0.0;
+                }
+                p.y = next;
+                t = if last { t1 } else { t + step };
+                stats.steps += 1;
+                let grow = if err > 0.0 { (0.9 / err.cbrt()).clamp(0.2, 5.0) } else { 5.0 };
+                h = if last { h.max(step) } else { step * grow };
+            }
+            None => {
+                stats.rejected += 1;
+                if h < s.h_min {
+                    p.h = h;
+                    return Err(format!(
+                        "Rosenbrock integrator: step fell below {:.1e} s at t = {t:.6} s (error test or singular \
+                         stage matrix; tolerance {:.1e})",
+                        s.h_min, s.tol
+                    ));
+                }
+            }
+        }
+    }
+    p.h = h;
+    Ok(())
 }
 
 fn explicit<F: Fn(f64) -> f64>(
@@ -479,6 +600,7 @@ pub fn integrate_point<F: Fn(f64) -> f64>(
     integrator: &Integrator,
     stats: &mut Stats,
 ) -> Result<Vec<State>, String> {
+    let _phase = crate::profile::scope(crate::profile::Phase::Kinetics);
     let mut p = PointState::new(kin);
     let mut out = Vec::with_capacity(times.len());
     let mut t = 0.0;

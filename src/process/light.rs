@@ -171,6 +171,7 @@ impl Light {
     /// Sets the absorbance (1/m) at every quadrature point, `[e][q]`; rebuilds the light
     /// operator only when it differs from the last one. Returns whether it was rebuilt.
     pub fn set_absorbance(&mut self, a_qp: &[f64]) -> Result<bool, String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Light);
         if a_qp.len() != self.absorbance.len() {
             return Err(format!("light: {} absorbance values for {} points", a_qp.len(), self.absorbance.len()));
         }
@@ -253,6 +254,7 @@ impl Light {
     /// Galerkin solution can undershoot slightly where the light dies out, and a negative
     /// intensity would create initiator.
     pub fn intensity_qp(&mut self, surface: &dyn Surface, t: f64, out: &mut [f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Light);
         self.require_fresh()?;
         match self.solver {
             LightSolver::Exact => {
@@ -278,6 +280,7 @@ impl Light {
 
     /// Intensity at every node at time t (the light map).
     pub fn intensity_nodes(&mut self, surface: &dyn Surface, t: f64, out: &mut [f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Light);
         self.require_fresh()?;
         match self.solver {
             LightSolver::Exact => {

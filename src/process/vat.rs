@@ -128,6 +128,7 @@ impl Vat {
     }
 
     fn integrate_all(&mut self, surface: &dyn Surface, t0: f64, t1: f64) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Kinetics);
         let fe = self.is_fe();
         let span = t1 - t0;
         for q in 0..self.points.len() {

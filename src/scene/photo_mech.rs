@@ -419,8 +419,8 @@ pub fn part_specs(test: Test) -> Vec<Spec> {
         Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "part height h (layer thickness)"),
         Spec::positive("geometry.depth", Unit::Length, 1e-3, 10.0, "out-of-plane thickness t").assumed(),
         Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
-        Spec::integer("mesh.cells_x", 15, 1, 4096, "cells along x (cure and mechanics)"),
-        Spec::integer("mesh.cells_y", 5, 1, 4096, "cells through the height"),
+        Spec::integer("mesh.cells_x", 30, 1, 4096, "cells along x (cure and mechanics)"),
+        Spec::integer("mesh.cells_y", 10, 1, 4096, "cells through the height"),
         Spec::choice(
             "material.network",
             &["gaussian", "eight_chain", "mooney_rivlin"],
@@ -1054,7 +1054,7 @@ impl Scene for PhotoCantilever {
         decl(Test::Cantilever)
     }
     fn preset(&self, level: super::Fidelity) -> super::Preset {
-        mech_preset(level, [(8, 3), (45, 15)])
+        mech_preset(level, [(15, 5), (60, 20)])
     }
     fn headline(&self) -> super::Headline {
         super::Headline::Scalar("delta_y_end")
@@ -1078,7 +1078,7 @@ impl Scene for PhotoTension {
         decl(Test::Tension)
     }
     fn preset(&self, level: super::Fidelity) -> super::Preset {
-        mech_preset(level, [(8, 3), (45, 15)])
+        mech_preset(level, [(15, 5), (60, 20)])
     }
     fn headline(&self) -> super::Headline {
         super::Headline::Scalar("delta_x_end")

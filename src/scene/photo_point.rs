@@ -59,16 +59,16 @@ pub fn integrator_specs(tolerance: f64, dt_explicit: f64) -> Vec<Spec> {
     vec![
         Spec::choice(
             "kinetics.integrator",
-            &["implicit", "explicit"],
-            "implicit",
-            "implicit (backward Euler, step doubling, error control) or the thesis' explicit Euler",
+            &["rosenbrock", "implicit", "explicit"],
+            "rosenbrock",
+            "implicit (backward Euler, step doubling, error control), rosenbrock (ROS3P, third order, error control) or the thesis' explicit Euler",
         ),
         Spec::positive(
             "kinetics.tolerance",
             Unit::None,
             tolerance,
             1.0,
-            "implicit: local error tolerance (ρ per step)",
+            "implicit, rosenbrock: local error tolerance (ρ per step)",
         ),
         Spec::positive("kinetics.dt_explicit", Unit::Time, dt_explicit, 1e4, "explicit: time step Δt"),
     ]
@@ -101,10 +101,11 @@ pub fn kinetics_from(p: &Params, oxygen: bool) -> Result<Kinetics, String> {
 }
 
 pub fn integrator_from(p: &Params) -> Integrator {
-    if p.text("kinetics.integrator") == "explicit" {
-        Integrator::Explicit { dt: p.real("kinetics.dt_explicit") }
-    } else {
-        Integrator::Implicit(ImplicitSettings::new(p.real("kinetics.tolerance"), f64::INFINITY))
+    let settings = ImplicitSettings::new(p.real("kinetics.tolerance"), f64::INFINITY);
+    match p.text("kinetics.integrator") {
+        "explicit" => Integrator::Explicit { dt: p.real("kinetics.dt_explicit") },
+        "rosenbrock" => Integrator::Rosenbrock(settings),
+        _ => Integrator::Implicit(settings),
     }
 }
 
@@ -162,13 +163,13 @@ impl Scene for PhotoPoint {
             ),
         ];
         s.extend(resin_specs("diffusion", 8.999e-4));
-        s.extend(integrator_specs(1e-5, 1e-4));
+        s.extend(integrator_specs(1e-4, 1e-4));
         s.push(Spec::integer("output.samples", 301, 2, 100_000, "output times of the ρ(t) curve"));
         s
     }
     fn preset(&self, level: super::Fidelity) -> super::Preset {
         match level {
-            super::Fidelity::Draft => vec![("kinetics.tolerance", 1e-3.into())],
+            super::Fidelity::Draft => vec![("kinetics.tolerance", 1e-2.into())],
             super::Fidelity::Standard => Vec::new(),
             super::Fidelity::Reference => vec![("kinetics.tolerance", 1e-8.into())],
         }
@@ -199,6 +200,7 @@ impl Scene for PhotoPoint {
         // The light switches off at t_exp: the implicit integrator must not step over it.
         let integrator = match integrator {
             Integrator::Implicit(s) => Integrator::Implicit(ImplicitSettings { h_max: t_exp.min(t_end), ..s }),
+            Integrator::Rosenbrock(s) => Integrator::Rosenbrock(ImplicitSettings { h_max: t_exp.min(t_end), ..s }),
             e => e,
         };
         let mut columns = vec!["t".to_string()];

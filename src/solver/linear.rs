@@ -1,13 +1,25 @@
-//! Sparse LU with faer's low-level API: the symbolic factorization (ordering, elimination
-//! structure) is computed once per pattern; each Newton iteration only refactors
-//! numerically into preallocated storage and solves with preallocated scratch.
-//! faer runs sequentially here: parallelism comes from running samples side by side.
+//! Sparse direct solvers with faer's low-level API: the symbolic factorization
+//! (ordering, elimination structure) is computed once per pattern; each Newton iteration
+//! only refactors numerically into preallocated storage and solves with preallocated
+//! scratch. faer runs sequentially here: parallelism comes from running samples side by
+//! side.
+//!
+//! Symmetric systems (the hyperelastic tangent, heat) use a simplicial LDLᵀ with AMD
+//! ordering, 5–9× faster than the simplicial LU on the beam meshes (`morphgen bench`).
+//! LDLᵀ does not pivot, so an indefinite or nearly singular tangent can lose accuracy:
+//! every solve is refined and its residual checked, and a solver whose LDLᵀ fails or
+//! leaves a residual above [`FALLBACK_RESIDUAL`] switches to LU for the rest of its life.
+//! The supernodal variants are not used (faer 0.24 reports accuracy problems there).
 
 use crate::assembly::SparsePattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::cholesky::{self, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::linalg::lu::{self, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par};
+use faer::{Conj, MatMut, Par, Side};
+
+/// Refined relative residual above which a symmetric solver gives up LDLᵀ for LU.
+pub const FALLBACK_RESIDUAL: f64 = 1e-10;
 
 pub struct SparseLu {
     symbolic: SymbolicLu<usize>,
@@ -20,6 +32,7 @@ pub struct SparseLu {
 
 impl SparseLu {
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Symbolic);
         let n = pattern.n;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
         // Simplicial LU: the supernodal variant lost accuracy on stiff-tile/soft-hinge
@@ -45,6 +58,7 @@ impl SparseLu {
 
     /// Numeric refactorization with new values on the same pattern.
     pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Factorization);
         let n = self.col_ptr.len() - 1;
         if values.iter().any(|v| !v.is_finite()) {
             self.factored = false;
@@ -60,6 +74,7 @@ impl SparseLu {
 
     /// Solves in place with the last factorization.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Solve);
         if !self.factored {
             return Err("solve without a valid factorization".into());
         }
@@ -74,9 +89,39 @@ impl SparseLu {
     }
 }
 
+/// Solves A x = b (x overwritten) with `solve` and up to three steps of iterative
+/// refinement; returns the final relative residual ‖A x − b‖∞/‖b‖∞.
+fn refine(
+    solve: &mut dyn FnMut(&mut [f64]) -> Result<(), String>,
+    pattern: &SparsePattern,
+    values: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    work: &mut [f64],
+    correction: &mut [f64],
+) -> Result<f64, String> {
+    let _phase = crate::profile::scope(crate::profile::Phase::Solve);
+    x.copy_from_slice(b);
+    solve(x)?;
+    let mut rel = relative_residual(pattern, values, x, b, work);
+    for _ in 0..3 {
+        if rel <= 1e-13 {
+            break;
+        }
+        for i in 0..b.len() {
+            correction[i] = b[i] - work[i];
+        }
+        solve(correction)?;
+        for i in 0..b.len() {
+            x[i] += correction[i];
+        }
+        rel = relative_residual(pattern, values, x, b, work);
+    }
+    Ok(rel)
+}
+
 impl SparseLu {
-    /// Solves A x = b (x overwritten) with up to three steps of iterative refinement
-    /// and returns the final relative residual ‖A x − b‖∞/‖b‖∞.
+    /// Solves A x = b with iterative refinement; see [`SymmetricSolver::solve_refined`].
     pub fn solve_refined(
         &mut self,
         pattern: &SparsePattern,
@@ -86,23 +131,152 @@ impl SparseLu {
         work: &mut [f64],
         correction: &mut [f64],
     ) -> Result<f64, String> {
-        x.copy_from_slice(b);
-        self.solve(x)?;
-        let mut rel = relative_residual(pattern, values, x, b, work);
-        for _ in 0..3 {
-            if rel <= 1e-13 {
-                break;
-            }
-            for i in 0..b.len() {
-                correction[i] = b[i] - work[i];
-            }
-            self.solve(correction)?;
-            for i in 0..b.len() {
-                x[i] += correction[i];
-            }
-            rel = relative_residual(pattern, values, x, b, work);
+        refine(&mut |r| self.solve(r), pattern, values, b, x, work, correction)
+    }
+}
+
+/// Simplicial LDLᵀ of a symmetric matrix stored with both triangles (the lower is read).
+pub struct SparseLdlt {
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    scratch: MemBuffer,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    factored: bool,
+}
+
+impl SparseLdlt {
+    pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Symbolic);
+        let n = pattern.n;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let params = cholesky::CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        let symbolic = cholesky::factorize_symbolic_cholesky(sym, Side::Lower, SymmetricOrdering::Amd, params)
+            .map_err(|e| format!("symbolic LDLT failed: {e:?}"))?;
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        Ok(Self {
+            l_values: vec![0.0; symbolic.len_val()],
+            symbolic,
+            scratch: MemBuffer::new(req),
+            col_ptr: pattern.col_ptr.clone(),
+            row_idx: pattern.row_idx.clone(),
+            factored: false,
+        })
+    }
+
+    pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Factorization);
+        let n = self.col_ptr.len() - 1;
+        self.factored = false;
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err("non-finite entry in the system matrix".into());
         }
-        Ok(rel)
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let mat = SparseColMatRef::new(sym, values);
+        let stack = MemStack::new(&mut self.scratch);
+        self.symbolic
+            .factorize_numeric_ldlt(
+                &mut self.l_values,
+                mat,
+                Side::Lower,
+                Default::default(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            )
+            .map_err(|e| format!("LDLT failed ({e:?})"))?;
+        self.factored = self.l_values.iter().all(|v| v.is_finite());
+        if self.factored { Ok(()) } else { Err("LDLT produced a non-finite factor".into()) }
+    }
+
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Solve);
+        if !self.factored {
+            return Err("solve without a valid factorization".into());
+        }
+        let n = rhs.len();
+        let ldlt = cholesky::LdltRef::new(&self.symbolic, &self.l_values);
+        let stack = MemStack::new(&mut self.scratch);
+        ldlt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
+        if rhs.iter().any(|v| !v.is_finite()) {
+            return Err("linear solve produced a non-finite value".into());
+        }
+        Ok(())
+    }
+}
+
+/// The solver of a symmetric system: LDLᵀ, with LU as the fallback (module doc).
+pub struct SymmetricSolver {
+    ldlt: SparseLdlt,
+    lu: Option<SparseLu>,
+    pattern: SparsePattern,
+    use_lu: bool,
+    fallbacks: usize,
+}
+
+impl SymmetricSolver {
+    pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
+        Ok(Self { ldlt: SparseLdlt::new(pattern)?, lu: None, pattern: pattern.clone(), use_lu: false, fallbacks: 0 })
+    }
+
+    /// Times this solver switched from LDLᵀ to LU (0 or 1).
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+
+    fn switch_to_lu(&mut self, values: &[f64]) -> Result<(), String> {
+        if self.lu.is_none() {
+            self.lu = Some(SparseLu::new(&self.pattern)?);
+        }
+        self.use_lu = true;
+        self.fallbacks += 1;
+        self.lu.as_mut().map_or(Err("no LU".to_string()), |lu| lu.factor(values))
+    }
+
+    pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+        if self.use_lu {
+            return self.lu.as_mut().map_or(Err("no LU".to_string()), |lu| lu.factor(values));
+        }
+        match self.ldlt.factor(values) {
+            Ok(()) => Ok(()),
+            Err(e) if e.starts_with("non-finite entry") => Err(e),
+            Err(_) => self.switch_to_lu(values),
+        }
+    }
+
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+        match (&mut self.lu, self.use_lu) {
+            (Some(lu), true) => lu.solve(rhs),
+            _ => self.ldlt.solve(rhs),
+        }
+    }
+
+    /// Solves A x = b with iterative refinement and returns the relative residual; an
+    /// LDLᵀ solve that stays above [`FALLBACK_RESIDUAL`] is redone with LU.
+    pub fn solve_refined(
+        &mut self,
+        pattern: &SparsePattern,
+        values: &[f64],
+        b: &[f64],
+        x: &mut [f64],
+        work: &mut [f64],
+        correction: &mut [f64],
+    ) -> Result<f64, String> {
+        let rel = refine(&mut |r| self.solve(r), pattern, values, b, x, work, correction);
+        match rel {
+            Ok(r) if r <= FALLBACK_RESIDUAL || self.use_lu => Ok(r),
+            Err(e) if self.use_lu => Err(e),
+            _ => {
+                self.switch_to_lu(values)?;
+                refine(&mut |r| self.solve(r), pattern, values, b, x, work, correction)
+            }
+        }
     }
 }
 
@@ -146,5 +320,45 @@ mod tests {
             let mut w = vec![0.0; 5];
             assert!(relative_residual(&p, &v, &x, &b, &mut w) < 1e-12);
         }
+    }
+
+    /// A symmetric indefinite matrix with a zero leading pivot: LDLᵀ without pivoting
+    /// breaks down, the solver switches to LU and still solves exactly.
+    #[test]
+    fn symmetric_solver_falls_back_to_lu_on_a_zero_pivot() {
+        let d = DofMapBuilder::new(2, 1).build();
+        let p = SparsePattern::new(&d, 1, |_| vec![0, 1]);
+        let mut v = vec![0.0; p.nnz()];
+        p.add_element(0, &[0.0, 1.0, 1.0, 0.0], &mut v);
+        let mut s = SymmetricSolver::new(&p).unwrap();
+        s.factor(&v).unwrap();
+        let b = [2.0, 3.0];
+        let (mut x, mut w, mut c) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
+        let rel = s.solve_refined(&p, &v, &b, &mut x, &mut w, &mut c).unwrap();
+        assert!(rel < 1e-14 && (x[0] - 3.0).abs() < 1e-14 && (x[1] - 2.0).abs() < 1e-14, "{x:?} {rel}");
+        assert_eq!(s.fallbacks(), 1);
+    }
+
+    /// The LDLᵀ path on an SPD chain of springs: exact, no fallback.
+    #[test]
+    fn symmetric_solver_uses_ldlt_on_spd() {
+        let mut b = DofMapBuilder::new(6, 1);
+        b.fix(0, 0);
+        let d = b.build();
+        let p = SparsePattern::new(&d, 5, |e| vec![e, e + 1]);
+        let mut v = vec![0.0; p.nnz()];
+        for e in 0..5 {
+            p.add_element(e, &[2.0, -2.0, -2.0, 2.0], &mut v);
+        }
+        let mut s = SymmetricSolver::new(&p).unwrap();
+        s.factor(&v).unwrap();
+        let rhs = [0.0, 0.0, 0.0, 0.0, 1.0];
+        let (mut x, mut w, mut c) = (vec![0.0; 5], vec![0.0; 5], vec![0.0; 5]);
+        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
+        for (i, xi) in x.iter().enumerate() {
+            assert!((xi - (i + 1) as f64 / 2.0).abs() < 1e-12);
+        }
+        assert!(rel < 1e-13);
+        assert_eq!(s.fallbacks(), 0);
     }
 }
