@@ -341,7 +341,96 @@ fn comparisons(log: &mut dyn FnMut(&str)) -> Result<Vec<Comparison>, String> {
         });
     }
     log("light compared");
+    out.push(material_point_vs_fe()?);
+    log("material point compared");
+    out.push(fields_vs_none()?);
+    log("output fields compared");
     Ok(out)
+}
+
+/// lce_strip as the scene runs it (homogeneous: the material point) against the same
+/// cooling path on a 4 × 4 Q9 mesh of the strip.
+fn material_point_vs_fe() -> Result<Comparison, String> {
+    use crate::assembly::DofMapBuilder;
+    use crate::material::lce::{Director, Lce, OrderLaw};
+    use crate::material::{Law, point};
+    use crate::mesh::{Axis, Mesh, Order};
+    use crate::solid::Solid;
+    use crate::solver::newton::NewtonSettings;
+    use crate::solver::stepping::{StepControl, march};
+    let sc = scene::find("lce_strip").ok_or("no lce_strip scene")?;
+    let p = Params::defaults(&sc.specs());
+    let after = time_n(20, || {
+        let _ = sc.run(&p);
+    });
+    let lce = Lce {
+        order: OrderLaw { q0: p.real("material.q0"), t_ni: p.real("material.t_ni"), c: p.real("material.c") },
+        g: 1e5,
+        effectiveness: None,
+        director: Director::InPlane(std::f64::consts::FRAC_PI_2),
+    };
+    let (t0, t1, dt) = (p.real("heating.t_start"), p.real("heating.t_end"), p.real("output.step"));
+    let n_stops = ((t0 - t1).abs() / dt).round().max(1.0) as usize;
+    // The driver's pseudo-time is −T so that it increases while cooling.
+    let stops: Vec<f64> = (1..=n_stops).map(|k| -(t0 + (t1 - t0) * k as f64 / n_stops as f64)).collect();
+    let mut last = f64::NAN;
+    let before = time_n(3, || {
+        let mesh =
+            Mesh::structured(&Axis::uniform(0.0, 1e-3, 4), &Axis::uniform(0.0, 4e-3, 4), Order::Quadratic, |_, _| 0);
+        let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+        let (o, r) = (mesh.nearest_node([0.0, 0.0]), mesh.nearest_node([1e-3, 0.0]));
+        b.fix(o, 0).fix(o, 1).fix(r, 1);
+        let n = mesh.n_elements() * 9;
+        let Ok(mut solid) = Solid::new(mesh, b.build(), 1e-3, vec![lce.law(t0, t0); n]) else { return };
+        let top = solid.mesh.nearest_node([0.0, 4e-3]);
+        let _ = march(
+            &mut solid,
+            -t0,
+            &stops,
+            &StepControl::new(2.0, 1e-4, 5.0),
+            &NewtonSettings::default(),
+            &mut |s, mt| {
+                let law = Law::from(lce.law(t0, -mt));
+                s.laws.iter_mut().for_each(|l| *l = law);
+            },
+            &mut |s, _, _| last = 1.0 + s.u[2 * top + 1] / 4e-3,
+        );
+    });
+    let exact = point::free_stretches(&lce.law(t0, t1), [1.0, 1.0]).map(|l| l[1]).unwrap_or(f64::NAN);
+    Ok(Comparison {
+        what: format!("lce_strip, {n_stops} output temperatures"),
+        before: "4×4 Q9 mesh of the homogeneous strip".into(),
+        before_s: before,
+        after: "material point (the scene)".into(),
+        after_s: after,
+        note: format!("λ∥ at the end: FE {last:.10}, material point {exact:.10}"),
+    })
+}
+
+/// A hinge run written to a result folder with and without the VTU states and pictures.
+fn fields_vs_none() -> Result<Comparison, String> {
+    let sc = scene::find("lce_hinge").ok_or("no lce_hinge scene")?;
+    let specs = sc.specs();
+    let dir = std::env::temp_dir().join(format!("morphgen-bench-fields-{}", std::process::id()));
+    let timed = |fields: bool| -> Result<f64, String> {
+        let mut p = Params::defaults(&specs);
+        p.set(&specs, "output.fields", toml::Value::Boolean(fields))?;
+        let t0 = Instant::now();
+        let (r, wall) = crate::run::simulate(sc.as_ref(), &p).map_err(|e| e.to_string())?;
+        crate::run::write_results(&dir, sc.as_ref(), &p, &r, wall, "").map_err(|e| e.to_string())?;
+        Ok(t0.elapsed().as_secs_f64())
+    };
+    let before = timed(true)?;
+    let after = timed(false)?;
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(Comparison {
+        what: "lce_hinge run and result folder".into(),
+        before: "output.fields = true (VTU states, field pictures)".into(),
+        before_s: before,
+        after: "output.fields = false (curves and scalars)".into(),
+        after_s: after,
+        note: String::new(),
+    })
 }
 
 pub fn run(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Report, String> {

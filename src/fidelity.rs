@@ -20,8 +20,15 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Scalars that count work rather than describe the result.
-const BOOKKEEPING: [&str; 5] =
-    ["n_elements", "n_equations", "light_recomputations", "macro_steps", "forward_evaluations"];
+const BOOKKEEPING: [&str; 7] = [
+    "n_elements",
+    "n_equations",
+    "n_fibres",
+    "light_recomputations",
+    "macro_steps",
+    "forward_evaluations",
+    "forward_failures",
+];
 
 /// One setting of the knobs: a preset, optionally with one key changed.
 #[derive(Clone, Debug)]

@@ -367,6 +367,7 @@ fn photo_cure_extremes() {
             axis("laser.speed", &["\"1e-5 m/s\"", "\"0.999 m/s\""]),
             axis("absorbance.a", &["\"0 1/m\"", "\"600 1/m\"", "\"9999999 1/m\""]),
             vec![
+                vec![("kinetics.integrator", "\"rosenbrock\"")],
                 vec![("kinetics.integrator", "\"implicit\"")],
                 vec![("kinetics.integrator", "\"explicit\""), ("kinetics.dt_explicit", "\"5 s\"")],
             ],
@@ -385,4 +386,51 @@ fn photo_cure_extremes() {
     // Measured: only explicit Euler at Δt = 5 s under I_m = 999999 W/m2 fails (and says
     // why), 5 of 64 cases; bound 0.2.
     sweep("photo_cure", cases, 0.2);
+}
+
+const MECH_BASE: &[(&str, &str)] = &[
+    ("mesh.cells_x", "6"),
+    ("mesh.cells_y", "2"),
+    ("output.fields", "false"),
+    ("output.points", "3"),
+    ("time.steps_per_spot", "1"),
+];
+
+/// The cured part under load: I_m at its bounds (nothing cures / everything cures) × v at
+/// its bounds × the three network laws, then the ersatz modulus at both ends and the
+/// largest force. Bound: see the tests.
+fn mech_cases() -> Vec<Case> {
+    let mut cases = corners(
+        MECH_BASE,
+        &[
+            axis("laser.intensity", &["\"1e-6 W/m2\"", "\"150 W/m2\"", "\"999999 W/m2\""]),
+            axis("laser.speed", &["\"1e-5 m/s\"", "\"0.999 m/s\""]),
+            axis("material.network", &["\"gaussian\"", "\"eight_chain\"", "\"mooney_rivlin\""]),
+        ],
+    );
+    cases.extend(corners(
+        MECH_BASE,
+        &[axis("cure.g_min_ratio", &["1e-6", "0.5"]), axis("material.n", &["1.03", "999999"])],
+    ));
+    cases
+}
+
+/// Measured: 4 of 23 fail, all with the 8-chain law locking (λch/√N → 0.99) where the
+/// part is barely cured (I_m = 1e-6 W/m2, or v at its bound) and the ersatz material is
+/// stretched without limit; bound 0.25.
+#[test]
+fn photo_cantilever_extremes() {
+    let mut cases = mech_cases();
+    cases.extend(corners(MECH_BASE, &[axis("load.force", &["\"999999 N\""])]));
+    sweep("photo_cantilever", cases, 0.25);
+}
+
+/// Measured: 7 of 23 fail: the load point is uncured (v = 0.999 m/s leaves 97 % of the part
+/// uncured even at I_m = 1e6 W/m2) and the reason says so, or the 8-chain law locks in the
+/// ersatz material; bound 0.4.
+#[test]
+fn photo_tension_extremes() {
+    let mut cases = mech_cases();
+    cases.extend(corners(MECH_BASE, &[axis("load.force", &["\"999999 N\""])]));
+    sweep("photo_tension", cases, 0.4);
 }

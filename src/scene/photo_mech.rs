@@ -419,8 +419,8 @@ pub fn part_specs(test: Test) -> Vec<Spec> {
         Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "part height h (layer thickness)"),
         Spec::positive("geometry.depth", Unit::Length, 1e-3, 10.0, "out-of-plane thickness t").assumed(),
         Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
-        Spec::integer("mesh.cells_x", 30, 1, 4096, "cells along x (cure and mechanics)"),
-        Spec::integer("mesh.cells_y", 10, 1, 4096, "cells through the height"),
+        Spec::integer("mesh.cells_x", 15, 1, 4096, "cells along x (cure and mechanics)"),
+        Spec::integer("mesh.cells_y", 5, 1, 4096, "cells through the height"),
         Spec::choice(
             "material.network",
             &["gaussian", "eight_chain", "mooney_rivlin"],
@@ -754,6 +754,15 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
             }
         ));
     }
+    // A load carried only by ersatz material is the usual cause of a failed solve: say so.
+    if let Status::Failed(why) = &report.status {
+        let (path_ok, load_uncured) = part.load_path(&values, &field.uncured);
+        if load_uncured || !path_ok {
+            let what = if load_uncured { "the load point is uncured" } else { "no cured path carries the load" };
+            report.status =
+                Status::Failed(format!("{why} ({what}: only ersatz material, G_min = cure.g_min_ratio × Ḡ)"));
+        }
+    }
     let rows = loaded.points.len().min(fc.points.len());
 
     // Curves.
@@ -1054,10 +1063,12 @@ impl Scene for PhotoCantilever {
         decl(Test::Cantilever)
     }
     fn preset(&self, level: super::Fidelity) -> super::Preset {
-        mech_preset(level, [(15, 5), (60, 20)])
+        mech_preset(level, [(8, 3), (60, 20)])
     }
+    // δY/δ̄Y: the displacement under a point load is log-singular in 2D, so δY alone
+    // converges only like 1/log(1/h); the ratio to the fully cured part cancels that.
     fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("delta_y_end")
+        super::Headline::Scalar("delta_ratio_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(Test::Cantilever, p)
@@ -1072,7 +1083,17 @@ impl Scene for PhotoTension {
         "photopolymerized part pulled through a rigid bar at mid-height: F–δX at (w, −h/2), bending of the graded part"
     }
     fn specs(&self) -> Vec<Spec> {
-        specs_for(Test::Tension)
+        let mut s = specs_for(Test::Tension);
+        // δX/δ̄X of the bending graded part needs the mesh along x: 15 × 5 is 6.5 % off the
+        // 60 × 20 reference, 40 × 10 within 0.6 % (docs/fidelity.md).
+        for sp in s.iter_mut() {
+            match sp.key {
+                "mesh.cells_x" => sp.default = Value::Integer(40),
+                "mesh.cells_y" => sp.default = Value::Integer(10),
+                _ => {}
+            }
+        }
+        s
     }
     fn outputs(&self) -> OutputDecl {
         decl(Test::Tension)
@@ -1081,7 +1102,7 @@ impl Scene for PhotoTension {
         mech_preset(level, [(15, 5), (60, 20)])
     }
     fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("delta_x_end")
+        super::Headline::Scalar("delta_ratio_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(Test::Tension, p)

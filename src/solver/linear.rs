@@ -18,8 +18,10 @@ use faer::sparse::linalg::lu::{self, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
-/// Refined relative residual above which a symmetric solver gives up LDLᵀ for LU.
-pub const FALLBACK_RESIDUAL: f64 = 1e-10;
+/// Refined relative residual above which a symmetric solver gives up LDLᵀ for LU: 10×
+/// below what Newton accepts (1e-6), and about where LU itself ends on the stiff-tile
+/// hinge (up to 3e-8).
+pub const FALLBACK_RESIDUAL: f64 = 1e-7;
 
 pub struct SparseLu {
     symbolic: SymbolicLu<usize>,
@@ -231,6 +233,9 @@ impl SymmetricSolver {
     }
 
     fn switch_to_lu(&mut self, values: &[f64]) -> Result<(), String> {
+        if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
+            eprintln!("LDLT -> LU fallback");
+        }
         if self.lu.is_none() {
             self.lu = Some(SparseLu::new(&self.pattern)?);
         }
@@ -269,6 +274,9 @@ impl SymmetricSolver {
         correction: &mut [f64],
     ) -> Result<f64, String> {
         let rel = refine(&mut |r| self.solve(r), pattern, values, b, x, work, correction);
+        if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
+            eprintln!("refined residual {rel:?} (lu: {})", self.use_lu);
+        }
         match rel {
             Ok(r) if r <= FALLBACK_RESIDUAL || self.use_lu => Ok(r),
             Err(e) if self.use_lu => Err(e),
