@@ -7,8 +7,11 @@
 //! Symmetric systems (the hyperelastic tangent, heat) use a simplicial LDLᵀ with AMD
 //! ordering, 5–9× faster than the simplicial LU on the beam meshes (`morphgen bench`).
 //! LDLᵀ does not pivot, so an indefinite or nearly singular tangent can lose accuracy:
-//! every solve is refined and its residual checked, and a solver whose LDLᵀ fails or
-//! leaves a residual above [`FALLBACK_RESIDUAL`] switches to LU for the rest of its life.
+//! every solve is refined and its residual checked. A solver whose LDLᵀ breaks down, or
+//! whose refined residual is above [`FALLBACK_RESIDUAL`] while LU does at least 10×
+//! better on the same system, switches to LU for the rest of its life. When LU is no
+//! better, the floor is the conditioning (stiff tiles on a soft hinge reach 1e-7 with
+//! either), and LDLᵀ stays.
 //! The supernodal variants are not used (faer 0.24 reports accuracy problems there).
 
 use crate::assembly::SparsePattern;
@@ -18,9 +21,8 @@ use faer::sparse::linalg::lu::{self, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
-/// Refined relative residual above which a symmetric solver gives up LDLᵀ for LU: 10×
-/// below what Newton accepts (1e-6), and about where LU itself ends on the stiff-tile
-/// hinge (up to 3e-8).
+/// Refined relative residual above which a symmetric solver tries LU: 10× below what
+/// Newton accepts (1e-6).
 pub const FALLBACK_RESIDUAL: f64 = 1e-7;
 
 pub struct SparseLu {
@@ -219,12 +221,22 @@ pub struct SymmetricSolver {
     lu: Option<SparseLu>,
     pattern: SparsePattern,
     use_lu: bool,
+    /// Residual above which LU is tried; raised when LU proves no better (the floor is
+    /// then the conditioning, not the missing pivoting).
+    threshold: f64,
     fallbacks: usize,
 }
 
 impl SymmetricSolver {
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
-        Ok(Self { ldlt: SparseLdlt::new(pattern)?, lu: None, pattern: pattern.clone(), use_lu: false, fallbacks: 0 })
+        Ok(Self {
+            ldlt: SparseLdlt::new(pattern)?,
+            lu: None,
+            pattern: pattern.clone(),
+            use_lu: false,
+            threshold: FALLBACK_RESIDUAL,
+            fallbacks: 0,
+        })
     }
 
     /// Times this solver switched from LDLᵀ to LU (0 or 1).
@@ -232,26 +244,32 @@ impl SymmetricSolver {
         self.fallbacks
     }
 
-    fn switch_to_lu(&mut self, values: &[f64]) -> Result<(), String> {
-        if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
-            eprintln!("LDLT -> LU fallback");
-        }
+    fn factor_lu(&mut self, values: &[f64]) -> Result<(), String> {
         if self.lu.is_none() {
             self.lu = Some(SparseLu::new(&self.pattern)?);
         }
+        self.lu.as_mut().map_or(Err("no LU".to_string()), |lu| lu.factor(values))
+    }
+
+    fn switch_to_lu(&mut self) {
+        if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
+            eprintln!("LDLT -> LU fallback");
+        }
         self.use_lu = true;
         self.fallbacks += 1;
-        self.lu.as_mut().map_or(Err("no LU".to_string()), |lu| lu.factor(values))
     }
 
     pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
         if self.use_lu {
-            return self.lu.as_mut().map_or(Err("no LU".to_string()), |lu| lu.factor(values));
+            return self.factor_lu(values);
         }
         match self.ldlt.factor(values) {
             Ok(()) => Ok(()),
             Err(e) if e.starts_with("non-finite entry") => Err(e),
-            Err(_) => self.switch_to_lu(values),
+            Err(_) => {
+                self.switch_to_lu();
+                self.factor_lu(values)
+            }
         }
     }
 
@@ -262,8 +280,9 @@ impl SymmetricSolver {
         }
     }
 
-    /// Solves A x = b with iterative refinement and returns the relative residual; an
-    /// LDLᵀ solve that stays above [`FALLBACK_RESIDUAL`] is redone with LU.
+    /// Solves A x = b with iterative refinement and returns the relative residual. An
+    /// LDLᵀ solve above the threshold is redone with LU; LU is kept when it is at least
+    /// 10× more accurate, otherwise the LDLᵀ answer stands and the threshold rises.
     pub fn solve_refined(
         &mut self,
         pattern: &SparsePattern,
@@ -277,13 +296,24 @@ impl SymmetricSolver {
         if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
             eprintln!("refined residual {rel:?} (lu: {})", self.use_lu);
         }
-        match rel {
-            Ok(r) if r <= FALLBACK_RESIDUAL || self.use_lu => Ok(r),
-            Err(e) if self.use_lu => Err(e),
-            _ => {
-                self.switch_to_lu(values)?;
-                refine(&mut |r| self.solve(r), pattern, values, b, x, work, correction)
-            }
+        let r = match rel {
+            Ok(r) if r <= self.threshold || self.use_lu => return Ok(r),
+            Err(e) if self.use_lu => return Err(e),
+            Ok(r) => r,
+            Err(_) => f64::INFINITY,
+        };
+        // Rare (a poorly conditioned tangent): the copy is not on the common path.
+        let ldlt_x = x.to_vec();
+        self.factor_lu(values)?;
+        let lu = self.lu.as_mut().ok_or("no LU")?;
+        let lu_r = refine(&mut |v| lu.solve(v), pattern, values, b, x, work, correction)?;
+        if lu_r < 0.1 * r {
+            self.switch_to_lu();
+            Ok(lu_r)
+        } else {
+            x.copy_from_slice(&ldlt_x);
+            self.threshold = 10.0 * r;
+            Ok(r)
         }
     }
 }
