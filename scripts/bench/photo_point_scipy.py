@@ -28,7 +28,7 @@ Python side: the same equations and parameters in numpy, integrated with
 Steps
   1. Reference: Radau at rtol = 1e-12 (atol = 1e-12 * scale), checked against BDF at 1e-12
      and against morphgen at kinetics.tolerance = 1e-10 (and optionally tighter).
-  2. morphgen at its default (standard preset, kinetics.tolerance = 1e-5):
+  2. morphgen at its default (standard preset: ROS3P Rosenbrock, kinetics.tolerance = 1e-4):
      e_m = max over the output grid (and over curves) of |rho - rho_ref|.
   3. SciPy BDF, rtol scanned over a 1-2-5 sequence 1e-3 ... 1e-10: the loosest rtol whose
      error <= e_m is the matched tolerance.
@@ -245,7 +245,7 @@ def main():
     e_m_all = max_err(mg_all, ref, names_all)
     e_m_one = max_err(mg_one, ref, [name_one])
     e_m_per = {n: float(np.max(np.abs(mg_all[n] - ref[n]))) for n in names_all}
-    print(f"morphgen tol=1e-5: e_m(all 6) = {e_m_all:.3e}, e_m({name_one}) = {e_m_one:.3e}")
+    print(f"morphgen standard: e_m(all 6) = {e_m_all:.3e}, e_m({name_one}) = {e_m_one:.3e}")
 
     # 3. rtol scan ------------------------------------------------------------------------------
     scan = []
@@ -340,9 +340,9 @@ def main():
     print("|---|---|---|---|---|---|")
     for key, label in (("all", "6 default curves"), ("one", f"{name_one} only")):
         c = cases[key]
-        print(f"| {label} | morphgen implicit (solve, `wall_time_s`) | 1e-5 | {c['e_m']:.2e} | "
+        print(f"| {label} | morphgen ROS3P (solve, `wall_time_s`) | 1e-4 | {c['e_m']:.2e} | "
               f"{c['morphgen_wall_time_s'] * 1e3:.2f} ms ({min(c['morphgen_wall_time_s_all']) * 1e3:.2f}) | 1 |")
-        print(f"| {label} | morphgen implicit (process wall) | 1e-5 | {c['e_m']:.2e} | "
+        print(f"| {label} | morphgen ROS3P (process wall) | 1e-4 | {c['e_m']:.2e} | "
               f"{c['morphgen_process_s'] * 1e3:.2f} ms ({min(c['morphgen_process_s_all']) * 1e3:.2f}) | — |")
         print(f"| {label} | SciPy BDF + analytic Jacobian | rtol {c['matched_rtol']:.0e}, atol = rtol·scale | "
               f"{c['matched_err']:.2e} | {c['scipy_time_s'] * 1e3:.2f} ms ({min(c['scipy_times_s']) * 1e3:.2f}) | "
