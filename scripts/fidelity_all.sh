@@ -20,8 +20,9 @@ run photo_point configs/photo_point.toml --sweep 'kinetics.integrator="implicit"
   --sweep 'kinetics.tolerance=1e-3,1e-5'
 run photo_cure configs/fidelity/photo_cure.toml --samples 4 --sweep 'kinetics.integrator="implicit"' \
   --sweep 'time.steps_per_spot=8' --sweep 'light.solver="fe"'
-for s in photo_cantilever photo_tension; do
-  run $s configs/fidelity/$s.toml --samples 4 --sweep 'mesh.cells_x=30' --sweep 'mesh.cells_y=10' \
-    --sweep 'kinetics.integrator="implicit"'
-done
+run photo_cantilever configs/fidelity/photo_cantilever.toml --samples 4 --sweep 'mesh.cells_x=30' \
+  --sweep 'mesh.cells_y=10' --sweep 'kinetics.integrator="implicit"'
+run photo_tension configs/fidelity/photo_tension.toml --samples 4 --sweep 'mesh.cells_x=30,60' \
+  --sweep 'mesh.cells_y=5' --sweep 'kinetics.integrator="implicit"'
+
 run photo_optimize configs/photo_optimize.toml

@@ -72,6 +72,8 @@ pub struct Options {
     /// Scenes to time (empty: every scene with a config in `configs/`).
     pub scenes: Vec<String>,
     pub configs: std::path::PathBuf,
+    /// A smaller run (20 generated samples, meshes refined up to ×2): for tests.
+    pub quick: bool,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -143,23 +145,42 @@ fn scene_costs(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Vec<SampleCo
     Ok(out)
 }
 
+/// Generation of the quickstart campaign at 1..N threads. The thread counts are
+/// interleaved over `repeats` rounds and the median rate kept, so a burst of load from
+/// elsewhere on the machine hits every thread count alike.
 fn throughput(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Vec<Throughput>, String> {
     let path = opts.configs.join("quickstart.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let c = Campaign::parse(&text)?;
+    let mut c = Campaign::parse(&text)?;
+    if opts.quick {
+        c.samples = c.samples.min(20);
+    }
+    let counts: Vec<usize> = (1..=opts.threads.max(1)).collect();
+    let mut runs: Vec<Vec<generate::Summary>> = counts.iter().map(|_| Vec::new()).collect();
+    for round in 0..opts.repeats.max(1) {
+        for (k, &threads) in counts.iter().enumerate() {
+            let dir = std::env::temp_dir().join(format!("morphgen-bench-{}-{threads}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&dir);
+            let o = generate::Options { threads, shard: (0, 1), resume: false, force: false, progress: false };
+            let s = generate::generate(&c, &dir, &o).map_err(|e| match e {
+                generate::GenError::Input(m) | generate::GenError::Failure(m) => m,
+            });
+            let _ = std::fs::remove_dir_all(&dir);
+            let s = s?;
+            log(&format!(
+                "generate quickstart, round {round}, {threads} thread(s): {:.2} samples/s",
+                s.rows_written as f64 / s.wall_s
+            ));
+            runs[k].push(s);
+        }
+    }
     let mut out: Vec<Throughput> = Vec::new();
-    for threads in 1..=opts.threads.max(1) {
-        let dir = std::env::temp_dir().join(format!("morphgen-bench-{}-{threads}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let o = generate::Options { threads, shard: (0, 1), resume: false, force: false, progress: false };
-        let s = generate::generate(&c, &dir, &o).map_err(|e| match e {
-            generate::GenError::Input(m) | generate::GenError::Failure(m) => m,
-        });
-        let _ = std::fs::remove_dir_all(&dir);
-        let s = s?;
+    for (k, &threads) in counts.iter().enumerate() {
+        let mut r = std::mem::take(&mut runs[k]);
+        r.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+        let s = &r[r.len() / 2];
         let rate = s.rows_written as f64 / s.wall_s;
         let base = out.first().map_or(rate, |t| t.samples_per_s);
-        log(&format!("generate quickstart, {threads} thread(s): {rate:.2} samples/s"));
         out.push(Throughput {
             threads,
             samples: s.rows_written,
@@ -177,7 +198,8 @@ fn scaling(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<(Vec<ScalingPoin
     let sc = scene::find("lce_hinge").ok_or("no lce_hinge scene")?;
     let specs = sc.specs();
     let mut pts = Vec::new();
-    for k in [1usize, 2, 3, 4] {
+    let ks: &[usize] = if opts.quick { &[1, 2] } else { &[1, 2, 3, 4] };
+    for &k in ks {
         let mut p = Params::defaults(&specs);
         for (key, v) in [("mesh.cells_x", 8 * k), ("mesh.cells_y", 2 * k), ("mesh.tile_cells_x", 6 * k)] {
             p.set(&specs, key, toml::Value::Integer(v as i64))?;
@@ -481,7 +503,7 @@ impl Report {
                 let _ = writeln!(s, "| {} | {} | {:.2} |", r.scene, r.preset, r.wall_s / lin);
             }
         }
-        s.push_str("\n## Generation throughput (configs/quickstart.toml)\n\n| threads | samples | wall (s) | samples/s | parallel efficiency | Parquet writing (% of wall) |\n|---|---|---|---|---|---|\n");
+        s.push_str("\n## Generation throughput (configs/quickstart.toml, median of interleaved rounds)\n\n| threads | samples | wall (s) | samples/s | parallel efficiency | Parquet writing (% of wall) |\n|---|---|---|---|---|---|\n");
         for t in &self.throughput {
             let _ = writeln!(
                 s,

@@ -59,6 +59,9 @@ enum Command {
         /// Folder of the scene configs and configs/quickstart.toml.
         #[arg(long, default_value = "configs")]
         configs: PathBuf,
+        /// A small run (20 generated samples, meshes refined up to ×2), e.g. for tests.
+        #[arg(long)]
+        quick: bool,
     },
     /// Measure each preset's (and each swept knob's) error against `reference` and its cost.
     Fidelity {
@@ -204,7 +207,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             }
             Ok(())
         }
-        Command::Bench { out, repeats, reference, threads, scenes, configs } => {
+        Command::Bench { out, repeats, reference, threads, scenes, configs, quick } => {
             use morphgen::bench;
             run::check_out(&out, "bench.md")?;
             let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
@@ -215,7 +218,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                 return Err(RunError::Input("--repeats: value 0 is out of range; allowed at least 1".into()));
             }
             let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let opts = bench::Options { repeats, reference, threads, scenes, configs };
+            let opts = bench::Options { repeats, reference, threads, scenes, configs, quick };
             let report = bench::run(&opts, &mut |m| eprintln!("{m}")).map_err(RunError::Failure)?;
             run::write_folder(&out, "bench.md", |dir| report.write(dir).map_err(RunError::Failure))?;
             say!("{}", report.markdown());
