@@ -348,25 +348,20 @@ fn rosenbrock<F: Fn(f64) -> f64>(
     stats: &mut Stats,
 ) -> Result<(), String> {
     use ros3p::*;
-    let scale = kin.scales();
-    let mut t = t0;
-    let mut h = if p.h > 0.0 { p.h } else { (1e-6 * (t1 - t0)).max(s.h_min) };
-    while t < t1 {
-        h = h.min(s.h_max);
-        let last = t1 - t <= h * (1.0 + 1e-12);
-        let step = if last { t1 - t } else { h };
-        let y = p.y;
+    let stepper =
+        Stepper { name: "Rosenbrock", failures: "error test or singular stage matrix", root: f64::cbrt, max_grow: 5.0 };
+    stepper.run(p, t0, t1, s, kin.scales(), stats, |y, t, step, w, stats| {
         let i0 = intensity(t);
         // ∂f/∂t enters through the light only: ∂f/∂I · dI/dt at the step start (a
         // forward difference: the light is clamped, not extrapolated, before t0).
         let dt_fd = 1e-6 * step;
         let di_dt = (intensity(t + dt_fd) - i0) / dt_fd;
         let dfdt = State::new(-kin.k_pr * y[0], kin.m * kin.k_pr * y[0], 0.0, 0.0) * di_dt;
-        let g = Matrix4::identity() / (GAMMA * step) - kin.jacobian(&y, i0);
+        let g = Matrix4::identity() / (GAMMA * step) - kin.jacobian(y, i0);
         stats.newton_iterations += 1;
         let stages = g.lu();
         let solve = |rhs: State| stages.solve(&rhs);
-        let k1 = solve(kin.rhs(&y, i0) + dfdt * (GAMMAS[0] * step));
+        let k1 = solve(kin.rhs(y, i0) + dfdt * (GAMMAS[0] * step));
         let k2 = k1.and_then(|k1| {
             let y2 = y + k1 * A21;
             solve(kin.rhs(&y2, intensity(t + ALPHA[1] * step)) + k1 * (C21 / step) + dfdt * (GAMMAS[1] * step))
@@ -380,61 +375,99 @@ fn rosenbrock<F: Fn(f64) -> f64>(
                     + dfdt * (GAMMAS[2] * step),
             )
         });
-        let mut w = [0.0; 4];
-        for k in 0..4 {
-            w[k] = s.tol * (y[k].abs() + scale[k]);
-        }
-        let verdict = match (k1, k2, k3) {
-            (Some(k1), Some(k2), Some(k3)) => {
-                let next = y + k1 * M[0] + k2 * M[1] + k3 * M[2];
-                let est = k1 * E[0] + k2 * E[1] + k3 * E[2];
-                let err = (0..4).map(|k| (est[k] / w[k]).abs()).fold(0.0, f64::max);
-                // An undershoot beyond the tolerance (a species being exhausted) is an
-                // error like any other; within it the value is clipped at zero.
-                let negative = (0..4).any(|k| next[k] < -w[k]);
-                if err.is_finite() && err <= 1.0 && !negative && (0..4).all(|k| next[k].is_finite()) {
-                    Some((next.map(|v| v.max(0.0)), err))
-                } else {
-                    h = if err.is_finite() && !negative {
-                        step * (0.9 / err.cbrt()).clamp(0.2, 0.9)
-                    } else {
-                        0.25 * step
-                    };
-                    None
-                }
-            }
-            _ => {
-                h = 0.25 * step;
-                None
-            }
+        let (Some(k1), Some(k2), Some(k3)) = (k1, k2, k3) else {
+            return Attempt::Reject(0.25 * step);
         };
-        match verdict {
-            Some((mut next, err)) => {
-                // Oxygen below 1e-12 C_O0 is exhausted (see `explicit`).
-                if next[3] < 1e-12 * kin.c_o0 {
-                    next[3] = 0.0;
-                }
-                p.y = next;
-                t = if last { t1 } else { t + step };
-                stats.steps += 1;
-                let grow = if err > 0.0 { (0.9 / err.cbrt()).clamp(0.2, 5.0) } else { 5.0 };
-                h = if last { h.max(step) } else { step * grow };
+        let next = y + k1 * M[0] + k2 * M[1] + k3 * M[2];
+        let est = k1 * E[0] + k2 * E[1] + k3 * E[2];
+        let err = (0..4).map(|k| (est[k] / w[k]).abs()).fold(0.0, f64::max);
+        // An undershoot beyond the tolerance (a species being exhausted) is an error like
+        // any other; within it the value is clipped at zero.
+        let negative = (0..4).any(|k| next[k] < -w[k]);
+        if !(err.is_finite() && (0..4).all(|k| next[k].is_finite())) || negative {
+            return Attempt::Reject(0.25 * step);
+        }
+        if err > 1.0 {
+            return Attempt::Reject(step * (0.9 / err.cbrt()).clamp(0.2, 0.9));
+        }
+        let mut next = next.map(|v| v.max(0.0));
+        // Oxygen below 1e-12 C_O0 is exhausted (see `explicit`).
+        if next[3] < 1e-12 * kin.c_o0 {
+            next[3] = 0.0;
+        }
+        Attempt::Accept(next, err)
+    })
+}
+
+/// One attempted step of an adaptive integrator.
+enum Attempt {
+    /// The new state and its error norm (≤ 1).
+    Accept(State, f64),
+    /// The step size to try next.
+    Reject(f64),
+}
+
+/// The adaptive step loop of the implicit and Rosenbrock integrators: starts from the
+/// point's last step size, lands exactly on t1, grows an accepted step by
+/// 0.9 / root(err) (root: the error estimate's order) up to `max_grow`, and gives up
+/// below `h_min` with the integrator's name and likely causes.
+struct Stepper {
+    name: &'static str,
+    failures: &'static str,
+    root: fn(f64) -> f64,
+    max_grow: f64,
+}
+
+impl Stepper {
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &self,
+        p: &mut PointState,
+        t0: f64,
+        t1: f64,
+        s: &ImplicitSettings,
+        scale: [f64; 4],
+        stats: &mut Stats,
+        mut attempt: impl FnMut(&State, f64, f64, &[f64; 4], &mut Stats) -> Attempt,
+    ) -> Result<(), String> {
+        let mut t = t0;
+        let mut h = if p.h > 0.0 { p.h } else { (1e-6 * (t1 - t0)).max(s.h_min) };
+        while t < t1 {
+            h = h.min(s.h_max);
+            // The step that reaches t1 (or would leave a sliver of round-off size) is the last.
+            let last = t1 - t <= h * (1.0 + 1e-12);
+            let step = if last { t1 - t } else { h };
+            let y = p.y;
+            let mut w = [0.0; 4];
+            for k in 0..4 {
+                w[k] = s.tol * (y[k].abs() + scale[k]);
             }
-            None => {
-                stats.rejected += 1;
-                if h < s.h_min {
-                    p.h = h;
-                    return Err(format!(
-                        "Rosenbrock integrator: step fell below {:.1e} s at t = {t:.6} s (error test or singular \
-                         stage matrix; tolerance {:.1e})",
-                        s.h_min, s.tol
-                    ));
+            match attempt(&y, t, step, &w, stats) {
+                Attempt::Accept(next, err) => {
+                    p.y = next;
+                    t = if last { t1 } else { t + step };
+                    stats.steps += 1;
+                    let grow =
+                        if err > 0.0 { (0.9 / (self.root)(err)).clamp(0.2, self.max_grow) } else { self.max_grow };
+                    // Keep the step that would have been used had t1 not cut it short.
+                    h = if last { h.max(step) } else { step * grow };
+                }
+                Attempt::Reject(next_h) => {
+                    h = next_h;
+                    stats.rejected += 1;
+                    if h < s.h_min {
+                        p.h = h;
+                        return Err(format!(
+                            "{} integrator: step fell below {:.1e} s at t = {t:.6} s ({}; tolerance {:.1e})",
+                            self.name, s.h_min, self.failures, s.tol
+                        ));
+                    }
                 }
             }
         }
+        p.h = h;
+        Ok(())
     }
-    p.h = h;
-    Ok(())
 }
 
 fn explicit<F: Fn(f64) -> f64>(
@@ -529,66 +562,28 @@ fn implicit<F: Fn(f64) -> f64>(
     intensity: &F,
     stats: &mut Stats,
 ) -> Result<(), String> {
-    let scale = kin.scales();
-    let mut t = t0;
-    let mut h = if p.h > 0.0 { p.h } else { (1e-6 * (t1 - t0)).max(s.h_min) };
-    while t < t1 {
-        h = h.min(s.h_max);
-        // The step that reaches t1 (or would leave a sliver of round-off size) is the last.
-        let last = t1 - t <= h * (1.0 + 1e-12);
-        let step = if last { t1 - t } else { h };
-        let y = p.y;
-        let mut w = [0.0; 4];
-        for k in 0..4 {
-            w[k] = s.tol * (y[k].abs() + scale[k]);
-        }
-        let full = backward_euler(kin, &y, step, intensity(t + step), &w, stats);
-        let half = backward_euler(kin, &y, 0.5 * step, intensity(t + 0.5 * step), &w, stats)
-            .and_then(|m| backward_euler(kin, &m, 0.5 * step, intensity(t + step), &w, stats));
-        let accepted = match (full, half) {
+    // Local error of the half steps ∝ h²; grow at most 4× per step.
+    let stepper =
+        Stepper { name: "implicit", failures: "Newton failure or error test", root: f64::sqrt, max_grow: 4.0 };
+    stepper.run(p, t0, t1, s, kin.scales(), stats, |y, t, step, w, stats| {
+        let full = backward_euler(kin, y, step, intensity(t + step), w, stats);
+        let half = backward_euler(kin, y, 0.5 * step, intensity(t + 0.5 * step), w, stats)
+            .and_then(|m| backward_euler(kin, &m, 0.5 * step, intensity(t + step), w, stats));
+        match (full, half) {
             (Some(f), Some(hf)) if (0..4).all(|k| hf[k] >= -1e-9 * w[k] && hf[k].is_finite()) => {
                 let err = (0..4).map(|k| ((hf[k] - f[k]) / w[k]).abs()).fold(0.0, f64::max);
-                if err <= 1.0 {
-                    let ex = hf * 2.0 - f;
-                    // The extrapolation can undershoot a species that is being exhausted
-                    // (oxygen); the two half steps are positive and first-order accurate.
-                    let next = if (0..4).all(|k| ex[k] >= 0.0) { ex } else { hf.map(|v| v.max(0.0)) };
-                    Some((next, err))
-                } else {
-                    h = step * (0.9 / err.sqrt()).clamp(0.2, 0.9);
-                    None
+                if err > 1.0 {
+                    return Attempt::Reject(step * (0.9 / err.sqrt()).clamp(0.2, 0.9));
                 }
+                let ex = hf * 2.0 - f;
+                // The extrapolation can undershoot a species that is being exhausted
+                // (oxygen); the two half steps are positive and first-order accurate.
+                let next = if (0..4).all(|k| ex[k] >= 0.0) { ex } else { hf.map(|v| v.max(0.0)) };
+                Attempt::Accept(next, err)
             }
-            _ => {
-                h = 0.25 * step;
-                None
-            }
-        };
-        match accepted {
-            Some((next, err)) => {
-                p.y = next;
-                t = if last { t1 } else { t + step };
-                stats.steps += 1;
-                // Local error of the half steps ∝ h²; grow at most 4× per step.
-                let grow = if err > 0.0 { (0.9 / err.sqrt()).clamp(0.2, 4.0) } else { 4.0 };
-                // Keep the step that would have been used had t1 not cut it short.
-                h = if last { h.max(step) } else { step * grow };
-            }
-            None => {
-                stats.rejected += 1;
-                if h < s.h_min {
-                    p.h = h;
-                    return Err(format!(
-                        "implicit integrator: step fell below {:.1e} s at t = {t:.6} s (Newton failure or \
-                         error test; tolerance {:.1e})",
-                        s.h_min, s.tol
-                    ));
-                }
-            }
+            _ => Attempt::Reject(0.25 * step),
         }
-    }
-    p.h = h;
-    Ok(())
+    })
 }
 
 /// Integrates a single point under `intensity(t)` and returns its state at each of the

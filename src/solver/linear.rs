@@ -78,19 +78,25 @@ impl SparseLu {
 
     /// Solves in place with the last factorization.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
-        let _phase = crate::profile::scope(crate::profile::Phase::Solve);
-        if !self.factored {
-            return Err("solve without a valid factorization".into());
-        }
-        let n = rhs.len();
         let lu = lu::LuRef::new_unchecked(&self.symbolic, &self.numeric);
         let stack = MemStack::new(&mut self.scratch);
-        lu.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
-        if rhs.iter().any(|v| !v.is_finite()) {
-            return Err("linear solve produced a non-finite value".into());
-        }
-        Ok(())
+        checked_solve(self.factored, rhs, |m| lu.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack))
     }
+}
+
+/// A triangular solve in place between the checks both factorizations need: a valid
+/// factorization before, finite values after.
+fn checked_solve(factored: bool, rhs: &mut [f64], solve: impl FnOnce(MatMut<'_, f64>)) -> Result<(), String> {
+    let _phase = crate::profile::scope(crate::profile::Phase::Solve);
+    if !factored {
+        return Err("solve without a valid factorization".into());
+    }
+    let n = rhs.len();
+    solve(MatMut::from_column_major_slice_mut(rhs, n, 1));
+    if rhs.iter().any(|v| !v.is_finite()) {
+        return Err("linear solve produced a non-finite value".into());
+    }
+    Ok(())
 }
 
 /// Solves A x = b (x overwritten) with `solve` and up to three steps of iterative
@@ -200,18 +206,9 @@ impl SparseLdlt {
     }
 
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
-        let _phase = crate::profile::scope(crate::profile::Phase::Solve);
-        if !self.factored {
-            return Err("solve without a valid factorization".into());
-        }
-        let n = rhs.len();
         let ldlt = cholesky::LdltRef::new(&self.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.scratch);
-        ldlt.solve_in_place_with_conj(Conj::No, MatMut::from_column_major_slice_mut(rhs, n, 1), Par::Seq, stack);
-        if rhs.iter().any(|v| !v.is_finite()) {
-            return Err("linear solve produced a non-finite value".into());
-        }
-        Ok(())
+        checked_solve(self.factored, rhs, |m| ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, stack))
     }
 }
 
