@@ -326,11 +326,17 @@ impl Study {
     /// Error against cost, log–log: the presets as one polyline, each sweep as another.
     pub fn pareto(&self, path: &Path) -> Result<(), String> {
         use crate::output::plot::{Series, line_plot};
-        // A zero error (the reference itself) has no logarithm; floor it at round-off.
+        // The reference is the zero of the error axis: it has no point on a log scale.
         let point = |r: &Summary| (r.wall_mean_s.max(1e-9).log10(), r.headline_error.max(1e-16).log10());
         let mut series = vec![Series {
-            label: "presets".into(),
-            points: self.summaries.iter().take(3).filter(|r| r.headline_error.is_finite()).map(point).collect(),
+            label: "draft, standard".into(),
+            points: self
+                .summaries
+                .iter()
+                .take(3)
+                .filter(|r| r.label != "reference" && r.headline_error.is_finite())
+                .map(point)
+                .collect(),
         }];
         let mut by_key: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
         for r in self.summaries.iter().skip(3).filter(|r| r.headline_error.is_finite()) {
@@ -355,6 +361,8 @@ impl Study {
         w("fidelity.md", self.markdown())?;
         w("fidelity.csv", self.csv())?;
         w("fidelity.json", serde_json::to_string_pretty(&self.summaries).map_err(|e| e.to_string())?)?;
-        self.pareto(&dir.join("pareto.png"))
+        // Nothing to plot when every compared sample failed; the tables still say so.
+        let plottable = self.summaries.iter().any(|r| r.label != "reference" && r.headline_error.is_finite());
+        if plottable { self.pareto(&dir.join("pareto.png")) } else { Ok(()) }
     }
 }
