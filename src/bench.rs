@@ -539,9 +539,7 @@ impl Report {
     }
 
     pub fn write(&self, dir: &Path) -> Result<(), String> {
-        let w = |name: &str, text: String| {
-            std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {}: {e}", dir.join(name).display()))
-        };
+        let w = |name: &str, text: String| crate::run::write_text(&dir.join(name), &text);
         w("bench.md", self.markdown())?;
         w("bench.json", serde_json::to_string_pretty(self).map_err(|e| e.to_string())?)
     }

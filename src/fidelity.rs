@@ -355,9 +355,7 @@ impl Study {
 
     /// Writes fidelity.md, fidelity.csv, fidelity.json and pareto.png into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), String> {
-        let w = |name: &str, text: String| {
-            std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {}: {e}", dir.join(name).display()))
-        };
+        let w = |name: &str, text: String| crate::run::write_text(&dir.join(name), &text);
         w("fidelity.md", self.markdown())?;
         w("fidelity.csv", self.csv())?;
         w("fidelity.json", serde_json::to_string_pretty(&self.summaries).map_err(|e| e.to_string())?)?;

@@ -119,7 +119,7 @@ pub fn solve(
         red.add_element(e, &ae, &mut a_red);
     }
     let mut lu = SymmetricSolver::new(&red)?;
-    lu.factor(&a_red)?;
+    lu.factor(&red, &a_red)?;
     let n_steps = (t_end / dt).ceil().max(1.0) as usize;
     let mut temp = vec![t_initial; nn];
     let mut times = vec![0.0];

@@ -57,6 +57,11 @@ fn write_csv(path: &Path, c: &Curve) -> std::io::Result<()> {
     fs::write(path, s)
 }
 
+/// Writes a text file of a result folder; the error names the file.
+pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
+    fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
 fn io(e: std::io::Error, what: &Path) -> RunError {
     RunError::Failure(format!("cannot write {}: {e}", what.display()))
 }

@@ -3,14 +3,13 @@
 //! naming the key, the value or the allowed range fails the test. `{D}` in a case stands
 //! for its scratch folder (config files are written there as `c.toml`).
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("morphgen-bad-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("bad", name)
 }
 
 /// A minimal valid campaign; cases break one thing in it.

@@ -1,18 +1,13 @@
 //! The command line: `run` writes its results, bad input exits 2 with a message naming
 //! the key, the value and the allowed range, and leaves existing data untouched.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+use common::bin;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_morphgen"))
-}
+use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("morphgen-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("cli", name)
 }
 
 fn run_config(dir: &std::path::Path, text: &str) -> (i32, String) {

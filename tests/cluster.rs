@@ -2,21 +2,17 @@
 //! dataset equal to a single-process run; every refusal of merge; rerunning a killed or
 //! damaged task with `--resume`.
 
+mod common;
+use common::bin;
+
 use arrow_array::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_morphgen"))
-}
+use std::process::{Output, Stdio};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("morphgen-cluster-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("cluster", name)
 }
 
 /// 40 samples in 5 shard files of 8 rows.

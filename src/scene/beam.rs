@@ -98,11 +98,7 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
     let p0 = tm.solid.mesh.nodes[tip];
     path.rows.push(vec![0.0, heating.t_start, p0[0], p0[1]]);
-    let mut cols = vec!["X".to_string()];
-    for r in p.list("output.shape_ratios") {
-        cols.push(format!("x@{r}"));
-        cols.push(format!("y@{r}"));
-    }
+    let cols = shape_columns(p);
     let mut shapes: Vec<Vec<f64>> = midline.iter().map(|&n| vec![tm.solid.mesh.nodes[n][0]]).collect();
     let mut snapshots = Vec::new();
     let mut min_gap = f64::INFINITY;
@@ -128,27 +124,50 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
         }
     });
     let complete = shapes.first().is_some_and(|r| r.len() == cols.len());
-    let midline_curve =
-        Curve { name: "midline".into(), columns: cols.clone(), rows: if complete { shapes } else { Vec::new() } };
     let mut scalars = BTreeMap::new();
-    if let Some(last) = path.rows.last() {
-        scalars.insert("tip_x_end".into(), last[2]);
-        scalars.insert("tip_y_end".into(), last[3]);
-    }
     if min_gap.is_finite() {
         // Penalty contact leaves a small penetration; report it.
         scalars.insert("max_penetration".into(), (-min_gap).max(0.0));
     }
     scalars.insert("n_elements".into(), tm.solid.mesh.n_elements() as f64);
+    let mut out = beam_output(cols, if complete { shapes } else { Vec::new() }, path, scalars, report);
+    out.mesh = Some(tm.solid.mesh.clone());
+    out.snapshots = snapshots;
+    Ok(out)
+}
+
+/// Columns of the midline curve: reference X, then x and y at each shape ratio.
+fn shape_columns(p: &Params) -> Vec<String> {
+    let mut cols = vec!["X".to_string()];
+    for r in p.list("output.shape_ratios") {
+        cols.push(format!("x@{r}"));
+        cols.push(format!("y@{r}"));
+    }
+    cols
+}
+
+/// What both beam models output: the midline shapes (`rows` empty when a shape is
+/// missing), the tip path, the end position of the tip and the two plots.
+fn beam_output(
+    cols: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    path: Curve,
+    mut scalars: BTreeMap<String, f64>,
+    report: crate::solver::stepping::SolveReport,
+) -> SceneOutput {
+    if let Some(last) = path.rows.last() {
+        scalars.insert("tip_x_end".into(), last[2]);
+        scalars.insert("tip_y_end".into(), last[3]);
+    }
     let shape_cols: Vec<String> = cols[1..].to_vec();
-    Ok(SceneOutput {
+    SceneOutput {
         scalars,
-        curves: vec![midline_curve, path],
-        mesh: Some(tm.solid.mesh.clone()),
-        snapshots,
+        curves: vec![Curve { name: "midline".into(), columns: cols, rows }, path],
+        mesh: None,
+        snapshots: Vec::new(),
         report,
         plots: beam_plots(shape_cols),
-    })
+    }
 }
 
 /// The beam-theory fidelity level (src/reissner.rs): the same stops, curves and scalars
@@ -230,11 +249,7 @@ fn run_reissner(
     let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
     let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
     path.rows.push(vec![0.0, heating.t_start, l, 0.0]);
-    let mut cols = vec!["X".to_string()];
-    for r in p.list("output.shape_ratios") {
-        cols.push(format!("x@{r}"));
-        cols.push(format!("y@{r}"));
-    }
+    let cols = shape_columns(p);
     let mut shapes: Vec<Vec<f64>> = midline_x.iter().map(|&x| vec![x]).collect();
     let mut report = SolveReport::new(0.0);
     // Equilibrium is local in time too (hyperelastic, unloaded): sub-steps only bound the
@@ -273,23 +288,8 @@ fn run_reissner(
     }
     let complete = report.status == Status::Ok && shapes.first().is_some_and(|r| r.len() == cols.len());
     let mut scalars = BTreeMap::new();
-    if let Some(last) = path.rows.last() {
-        scalars.insert("tip_x_end".into(), last[2]);
-        scalars.insert("tip_y_end".into(), last[3]);
-    }
     scalars.insert("n_fibres".into(), (bounds.len() - 1) as f64 * 4.0);
-    let shape_cols: Vec<String> = cols[1..].to_vec();
-    Ok(SceneOutput {
-        scalars,
-        curves: vec![
-            Curve { name: "midline".into(), columns: cols, rows: if complete { shapes } else { Vec::new() } },
-            path,
-        ],
-        mesh: None,
-        snapshots: Vec::new(),
-        report,
-        plots: beam_plots(shape_cols),
-    })
+    Ok(beam_output(cols, if complete { shapes } else { Vec::new() }, path, scalars, report))
 }
 
 fn beam_plots(shape_cols: Vec<String>) -> Vec<PlotSpec> {

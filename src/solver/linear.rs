@@ -215,13 +215,15 @@ impl SparseLdlt {
 /// The solver of a symmetric system: LDLᵀ, with LU as the fallback (module doc).
 pub struct SymmetricSolver {
     ldlt: SparseLdlt,
+    /// Built on first need from the pattern the caller passes.
     lu: Option<SparseLu>,
-    pattern: SparsePattern,
     use_lu: bool,
     /// Residual above which LU is tried; raised when LU proves no better (the floor is
     /// then the conditioning, not the missing pivoting).
     threshold: f64,
     fallbacks: usize,
+    /// MORPHGEN_DEBUG_LINEAR, read once: the solve path is hot.
+    debug: bool,
 }
 
 impl SymmetricSolver {
@@ -229,10 +231,10 @@ impl SymmetricSolver {
         Ok(Self {
             ldlt: SparseLdlt::new(pattern)?,
             lu: None,
-            pattern: pattern.clone(),
             use_lu: false,
             threshold: FALLBACK_RESIDUAL,
             fallbacks: 0,
+            debug: std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some(),
         })
     }
 
@@ -241,31 +243,33 @@ impl SymmetricSolver {
         self.fallbacks
     }
 
-    fn factor_lu(&mut self, values: &[f64]) -> Result<(), String> {
+    fn factor_lu(&mut self, pattern: &SparsePattern, values: &[f64]) -> Result<(), String> {
         if self.lu.is_none() {
-            self.lu = Some(SparseLu::new(&self.pattern)?);
+            self.lu = Some(SparseLu::new(pattern)?);
         }
         self.lu.as_mut().map_or(Err("no LU".to_string()), |lu| lu.factor(values))
     }
 
     fn switch_to_lu(&mut self) {
-        if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
+        if self.debug {
             eprintln!("LDLT -> LU fallback");
         }
         self.use_lu = true;
         self.fallbacks += 1;
     }
 
-    pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+    /// Numeric refactorization of the matrix with `values` on `pattern` (the pattern this
+    /// solver was built for).
+    pub fn factor(&mut self, pattern: &SparsePattern, values: &[f64]) -> Result<(), String> {
         if self.use_lu {
-            return self.factor_lu(values);
+            return self.factor_lu(pattern, values);
         }
         match self.ldlt.factor(values) {
             Ok(()) => Ok(()),
             Err(e) if e.starts_with("non-finite entry") => Err(e),
             Err(_) => {
                 self.switch_to_lu();
-                self.factor_lu(values)
+                self.factor_lu(pattern, values)
             }
         }
     }
@@ -290,7 +294,7 @@ impl SymmetricSolver {
         correction: &mut [f64],
     ) -> Result<f64, String> {
         let rel = refine(&mut |r| self.solve(r), pattern, values, b, x, work, correction);
-        if std::env::var_os("MORPHGEN_DEBUG_LINEAR").is_some() {
+        if self.debug {
             eprintln!("refined residual {rel:?} (lu: {})", self.use_lu);
         }
         let r = match rel {
@@ -301,7 +305,7 @@ impl SymmetricSolver {
         };
         // Rare (a poorly conditioned tangent): the copy is not on the common path.
         let ldlt_x = x.to_vec();
-        self.factor_lu(values)?;
+        self.factor_lu(pattern, values)?;
         let lu = self.lu.as_mut().ok_or("no LU")?;
         let lu_r = refine(&mut |v| lu.solve(v), pattern, values, b, x, work, correction)?;
         if lu_r < 0.1 * r {
@@ -366,7 +370,7 @@ mod tests {
         let mut v = vec![0.0; p.nnz()];
         p.add_element(0, &[0.0, 1.0, 1.0, 0.0], &mut v);
         let mut s = SymmetricSolver::new(&p).unwrap();
-        s.factor(&v).unwrap();
+        s.factor(&p, &v).unwrap();
         let b = [2.0, 3.0];
         let (mut x, mut w, mut c) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
         let rel = s.solve_refined(&p, &v, &b, &mut x, &mut w, &mut c).unwrap();
@@ -386,7 +390,7 @@ mod tests {
             p.add_element(e, &[2.0, -2.0, -2.0, 2.0], &mut v);
         }
         let mut s = SymmetricSolver::new(&p).unwrap();
-        s.factor(&v).unwrap();
+        s.factor(&p, &v).unwrap();
         let rhs = [0.0, 0.0, 0.0, 0.0, 1.0];
         let (mut x, mut w, mut c) = (vec![0.0; 5], vec![0.0; 5], vec![0.0; 5]);
         let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();

@@ -114,7 +114,7 @@ pub fn solve(
             Some(k) if it == 0 => k,
             _ => &solid.k_values[..],
         };
-        solid.lu.factor(k).map_err(StepFailure::Linear)?;
+        solid.lu.factor(&solid.pattern, k).map_err(StepFailure::Linear)?;
         let lr = solid
             .lu
             .solve_refined(&solid.pattern, k, &rhs, &mut du, &mut work, &mut correction)
