@@ -439,7 +439,7 @@ fn fields_vs_none() -> Result<Comparison, String> {
         p.set(&specs, "output.fields", toml::Value::Boolean(fields))?;
         let t0 = Instant::now();
         let (r, wall) = crate::run::simulate(sc.as_ref(), &p).map_err(|e| e.to_string())?;
-        crate::run::write_results(&dir, sc.as_ref(), &p, &r, wall, "").map_err(|e| e.to_string())?;
+        crate::run::write_results(&dir, sc.as_ref(), &p, None, &r, wall, "").map_err(|e| e.to_string())?;
         Ok(t0.elapsed().as_secs_f64())
     };
     let before = timed(true)?;

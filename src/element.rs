@@ -157,6 +157,18 @@ impl ElementValues {
         &self.n[q * self.nodes_per_element..(q + 1) * self.nodes_per_element]
     }
 
+    /// Mean over element e of a quadrature-point field `f(q)`, weighted by the quadrature
+    /// weights and the Jacobian: ∫_e f dA / ∫_e dA.
+    pub fn cell_mean(&self, e: usize, f: impl Fn(usize) -> f64) -> f64 {
+        let w = &self.jxw[e * self.n_qp..(e + 1) * self.n_qp];
+        w.iter().enumerate().map(|(q, w)| w * f(q)).sum::<f64>() / w.iter().sum::<f64>()
+    }
+
+    /// [`ElementValues::cell_mean`] of every element of a field stored `[e][q]`.
+    pub fn cell_means(&self, qp: &[f64]) -> Vec<f64> {
+        (0..qp.len() / self.n_qp).map(|e| self.cell_mean(e, |q| qp[e * self.n_qp + q])).collect()
+    }
+
     /// Interpolates a nodal scalar field at quadrature point q of element e.
     pub fn interpolate(&self, conn: &[usize], q: usize, field: &[f64]) -> f64 {
         self.values(q).iter().zip(conn).map(|(n, &a)| n * field[a]).sum()
@@ -208,5 +220,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Cell means weight the points: the mean of X² over [a, b] is (a² + ab + b²)/3,
+    /// which the plain average of the 3 × 3 Gauss values misses.
+    #[test]
+    fn cell_means_are_area_weighted() {
+        let m = Mesh::structured(&Axis::uniform(1.0, 3.0, 1), &Axis::uniform(0.0, 0.5, 1), Order::Quadratic, |_, _| 0);
+        let ev = ElementValues::new(&m, &Quadrature::for_order(Order::Quadratic)).unwrap();
+        let f: Vec<f64> = ev.xq.iter().map(|x| x[0] * x[0]).collect();
+        let exact = (1.0 + 3.0 + 9.0) / 3.0;
+        assert!((ev.cell_means(&f)[0] - exact).abs() < 1e-12);
+        let plain = f.iter().sum::<f64>() / f.len() as f64;
+        assert!((plain - exact).abs() > 1e-2, "the unweighted mean {plain} would pass too");
     }
 }

@@ -1,5 +1,5 @@
 //! Transient heat conduction ρ C ∂T/∂t = k ∇²T on the reference configuration
-//! (MODEL §3.5): prescribed temperature on chosen nodes (the heated bottom), all other
+//! (docs/model.md §3.5): prescribed temperature on chosen nodes (the heated bottom), all other
 //! edges insulated. Backward Euler with a fixed step, so the system matrix
 //! M/Δt + K is assembled and factored once per scene; each step is one solve.
 

@@ -130,7 +130,8 @@ enum Command {
     ValidateInks {
         #[arg(long, default_value = "out/validate-inks")]
         out: PathBuf,
-        /// Folder of the lewis-lce-inks data.
+        /// Folder with the ink CSV files (default: MORPHGEN_INK_DATA, else the copy of
+        /// data/inks compiled into the binary).
         #[arg(long)]
         data: Option<PathBuf>,
     },
@@ -159,7 +160,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                 .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
                 .transpose()
                 .map_err(RunError::Input)?;
-            let (sc, mut p) = scene::parse_config_at(&text, level)
+            let scene::Config { scene: sc, params: mut p, level, mut keys } = scene::parse_config_full(&text, level)
                 .map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
             let specs = sc.specs();
             for kv in &set {
@@ -171,10 +172,15 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                         || RunError::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)")),
                     )?;
                 p.set(&specs, k.trim(), item).map_err(|e| RunError::Input(format!("--set: {e}")))?;
+                keys.push(k.trim().to_string());
+            }
+            let fidelity = scene::FidelityUse::new(sc.as_ref(), level, &p, |k| keys.iter().any(|x| x == k));
+            if let Some(w) = fidelity.warning() {
+                eprintln!("warning: {}: {w}", config.display());
             }
             let out = out.unwrap_or_else(|| run::default_out(&config));
             let (result, wall) = run::simulate(sc.as_ref(), &p)?;
-            run::write_results(&out, sc.as_ref(), &p, &result, wall, &text)?;
+            run::write_results(&out, sc.as_ref(), &p, Some(&fidelity), &result, wall, &text)?;
             let status = serde_json::to_string(&result.report.status).unwrap_or_default();
             say!(
                 "{}: {} in {:.2} s, {} steps, {} Newton iterations -> {}",
@@ -254,6 +260,9 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             use morphgen::dataset::{campaign::Campaign, generate};
             let text = run::read_config(&campaign)?;
             let c = Campaign::parse(&text).map_err(|e| RunError::Input(format!("{}: {e}", campaign.display())))?;
+            if let Some(w) = c.fidelity.warning() {
+                eprintln!("warning: {}: {w}", campaign.display());
+            }
             let shard = match shard {
                 None => (0, 1),
                 Some(s) => {
@@ -267,10 +276,17 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                     }
                 }
             };
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            // Samples are CPU-bound: more workers than a few per core only add load.
+            let max_threads = 4 * cores;
             let threads = match threads {
-                Some(0) => return Err(RunError::Input("--threads 0: allowed 1 or more".into())),
+                Some(t) if t == 0 || t > max_threads => {
+                    return Err(RunError::Input(format!(
+                        "--threads {t}: out of range; allowed 1 to {max_threads} (4 × the {cores} cores here)"
+                    )));
+                }
                 Some(t) => t,
-                None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+                None => cores,
             };
             let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
             let s = generate::generate(&c, &out, &opts).map_err(|e| match e {
@@ -346,8 +362,8 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             }
         }
         Command::ValidateInks { out, data } => {
-            let data = data.unwrap_or_else(morphgen::validation::inks::default_data_dir);
-            let rep = morphgen::validation::inks::write_report(&data, &out).map_err(RunError::Input)?;
+            let source = morphgen::validation::inks::InkSource::resolve(data);
+            let rep = morphgen::validation::inks::write_report(&source, &out).map_err(RunError::Input)?;
             say!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
             Ok(())
         }

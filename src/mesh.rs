@@ -187,6 +187,32 @@ impl Mesh {
         (0..gx).map(|i| self.grid_node(i, j)).collect()
     }
 
+    /// Per grid column (left to right), the nodes and weights that interpolate a nodal
+    /// field at height `y` with the elements' own shape functions along the column: the FE
+    /// field itself, whether `y` lies on a node row or between two (a midline at h/2 of an
+    /// uneven layer mesh).
+    pub fn row_interpolant(&self, y: f64) -> Vec<Vec<(usize, f64)>> {
+        let (gx, gy) = self.grid;
+        let ys: Vec<f64> = (0..gy).map(|j| self.nodes[self.grid_node(0, j)][1]).collect();
+        let st = self.order.step();
+        let tol = 1e-12 * (ys[gy - 1] - ys[0]).abs();
+        let weights: Vec<(usize, f64)> = if let Some(j) = ys.iter().position(|v| (v - y).abs() <= tol) {
+            vec![(j, 1.0)]
+        } else {
+            let n_cells = (gy - 1) / st;
+            let c = (0..n_cells).find(|&c| y <= ys[(c + 1) * st]).unwrap_or(n_cells - 1);
+            let j0 = c * st;
+            let eta = 2.0 * (y - ys[j0]) / (ys[j0 + st] - ys[j0]) - 1.0;
+            match self.order {
+                Order::Linear => vec![(j0, 0.5 * (1.0 - eta)), (j0 + 1, 0.5 * (1.0 + eta))],
+                Order::Quadratic => {
+                    vec![(j0, 0.5 * eta * (eta - 1.0)), (j0 + 1, 1.0 - eta * eta), (j0 + 2, 0.5 * eta * (eta + 1.0))]
+                }
+            }
+        };
+        (0..gx).map(|i| weights.iter().map(|&(j, w)| (self.grid_node(i, j), w)).collect()).collect()
+    }
+
     /// Nodes of the grid column closest to abscissa `x`, ordered bottom to top.
     pub fn column_nodes_near(&self, x: f64) -> Vec<usize> {
         let (gx, gy) = self.grid;
@@ -250,5 +276,33 @@ mod tests {
         assert_eq!(m.nodes[e[8]], [0.25, 0.25]);
         assert_eq!(m.side_nodes(Side::Right).len(), 7);
         assert_eq!(m.bounds(), [0.0, 3.0, 0.0, 1.0]);
+    }
+
+    /// The row interpolant reproduces fields the element spans exactly (quadratic in y for
+    /// Q9, linear for Q4) at heights between node rows of an uneven layer mesh, and is the
+    /// node itself on a row.
+    #[test]
+    fn row_interpolant_is_exact_for_the_element_space() {
+        let x = Axis::uniform(0.0, 2.0, 2);
+        let y = Axis::from_widths(0.0, &[0.3, 0.7], &[1, 2]);
+        for (order, f) in [
+            (Order::Quadratic, (|y: f64| 1.0 + 2.0 * y - 3.0 * y * y) as fn(f64) -> f64),
+            (Order::Linear, (|y: f64| 0.5 - 4.0 * y) as fn(f64) -> f64),
+        ] {
+            let m = Mesh::structured(&x, &y, order, |_, _| 0);
+            let field: Vec<f64> = m.nodes.iter().map(|p| f(p[1])).collect();
+            for yq in [0.0, 0.1, 0.3, 0.5, 0.55, 0.99, 1.0] {
+                let cols = m.row_interpolant(yq);
+                assert_eq!(cols.len(), m.grid.0);
+                for col in &cols {
+                    let v: f64 = col.iter().map(|&(n, w)| w * field[n]).sum();
+                    assert!((v - f(yq)).abs() < 1e-12, "{order:?} y = {yq}: {v} vs {}", f(yq));
+                }
+            }
+            // On a node row: that row's node alone.
+            let on = m.row_interpolant(0.3);
+            assert_eq!(on[1].len(), 1);
+            assert_eq!(m.nodes[on[1][0].0][1], 0.3);
+        }
     }
 }

@@ -36,6 +36,8 @@ pub enum Unit {
     RateConstant,
     /// Photo-decomposition constant per dose, m²/J.
     DoseConstant,
+    /// Acceleration (gravity), m/s².
+    Acceleration,
 }
 
 impl Unit {
@@ -62,6 +64,7 @@ impl Unit {
             Unit::Concentration => "mol/m3",
             Unit::RateConstant => "m3/(mol s)",
             Unit::DoseConstant => "m2/J",
+            Unit::Acceleration => "m/s2",
         }
     }
 
@@ -98,6 +101,7 @@ impl Unit {
             }
             Unit::RateConstant => &[("m3/(mol s)", 1.0, 0.0), ("m^3/(mol s)", 1.0, 0.0), ("L/(mol s)", 1e-3, 0.0)],
             Unit::DoseConstant => &[("m2/J", 1.0, 0.0), ("m^2/J", 1.0, 0.0), ("cm2/mJ", 0.1, 0.0)],
+            Unit::Acceleration => &[("m/s2", 1.0, 0.0), ("m/s^2", 1.0, 0.0), ("g", 9.80665, 0.0)],
         }
     }
 
@@ -169,7 +173,7 @@ pub struct Spec {
     pub kind: Kind,
     pub default: Value,
     pub doc: &'static str,
-    /// The default is an assumption (MODEL marks it so), not a thesis value.
+    /// The default is an assumption (docs/model.md marks it so), not a thesis value.
     pub assumed: bool,
 }
 
@@ -342,6 +346,20 @@ impl Spec {
     }
 }
 
+impl Value {
+    /// The value as plain JSON (numbers in SI, strings, lists), for reports and metadata.
+    pub fn to_json(&self) -> serde_json::Value {
+        match self {
+            Value::Real(x) => serde_json::json!(x),
+            Value::Integer(i) => serde_json::json!(i),
+            Value::Text(t) => serde_json::json!(t),
+            Value::Bool(b) => serde_json::json!(b),
+            Value::RealList(v) => serde_json::json!(v),
+            Value::TextList(v) => serde_json::json!(v),
+        }
+    }
+}
+
 /// Parameter values of one scene run, keyed "section.key", defaults filled in.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Params {
@@ -440,12 +458,22 @@ fn unknown_key(specs: &[Spec], full: &str) -> String {
     let section = full.split_once('.').map_or(full, |x| x.0);
     let known: Vec<&str> =
         specs.iter().filter_map(|s| s.key.strip_prefix(section).and_then(|k| k.strip_prefix('.'))).collect();
+    // Keys elsewhere that carry the same quantity (`material.t_ni` where T_NI is set per
+    // block), so a user who reaches for the usual key learns where it lives here.
+    let leaf = full.rsplit_once('.').map_or(full, |x| x.1);
+    let related: Vec<&str> = specs
+        .iter()
+        .map(|s| s.key)
+        .filter(|k| leaf.len() >= 3 && k.rsplit_once('.').is_some_and(|(_, l)| l.starts_with(leaf)))
+        .collect();
+    let hint =
+        if related.is_empty() { String::new() } else { format!("; this scene sets it through {}", related.join(", ")) };
     if known.is_empty() {
         let mut sections: Vec<&str> = specs.iter().filter_map(|s| s.key.split_once('.').map(|x| x.0)).collect();
         sections.dedup();
-        format!("unknown key `{full}`; sections: {}", sections.join(", "))
+        format!("unknown key `{full}`; sections: {}{hint}", sections.join(", "))
     } else {
-        format!("unknown key `{full}`; keys of [{section}]: {}", known.join(", "))
+        format!("unknown key `{full}`; keys of [{section}]: {}{hint}", known.join(", "))
     }
 }
 

@@ -72,11 +72,12 @@ pub fn write_results(
     out: &Path,
     scene: &dyn Scene,
     params: &Params,
+    fidelity: Option<&crate::scene::FidelityUse>,
     result: &SceneOutput,
     wall: f64,
     config_text: &str,
 ) -> Result<(), RunError> {
-    write_folder(out, "summary.json", |dir| fill(dir, scene, params, result, wall, config_text))
+    write_folder(out, "summary.json", |dir| fill(dir, scene, params, fidelity, result, wall, config_text))
 }
 
 /// Refuses an `out` that exists, is not empty and does not hold `marker`; commands that
@@ -132,6 +133,7 @@ fn fill(
     dir: &Path,
     scene: &dyn Scene,
     params: &Params,
+    fidelity: Option<&crate::scene::FidelityUse>,
     r: &SceneOutput,
     wall: f64,
     config_text: &str,
@@ -231,6 +233,7 @@ fn fill(
         "morphgen_version": env!("CARGO_PKG_VERSION"),
         "scene": scene.name(),
         "parameters": params_json(params, &scene.specs()),
+        "fidelity": fidelity,
         "scalars": scalars,
         "solve": r.report,
         "wall_time_s": wall,

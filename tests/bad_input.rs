@@ -65,6 +65,13 @@ fn cli(name: &'static str, config: &str, args: &[&'static str], expected: &'stat
     Case { name, config: config.to_string(), args: args.to_vec(), expected }
 }
 
+/// The --threads refusal names the bound, which depends on this machine's cores.
+fn threads_error(t: &str) -> &'static str {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let m = format!("error: --threads {t}: out of range; allowed 1 to {} (4 × the {cores} cores here)", 4 * cores);
+    Box::leak(m.into_boxed_str())
+}
+
 const HINGE: &str = "scene = \"lce_hinge\"\n";
 const STRIP: &str = "scene = \"lce_strip\"\n";
 
@@ -377,7 +384,13 @@ fn cases() -> Vec<Case> {
             "generate --threads 0",
             CAMPAIGN,
             &["generate", "{D}/c.toml", "--out", "{D}/out", "--threads", "0"],
-            "error: --threads 0: allowed 1 or more",
+            threads_error("0"),
+        ),
+        cli(
+            "generate --threads far above the cores",
+            CAMPAIGN,
+            &["generate", "{D}/c.toml", "--out", "{D}/out", "--threads", "100000"],
+            threads_error("100000"),
         ),
         cli(
             "generate --threads not a number",

@@ -117,14 +117,22 @@ fn scenes_lists_parameters_with_units_and_ranges() {
 #[test]
 fn validate_inks_writes_fit_tables() {
     let d = scratch("inks");
+    let out =
+        bin().args(["validate-inks", "--out"]).arg(d.join("inks")).env_remove("MORPHGEN_INK_DATA").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read_dir(d.join("inks")).unwrap().count() >= 4);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("embedded"));
+    // The project's folder, named explicitly, gives the same tables.
     let out = bin()
         .args(["validate-inks", "--out"])
-        .arg(d.join("inks"))
-        .args(["--data", concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/lewis-lce-inks")])
+        .arg(d.join("inks2"))
+        .args(["--data", concat!(env!("CARGO_MANIFEST_DIR"), "/data/inks")])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(std::fs::read_dir(d.join("inks")).unwrap().count() >= 4);
+    for f in ["ink_strain_ltni.csv", "ink_blocked_htni.csv"] {
+        assert_eq!(std::fs::read(d.join("inks").join(f)).unwrap(), std::fs::read(d.join("inks2").join(f)).unwrap());
+    }
     let out =
         bin().args(["validate-inks", "--out"]).arg(d.join("x")).args(["--data", "/nonexistent"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

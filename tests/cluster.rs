@@ -74,7 +74,7 @@ low = "40 degC"
 high = "70 degC"
 
 [outputs]
-scalars = ["tip_x_end", "tip_y_end"]
+scalars = ["corner_x_end", "corner_y_end"]
 "#;
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

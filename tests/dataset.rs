@@ -9,7 +9,7 @@ use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("ds", name)
@@ -84,7 +84,7 @@ low = "40 degC"
 high = "70 degC"
 
 [outputs]
-scalars = ["tip_x_end", "tip_y_end"]
+scalars = ["corner_x_end", "corner_y_end"]
 curves = [{ name = "tip_path", columns = ["x_P", "y_P"], points = 8 }]
 "#;
 
@@ -324,7 +324,7 @@ fn spot_check_validate_inspect_and_python_consumers() {
     });
     let exp_path = d.join("expected.json");
     std::fs::write(&exp_path, serde_json::to_string(&exp).unwrap()).unwrap();
-    let o = Command::new("python3")
+    let o = common::python()
         .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/check_consumers.py"))
         .arg(&ds)
         .arg(&exp_path)
@@ -332,7 +332,7 @@ fn spot_check_validate_inspect_and_python_consumers() {
         .env("HF_HUB_OFFLINE", "1")
         .env("HF_DATASETS_CACHE", d.join("hf-cache"))
         .output()
-        .expect("python3 must be installed (see README)");
+        .expect("MORPHGEN_PYTHON must name a python interpreter (scripts/test makes one)");
     assert!(
         o.status.success(),
         "python consumers failed:\n{}\n{}",

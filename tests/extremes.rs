@@ -41,6 +41,14 @@ fn axis<'a>(key: &'a str, values: &[&'a str]) -> Vec<Vec<(&'a str, &'a str)>> {
     values.iter().map(|v| vec![(key, *v)]).collect()
 }
 
+/// Cantilever without weight, or the plane with the self-weight that holds the beam on it.
+fn support_axis() -> Vec<Vec<(&'static str, &'static str)>> {
+    vec![
+        vec![("support.kind", "\"cantilever\"")],
+        vec![("support.kind", "\"plane\""), ("support.gravity", "\"9.81 m/s2\"")],
+    ]
+}
+
 enum Outcome {
     Ok,
     Failed(String),
@@ -268,7 +276,7 @@ fn lce_beam_extremes() {
         &[
             axis("material.q0", &["0.0", "0.999"]),
             axis("material.g", &["\"1 Pa\"", "\"1 GPa\""]),
-            axis("support.kind", &["\"cantilever\"", "\"plane\""]),
+            support_axis(),
             axis("design.block_width", &["0.125", "1.0"]),
         ],
     );
@@ -317,11 +325,7 @@ fn lce_crosslink_beam_extremes() {
     );
     cases.extend(corners(
         XBEAM_BASE,
-        &[
-            axis("design.thickness_ratio", &["0.001", "999.0"]),
-            axis("material.q0", &["0.0", "0.999"]),
-            axis("support.kind", &["\"cantilever\"", "\"plane\""]),
-        ],
+        &[axis("design.thickness_ratio", &["0.001", "999.0"]), axis("material.q0", &["0.0", "0.999"]), support_axis()],
     ));
     sweep("lce_crosslink_beam", cases, 0.1);
 }

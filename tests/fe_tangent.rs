@@ -1,5 +1,5 @@
 //! The assembled FE tangent equals a central finite difference of the assembled
-//! residual (MODEL §6), for both element orders and, per layer, an anisotropic LCE
+//! residual (docs/model.md §6), for both element orders and, per layer, an anisotropic LCE
 //! state, a Mooney–Rivlin solid and an Arruda–Boyce solid (N = 2, so the 8-chain
 //! nonlinearity is strong at the test's strains).
 

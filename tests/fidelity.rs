@@ -128,7 +128,7 @@ fn tip(name: &str, sets: &[(&str, toml::Value)]) -> [f64; 2] {
     }
     let out = sc.run(&p).unwrap();
     assert_eq!(out.report.status, morphgen::solver::stepping::Status::Ok, "{name} {sets:?}");
-    [out.scalars["tip_x_end"], out.scalars["tip_y_end"]]
+    [out.scalars["corner_x_end"], out.scalars["corner_y_end"]]
 }
 
 /// The Reissner beam level against the 2D FE (standard preset) of the same cantilever:

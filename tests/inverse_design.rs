@@ -1,7 +1,9 @@
 //! The inverse-design example end to end in its quick mode (scripts/inverse_design/,
 //! docs/inverse-design.md): generate 64 hinge simulations, train the JAX surrogate, invert
 //! one held-out curve through it and verify the proposed design with `morphgen run`.
-//! Needs python3 with numpy, pyarrow and jax (scripts/requirements.txt); about 20–30 s.
+//! Needs MORPHGEN_PYTHON with numpy, pyarrow and jax (scripts/test sets it); about 20–30 s.
+
+mod common;
 
 use serde_json::Value;
 use std::path::Path;
@@ -20,6 +22,7 @@ fn quick_inverse_design_meets_a_held_out_curve_in_forward_simulation() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let d = std::env::temp_dir().join(format!("morphgen-inverse-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
+    let py = common::python().get_program().to_owned();
     let o = Command::new("bash")
         .arg(root.join("scripts/inverse_design/run_all.sh"))
         .args(["--quick", "--threads", "2", "--out"])
@@ -27,11 +30,12 @@ fn quick_inverse_design_meets_a_held_out_curve_in_forward_simulation() {
         .arg("--bin")
         .arg(env!("CARGO_BIN_EXE_morphgen"))
         .env("JAX_PLATFORMS", "cpu")
+        .env("MORPHGEN_PYTHON", py)
         .output()
         .expect("bash must be installed");
     assert!(
         o.status.success(),
-        "run_all.sh --quick failed (needs python3 with numpy, pyarrow, jax: pip install -r scripts/requirements.txt)\n{}\n{}",
+        "run_all.sh --quick failed (MORPHGEN_PYTHON needs numpy, pyarrow, jax: run the tests with scripts/test)\n{}\n{}",
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );

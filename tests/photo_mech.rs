@@ -1,4 +1,4 @@
-//! Verification of the photopolymerized-part mechanics (MODEL §6) and of the process
+//! Verification of the photopolymerized-part mechanics (docs/model.md §6) and of the process
 //! optimization: closed-form references independent of the FE code, with the tolerance
 //! and its reason next to each check.
 

@@ -111,8 +111,8 @@ fn per_block_transition_temperatures() {
             ],
         ))
         .unwrap();
-    assert!(base.scalars["tip_y_end"].abs() > 1e-4);
-    assert!(cold.scalars["tip_y_end"].abs() < 1e-3 * base.scalars["tip_y_end"].abs());
+    assert!(base.scalars["corner_y_end"].abs() > 1e-4);
+    assert!(cold.scalars["corner_y_end"].abs() < 1e-3 * base.scalars["corner_y_end"].abs());
     let err = s.run(&params(s.as_ref(), &[("design.t_ni_blocks", "[\"50 degC\"]")])).err().unwrap();
     assert!(err.contains("design.t_ni_blocks") && err.contains("4 blocks"), "{err}");
 }
@@ -131,7 +131,12 @@ fn beams_run_and_respect_contact() {
     let out = s
         .run(&params(
             s.as_ref(),
-            &[("support.kind", "\"plane\""), ("heating.t_end", "\"80 degC\""), ("output.shape_ratios", "[1.5]")],
+            &[
+                ("support.kind", "\"plane\""),
+                ("support.gravity", "\"9.81 m/s2\""),
+                ("heating.t_end", "\"80 degC\""),
+                ("output.shape_ratios", "[1.5]"),
+            ],
         ))
         .unwrap();
     assert!(out.report.ok(), "{:?}", out.report);

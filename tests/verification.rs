@@ -1,4 +1,4 @@
-//! Verification of the FE core against independent references (MODEL §6). Each test
+//! Verification of the FE core against independent references (docs/model.md §6). Each test
 //! states its reference and tolerance.
 
 #![allow(clippy::needless_range_loop)]
@@ -173,7 +173,7 @@ fn superposed_rotation_rotates_internal_forces() {
 }
 
 /// Strip with director x held at its length, lateral faces free, heated 25 → 100 °C:
-/// σ_xx = G (a∥ − a⊥) (MODEL §6), tensile, σ_yy = 0; to 1e-9 relative.
+/// σ_xx = G (a∥ − a⊥) (docs/model.md §6), tensile, σ_yy = 0; to 1e-9 relative.
 #[test]
 fn clamped_heated_strip_stress_equals_material_point() {
     let lce = Lce {

@@ -250,8 +250,8 @@ def solve_fenicsx(mp, cells_x, cells_y, step_k=FENICS_STEP_K):
         iterations += its
     ub = u.x.array.reshape(-1, 2)
     result = {
-        "tip_x_end": L + float(ub[tip, 0]),
-        "tip_y_end": float(ub[tip, 1]),
+        "corner_x_end": L + float(ub[tip, 0]),
+        "corner_y_end": float(ub[tip, 1]),
         "steps": n_steps,
         "newton_iterations": iterations,
         "n_cells": n_cells,
@@ -337,10 +337,10 @@ def main():
     shutil.rmtree(tmp_bin.parent, ignore_errors=True)
 
     def tip(d):
-        return np.array([d["tip_x_end"], d["tip_y_end"]])
+        return np.array([d["corner_x_end"], d["corner_y_end"]])
 
     def tip_mg(s):
-        return np.array([s["scalars"]["tip_x_end"], s["scalars"]["tip_y_end"]])
+        return np.array([s["scalars"]["corner_x_end"], s["scalars"]["corner_y_end"]])
 
     d_coarse = np.abs(tip(fx) - tip_mg(mg))
     d_fine = np.abs(tip(fx_fine) - tip_mg(mg_fine))
@@ -370,12 +370,12 @@ def main():
         f"| FEniCSx {dolfinx.__version__} (PETSc {'.'.join(map(str, PETSc.Sys.getVersion()))}, "
         f"{'MUMPS' if mumps else 'PETSc'} LU) | {med_fx:.4f} | {statistics.median(fx_solve):.4f} | "
         f"n/a (in-process) | {fx['steps']} | {fx['newton_iterations']} | "
-        f"{1e3 * med_fx / fx['newton_iterations']:.2f} | {fmt(1e3 * fx['tip_x_end'], 10)} | "
-        f"{fmt(1e3 * fx['tip_y_end'], 10)} |",
+        f"{1e3 * med_fx / fx['newton_iterations']:.2f} | {fmt(1e3 * fx['corner_x_end'], 10)} | "
+        f"{fmt(1e3 * fx['corner_y_end'], 10)} |",
         f"| morphgen {mg['morphgen_version']} | {med_mg:.4f} | {med_mg:.4f} (wall_time_s) | {med_mg_wall:.4f} | "
         f"{mg['solve']['steps']} | {mg['solve']['newton_iterations']} | "
         f"{1e3 * med_mg / mg['solve']['newton_iterations']:.2f} | "
-        f"{fmt(1e3 * mg['scalars']['tip_x_end'], 10)} | {fmt(1e3 * mg['scalars']['tip_y_end'], 10)} |",
+        f"{fmt(1e3 * mg['scalars']['corner_x_end'], 10)} | {fmt(1e3 * mg['scalars']['corner_y_end'], 10)} |",
         "",
         f"ratio FEniCSx / morphgen: {med_fx / med_mg:.1f}x per sample (morphgen wall_time_s), "
         f"{med_fx / med_mg_wall:.1f}x against morphgen's whole process; FEniCSx first sample "
@@ -423,16 +423,16 @@ def main():
             "median_s": med_fx, "min_s": min(fx_times), "times_s": fx_times,
             "median_setup_s": statistics.median(fx_setup), "median_solve_s": statistics.median(fx_solve), "first_sample_with_jit_s": jit_s,
             "steps": fx["steps"], "newton_iterations": fx["newton_iterations"], "n_dofs": fx["n_dofs"],
-            "tip_x_end": fx["tip_x_end"], "tip_y_end": fx["tip_y_end"],
-            "fine": {k: fx_fine[k] for k in ("tip_x_end", "tip_y_end", "time_s", "steps", "newton_iterations")},
+            "corner_x_end": fx["corner_x_end"], "corner_y_end": fx["corner_y_end"],
+            "fine": {k: fx_fine[k] for k in ("corner_x_end", "corner_y_end", "time_s", "steps", "newton_iterations")},
             "repeat_spread_m": float(repeat_spread),
         },
         "morphgen": {
             "median_wall_time_s": med_mg, "min_wall_time_s": min(mg_solve), "wall_time_s": mg_solve,
             "median_process_s": med_mg_wall, "process_s": mg_wall,
             "steps": mg["solve"]["steps"], "newton_iterations": mg["solve"]["newton_iterations"],
-            "tip_x_end": mg["scalars"]["tip_x_end"], "tip_y_end": mg["scalars"]["tip_y_end"],
-            "fine": {"tip_x_end": mg_fine["scalars"]["tip_x_end"], "tip_y_end": mg_fine["scalars"]["tip_y_end"],
+            "corner_x_end": mg["scalars"]["corner_x_end"], "corner_y_end": mg["scalars"]["corner_y_end"],
+            "fine": {"corner_x_end": mg_fine["scalars"]["corner_x_end"], "corner_y_end": mg_fine["scalars"]["corner_y_end"],
                      "wall_time_s": mg_fine["wall_time_s"], "process_s": mg_fine_wall,
                      "steps": mg_fine["solve"]["steps"], "newton_iterations": mg_fine["solve"]["newton_iterations"]},
         },

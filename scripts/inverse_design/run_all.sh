@@ -9,7 +9,8 @@
 #            (CI: tests/inverse_design.rs)
 #
 # The binary is --bin, else $MORPHGEN, else target/release/morphgen. Python: $PYTHON or
-# python3 with numpy, pyarrow and jax (scripts/requirements.txt). Writes DIR/dataset,
+# $MORPHGEN_PYTHON (default python3) with numpy, pyarrow and jax (scripts/requirements.txt;
+# scripts/test makes .venv with them). Writes DIR/dataset,
 # DIR/model (surrogate + training report), DIR/invert (designs, configs, simulations) and
 # DIR/report.json (training + inversion reports and the wall time of every stage).
 # An existing DIR/dataset is resumed (`generate --resume`), so a rerun only retrains and
@@ -32,7 +33,7 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-py="${PYTHON:-python3}"
+py="${MORPHGEN_PYTHON:-python3}"
 export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
 if [ "$quick" = 1 ]; then
   campaign="$root/configs/inverse_hinge_quick.toml"

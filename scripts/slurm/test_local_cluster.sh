@@ -12,7 +12,7 @@
 #   sudo scripts/slurm/test_local_cluster.sh [path/to/morphgen]   # default target/release/morphgen
 #
 # Environment: KEEP=1 keeps the temporary folder; TIMEOUT (seconds for the jobs, default 600).
-# Needs root, apt (Debian/Ubuntu), python3 with pyarrow. Builds nothing. Not part of
+# Needs root, apt (Debian/Ubuntu), $MORPHGEN_PYTHON (default python3) with pyarrow. Builds nothing. Not part of
 # `cargo test` (it installs packages).
 set -euo pipefail
 
@@ -32,7 +32,8 @@ die() {
 [[ $(id -u) == 0 ]] || die "run as root (it installs packages and starts slurmctld/slurmd as root)"
 [[ -x $BIN ]] || die "morphgen binary $BIN not found or not executable (cargo build --release, or pass its path)"
 BIN=$(cd "$(dirname "$BIN")" && pwd)/$(basename "$BIN")
-python3 -c 'import pyarrow' 2>/dev/null || die "python3 with pyarrow is needed (pip install pyarrow)"
+py="${MORPHGEN_PYTHON:-python3}"
+"$py" -c 'import pyarrow' 2>/dev/null || die "$py with pyarrow is needed (set MORPHGEN_PYTHON to .venv/bin/python, made by scripts/test)"
 
 WORK=$(mktemp -d /tmp/morphgen-slurm.XXXXXX)
 chmod 755 "$WORK"
@@ -200,7 +201,7 @@ curves = [{ name = "strip", columns = ["T", "lambda_par"], points = 12 }]
 TOML
 # 10 shard files over 6 tasks. Task 1 (shard files 1 and 7) killed after its first shard:
 "$BIN" generate "$campaign" --out "$run/shard-1" --shard "1/$TASKS" --quiet >/dev/null
-python3 - "$run/shard-1" <<'PY'
+"$py" - "$run/shard-1" <<'PY'
 import json, os, sys
 d = sys.argv[1]
 m = json.load(open(os.path.join(d, "manifest.json")))
@@ -299,7 +300,7 @@ echo "  lone --array=2 without MORPHGEN_SHARDS: refused ($(cat "$run/logs/guess-
 "$BIN" validate "$run/dataset" || die "morphgen validate $run/dataset failed"
 "$BIN" generate "$campaign" --out "$WORK/single" --quiet --threads "$cores" >/dev/null ||
   die "single-process generate failed"
-python3 - "$run/dataset" "$WORK/single" <<'PY' || die "merged dataset differs from the single-process run"
+"$py" - "$run/dataset" "$WORK/single" <<'PY' || die "merged dataset differs from the single-process run"
 import glob, json, os, sys
 import pyarrow.parquet as pq
 import pyarrow as pa

@@ -50,6 +50,8 @@ pub struct Campaign {
     pub split: [f64; 3],
     /// The campaign file as given, stored in every shard's metadata.
     pub text: String,
+    /// The preset asked for and the knobs `[fixed]`/`[sample]` pinned (file metadata).
+    pub fidelity: scene::FidelityUse,
 }
 
 fn get<'a>(t: &'a toml::Table, key: &str, ctx: &str) -> Result<&'a toml::Value, String> {
@@ -141,6 +143,12 @@ impl Campaign {
                 })?;
                 let def =
                     def.as_table().ok_or_else(|| format!("key `sample.\"{key}\"`: expected a table with `dist`"))?;
+                let (section, leaf) = key.split_once('.').unwrap_or((key, ""));
+                if fixed.get(section).and_then(|t| t.as_table()).is_some_and(|t| t.contains_key(leaf)) {
+                    return Err(format!(
+                        "key `sample.\"{key}\"`: also set in [fixed.{section}]; allowed: a parameter is either fixed or sampled"
+                    ));
+                }
                 sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def)? });
             }
         }
@@ -274,7 +282,16 @@ impl Campaign {
                 return Err(format!("[split]: fractions sum to {sum}; allowed: they must sum to 1"));
             }
         }
+        let fixed_keys: Vec<String> = fixed
+            .iter()
+            .filter_map(|(section, v)| v.as_table().map(|t| (section, t)))
+            .flat_map(|(section, t)| t.keys().map(move |k| format!("{section}.{k}")))
+            .collect();
+        let fidelity = scene::FidelityUse::new(scene.as_ref(), fidelity, &base, |k| {
+            fixed_keys.iter().any(|x| x == k) || sampled.iter().any(|s| s.key == k)
+        });
         Ok(Self {
+            fidelity,
             scene,
             specs,
             base,

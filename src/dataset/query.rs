@@ -35,11 +35,15 @@ pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
 
 /// The stored row(s) matching the selector.
 pub fn find(dir: &Path, sel: &Selector) -> Result<DataFrame, String> {
-    let pred = match sel {
-        Selector::Index(k) => col("index").eq(lit(*k)),
-        Selector::Seed(s) => col("seed").eq(lit(*s)),
+    // Compared as u64 in Rust: a polars literal of a u64 at or above 2^63 needs the
+    // i128 dtype (half of all seeds are that large).
+    let (name, v) = match sel {
+        Selector::Index(k) => ("index", *k),
+        Selector::Seed(s) => ("seed", *s),
     };
-    scan(dir)?.filter(pred).collect().map_err(pl)
+    let df = scan(dir)?.collect().map_err(pl)?;
+    let mask = df.column(name).map_err(pl)?.u64().map_err(pl)?.equal(v);
+    df.filter(&mask).map_err(pl)
 }
 
 fn read_single(path: &Path) -> Result<DataFrame, String> {
@@ -87,7 +91,7 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
     }
     // Pictures and VTU of the sample.
     let (result, wall) = crate::run::simulate(c.scene.as_ref(), &fresh.params).map_err(|e| e.to_string())?;
-    crate::run::write_results(out, c.scene.as_ref(), &fresh.params, &result, wall, &c.text)
+    crate::run::write_results(out, c.scene.as_ref(), &fresh.params, Some(&c.fidelity), &result, wall, &c.text)
         .map_err(|e| e.to_string())?;
     Ok(SpotCheck { index, identical: differing.is_empty(), differing, status: fresh.status.to_string() })
 }

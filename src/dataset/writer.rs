@@ -240,6 +240,7 @@ pub fn properties(c: &Campaign, schema: &Schema) -> Result<WriterProperties, Str
             KeyValue::new("morphgen.schema_version".into(), SCHEMA_VERSION.to_string()),
             KeyValue::new("morphgen.scene".into(), c.scene.name().to_string()),
             KeyValue::new("morphgen.campaign".into(), c.text.clone()),
+            KeyValue::new("morphgen.fidelity".into(), serde_json::to_string(&c.fidelity).map_err(|e| e.to_string())?),
         ]));
     let descr = ArrowSchemaConverter::new().convert(schema).map_err(|e| e.to_string())?;
     for col in descr.columns() {

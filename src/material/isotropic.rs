@@ -1,4 +1,4 @@
-//! Isotropic rubber laws of MODEL §2 beyond neo-Hookean, reduced to plane stress with
+//! Isotropic rubber laws of docs/model.md §2 beyond neo-Hookean, reduced to plane stress with
 //! incompressibility exact: F = diag(F2, λ3), λ3 = 1/J, J = det F2, so the 3D right
 //! Cauchy–Green tensor is C = diag(C2, J⁻²) and
 //!
@@ -97,7 +97,7 @@ impl MooneyRivlin {
     }
 }
 
-/// Plane-stress incompressible 8-chain (Arruda–Boyce) network, MODEL §2 / Eq. 2.30:
+/// Plane-stress incompressible 8-chain (Arruda–Boyce) network, docs/model.md §2 / Eq. 2.30:
 ///
 ///   W = G √N [λch β + √N ln(β/sinh β)] − W(λch = 1),  λch = √(I1/3),  β = L⁻¹(λch/√N).
 ///

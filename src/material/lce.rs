@@ -1,10 +1,10 @@
-//! Liquid crystal elastomer law (MODEL §3): sigmoid order parameter, cross-link
+//! Liquid crystal elastomer law (docs/model.md §3): sigmoid order parameter, cross-link
 //! effectiveness φ(G), the step-length ratios a∥, a⊥ of A(T) = ℓ_ref ℓ(Q_eff)⁻¹, and the
 //! resulting plane-stress neo-classical law.
 
 use super::neo_classical::NeoClassical;
 
-/// Parameters of the nematic–isotropic transition (MODEL §3.1).
+/// Parameters of the nematic–isotropic transition (docs/model.md §3.1).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct OrderLaw {
     /// Initial (low-temperature) order parameter, in [0, 1).
@@ -38,7 +38,7 @@ impl OrderLaw {
     }
 }
 
-/// Cross-link density effectiveness φ(G) (MODEL §3.4, Eqs. 4.12–4.13).
+/// Cross-link density effectiveness φ(G) (docs/model.md §3.4, Eqs. 4.12–4.13).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Effectiveness {
     /// Optimal shear modulus Ḡ, Pa.
@@ -72,7 +72,7 @@ pub enum Director {
     OutOfPlane,
 }
 
-/// a⊥ and a∥ of A = a⊥ (I − n0⊗n0) + a∥ n0⊗n0 (MODEL §3.2).
+/// a⊥ and a∥ of A = a⊥ (I − n0⊗n0) + a∥ n0⊗n0 (docs/model.md §3.2).
 pub fn step_ratios(q_ref: f64, q_eff: f64) -> (f64, f64) {
     let a_perp = (1.0 - q_ref) / (1.0 - q_eff);
     let a_par = (1.0 + 2.0 * q_ref) / (1.0 + 2.0 * q_eff);
@@ -135,6 +135,21 @@ mod tests {
         assert!((o.order(-1e6) - 0.46).abs() < 1e-15);
         assert_eq!(o.order(1e6), 0.0);
         assert!((o.order(86.0) - 0.23).abs() < 1e-15);
+        // Monotone: non-increasing on a fine grid through and far from the transition, for
+        // sharp and wide transitions, and strictly decreasing where s is not yet 0 or Q0.
+        for c in [1e-3, 1.0, 20.0, 1e3] {
+            let o = OrderLaw { q0: 0.46, t_ni: 86.0, c };
+            let ts: Vec<f64> = (-4000..=4000).map(|k| 86.0 + k as f64 * c / 400.0).chain([-1e6, 1e6]).collect();
+            let mut ts = ts;
+            ts.sort_by(f64::total_cmp);
+            for w in ts.windows(2) {
+                let (a, b) = (o.order(w[0]), o.order(w[1]));
+                assert!(b <= a, "c = {c}: s({}) = {b} > s({}) = {a}", w[1], w[0]);
+                if (w[0] - 86.0).abs() < 5.0 * c && (w[1] - 86.0).abs() < 5.0 * c {
+                    assert!(b < a, "c = {c}: s flat between {} and {}", w[0], w[1]);
+                }
+            }
+        }
     }
 
     #[test]
@@ -159,7 +174,7 @@ mod tests {
 
     #[test]
     fn cooling_an_isotropic_strip_elongates_it_by_about_one_and_a_half() {
-        // MODEL §3.3: 120 → 25 °C, T_NI 86, Q0 0.46, c 10 gives λ∥ ≈ 1.50.
+        // docs/model.md §3.3: 120 → 25 °C, T_NI 86, Q0 0.46, c 10 gives λ∥ ≈ 1.50.
         let o = OrderLaw { q0: 0.46, t_ni: 86.0, c: 10.0 };
         let l = spontaneous_stretch(o.order(120.0), o.order(25.0));
         assert!((l - 1.50).abs() < 0.01, "λ∥ = {l}");

@@ -1,4 +1,4 @@
-//! Constitutive laws, all reduced to plane-stress incompressible 2D energies (MODEL §1).
+//! Constitutive laws, all reduced to plane-stress incompressible 2D energies (docs/model.md §1).
 
 pub mod isotropic;
 pub mod law;

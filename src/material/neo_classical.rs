@@ -1,6 +1,6 @@
-//! Plane-stress incompressible neo-classical law (MODEL §3.2):
+//! Plane-stress incompressible neo-classical law (docs/model.md §3.2):
 //! W2(F2) = G/2 [tr(F2 A2 F2ᵀ) + A33 (det F2)⁻² − 3]. A = I is the incompressible
-//! neo-Hookean solid (MODEL §2), so passive blocks, tiles and LCE share one law.
+//! neo-Hookean solid (docs/model.md §2), so passive blocks, tiles and LCE share one law.
 
 use super::Tensor2;
 
@@ -147,7 +147,7 @@ mod tests {
     #[test]
     fn uniaxial_neo_hookean_nominal_stress() {
         // Plane stress, lateral face free: the in-plane lateral stretch equals λ3 = λ^-1/2,
-        // and P11 = G (λ − λ⁻²) (MODEL §6).
+        // and P11 = G (λ − λ⁻²) (docs/model.md §6).
         let m = NeoClassical::neo_hookean(1.0e6);
         let lam: f64 = 1.7;
         let f = [[lam, 0.0], [0.0, lam.powf(-0.5)]];

@@ -1,4 +1,4 @@
-//! From degree of cure to stiffness (thesis Eqs. 5.6, 5.34; MODEL §4.3).
+//! From degree of cure to stiffness (thesis Eqs. 5.6, 5.34; docs/model.md §4.3).
 //!
 //! G = Ḡ exp(γ(ρ − 1)) above the gel point. Below it the thesis sets c_a = 0; a body with
 //! zero modulus cannot be loaded, so the mechanics gets an ersatz G_min (default 1e-6 Ḡ)

@@ -1,5 +1,5 @@
 //! Free-radical photopolymerization kinetics at a material point (thesis Eqs. 5.1–5.3,
-//! 5.5, 5.35; MODEL §4.2), state y = (C_I, C_R, C_M, C_O) in mol/m³:
+//! 5.5, 5.35; docs/model.md §4.2), state y = (C_I, C_R, C_M, C_O) in mol/m³:
 //!
 //!   dC_I/dt = −k_pr I C_I
 //!   dC_R/dt = m k_pr I C_I − m k_t C_R² − k_O C_R C_O
@@ -101,7 +101,7 @@ impl Kinetics {
     }
 
     /// PEGDA-250 with diffusion-controlled rates (sect. 5.4.1); oxygen k_O = 3.5e3 m³/(mol s)
-    /// and C_O0 = 1 mol/m³ are MODEL's assumptions.
+    /// and C_O0 = 1 mol/m³ are docs/model.md's assumptions.
     pub fn pegda250(oxygen: bool) -> Self {
         Self {
             c_i0: 20.0,
@@ -737,7 +737,7 @@ mod tests {
     }
 
     /// Fast termination, no oxygen, constant rates: quasi-steady radicals give
-    /// ln(C_M0/C_M) = (2k_p/(k_pr I)) √(k_pr I C_I0/k_t)(1 − e^{−k_pr I t/2}) (MODEL §6).
+    /// ln(C_M0/C_M) = (2k_p/(k_pr I)) √(k_pr I C_I0/k_t)(1 − e^{−k_pr I t/2}) (docs/model.md §6).
     #[test]
     fn quasi_steady_radicals_closed_form() {
         let kin = Kinetics { rates: Rates::Constant { k_p: 5.0, k_t: 1e4 }, ..Kinetics::thesis() };
@@ -749,7 +749,7 @@ mod tests {
         for (t, y) in times.iter().zip(&ys) {
             let ln_exact = 2.0 * 5.0 / a * (a * kin.c_i0 / 1e4).sqrt() * (1.0 - (-a * t / 2.0).exp());
             let cm_exact = kin.c_m0 * (-ln_exact).exp();
-            // C_M within 0.1 % from 0.5 s on (MODEL §6).
+            // C_M within 0.1 % from 0.5 s on (docs/model.md §6).
             assert!((y[2] - cm_exact).abs() < 1e-3 * cm_exact, "t = {t}: C_M {} vs {cm_exact}", y[2]);
             // The logarithm itself carries the radical build-up lag τ' ln 2 with
             // τ' = 1/(m k_t C_R,ss) ≈ 3.2 ms, i.e. 0.45 % at 0.5 s and < 0.1 % from 5 s on.
@@ -764,7 +764,7 @@ mod tests {
     }
 
     /// d ln C_O/dt = −k_O C_R and d ln C_M/dt = −k_p C_R for any radical history, so
-    /// C_O/C_O0 = (C_M/C_M0)^{k_O/k_p} with constant rates (MODEL §6).
+    /// C_O/C_O0 = (C_M/C_M0)^{k_O/k_p} with constant rates (docs/model.md §6).
     #[test]
     fn oxygen_identity() {
         let kin = Kinetics { rates: Rates::Constant { k_p: 1.0, k_t: 10.0 }, k_o: Some(50.0), ..Kinetics::thesis() };

@@ -2,7 +2,7 @@
 //!
 //! Ī(x, τ) = I_m exp(−(x − vτ)²/c) while the spot travels from x = 0 to x = w
 //! (0 ≤ τ ≤ t_c = w/v), zero afterwards (the optional dark time). The printed Eq. 5.10
-//! lacks the minus sign of the exponent (MODEL §4.1); `c` is read as m².
+//! lacks the minus sign of the exponent (docs/model.md §4.1); `c` is read as m².
 //!
 //! Process energy per unit depth, Γ = ∫₀^{t_c} I_m ∫₀^w g dx dτ. With s = vτ,
 //! Γ = (I_m/v) ∫₀^w ∫₀^w exp(−(x − s)²/c) dx ds; the inner integral is

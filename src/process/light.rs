@@ -1,4 +1,4 @@
-//! Light intensity in the vat (Beer–Lambert, thesis Eq. 5.8; MODEL §4.1), the light
+//! Light intensity in the vat (Beer–Lambert, thesis Eq. 5.8; docs/model.md §4.1), the light
 //! travelling in −y from the top edge of a structured mesh (its highest grid row).
 //!
 //! `Exact` (default): I(X, τ) = Ī(x, τ) exp(−∫_y^{y_top} A dy') down each grid column.

@@ -1,4 +1,4 @@
-//! Photopolymerization process physics (MODEL §4): laser, light, kinetics, cure.
+//! Photopolymerization process physics (docs/model.md §4): laser, light, kinetics, cure.
 
 pub mod cure;
 pub mod kinetics;

@@ -1,8 +1,9 @@
-//! Slender LCE beams heated from below (MODEL §5, thesis 4.5.2–4.5.3): architected
+//! Slender LCE beams heated from below (docs/model.md §5, thesis 4.5.2–4.5.3): architected
 //! block patterns of director x / y / passive in two layers (`lce_beam`), and layered
 //! or graded cross-link density with director x (`lce_crosslink_beam`). Cantilever, or
-//! resting on a rigid frictionless plane. Outputs: midline shapes at chosen T_B and the
-//! path of the corner P = (L, 0).
+//! resting on a rigid frictionless plane under its own weight (`support.gravity`, docs/model.md
+//! §5). Outputs: midline shapes (at h/2) at chosen T_B, the path of the corner P = (L, 0) and
+//! the end positions of P and of the midline tip (L, h/2).
 
 use super::strip::effectiveness_from;
 use super::thermo::{self, Heating, Material, ThermoMechanical};
@@ -15,8 +16,6 @@ use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::solid::{Contact, Solid};
 use std::collections::BTreeMap;
 
-const GRAVITY: f64 = 9.81;
-
 fn geometry_specs() -> Vec<Spec> {
     vec![
         Spec::positive("geometry.length", Unit::Length, 8e-3, 10.0, "beam length L (L/h = 16)"),
@@ -27,6 +26,14 @@ fn geometry_specs() -> Vec<Spec> {
             &["cantilever", "plane"],
             "cantilever",
             "clamped at X = 0, or resting on a rigid frictionless plane (δy ≥ 0 at Y = 0)",
+        ),
+        Spec::real(
+            "support.gravity",
+            Unit::Acceleration,
+            0.0,
+            0.0,
+            100.0,
+            "gravity g of the self-weight ρ g (−y, ρ = heating.density); > 0 needed on the plane, where the weight holds the beam down (the thesis plane beam: 9.81 m/s2)",
         ),
         model_spec(),
     ]
@@ -41,26 +48,19 @@ fn model_spec() -> Spec {
     )
 }
 
-fn order_specs(t_ni: f64) -> Vec<Spec> {
+/// Q0 and c; T_NI is declared by each scene where its blocks take it from.
+fn order_specs() -> Vec<Spec> {
     vec![
         Spec::real("material.q0", Unit::None, 0.3, 0.0, 0.999, "initial order parameter Q0"),
         Spec::positive("material.c", Unit::TemperatureDifference, 20.0, 1e3, "transition width c"),
-        Spec::real("material.t_ni", Unit::Temperature, t_ni, -100.0, 400.0, "transition temperature T_NI"),
     ]
 }
 
-fn output_specs(ratios: &[f64]) -> Vec<Spec> {
+fn output_specs(ratios: &[f64], ratio_doc: &'static str) -> Vec<Spec> {
     vec![
         Spec::positive("output.curve_step", Unit::TemperatureDifference, 2.5, 100.0, "T_B spacing of the tip path"),
         thermo::fields_spec(),
-        Spec::list(
-            "output.shape_ratios",
-            Unit::None,
-            ratios,
-            0.0,
-            100.0,
-            "T_B/T_NI of the midline shapes and pictures",
-        ),
+        Spec::list("output.shape_ratios", Unit::None, ratios, 0.0, 100.0, ratio_doc),
     ]
 }
 
@@ -72,6 +72,12 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     thermo::check_within("output.shape_ratios", &snaps, &heating)?;
     let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
     let plane = p.text("support.kind") == "plane";
+    let gravity = p.real("support.gravity");
+    if plane && gravity <= 0.0 {
+        return Err(format!(
+            "key `support.gravity`: value {gravity} m/s2 with support.kind = \"plane\": a beam on a frictionless plane needs its weight to stay on it; allowed (0, 100] m/s2 (the thesis plane beam: \"9.81 m/s2\")"
+        ));
+    }
     if plane {
         // Horizontal rigid motion is free on a frictionless plane: pin u_x at mid-length.
         let bottom = mesh.side_nodes(Side::Bottom);
@@ -83,14 +89,18 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let laws = materials.iter().map(|m| m.law(heating.t_start, heating.t_start)).collect();
     let dofs = b.build();
     let mut solid = Solid::new(mesh, dofs, p.real("geometry.depth"), laws)?;
+    if gravity > 0.0 {
+        // On the plane the weight is what makes the contact problem well posed: without it
+        // a body resting on a frictionless plane has no unique height.
+        solid.body_force = [0.0, -p.real("heating.density") * gravity];
+    }
     if plane {
-        // Without weight a body resting on a frictionless plane has no unique height;
-        // its own weight (ρ g) makes the contact problem well posed.
-        solid.body_force = [0.0, -p.real("heating.density") * GRAVITY];
         let penalty = 1e3 * solid.max_modulus() * solid.thickness;
         solid.contact = Some(Contact { plane_y: 0.0, nodes: solid.mesh.side_nodes(Side::Bottom), penalty });
     }
-    let midline = solid.mesh.row_nodes_near(h / 2.0);
+    // The midline at h/2 itself, interpolated with the shape functions where no node row
+    // lies there (uneven layers).
+    let midline = solid.mesh.row_interpolant(h / 2.0);
     let tip = solid.mesh.nearest_node([l, 0.0]);
     let mut tm = ThermoMechanical::new(solid, materials, heating, p)?;
     let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
@@ -99,12 +109,23 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let p0 = tm.solid.mesh.nodes[tip];
     path.rows.push(vec![0.0, heating.t_start, p0[0], p0[1]]);
     let cols = shape_columns(p);
-    let mut shapes: Vec<Vec<f64>> = midline.iter().map(|&n| vec![tm.solid.mesh.nodes[n][0]]).collect();
+    let mut shapes: Vec<Vec<f64>> = midline.iter().map(|col| vec![tm.solid.mesh.nodes[col[0].0][0]]).collect();
+    let at = |solid: &Solid, col: &[(usize, f64)]| match col {
+        [(n, _)] => solid.position(*n),
+        _ => col.iter().fold([0.0, 0.0], |acc, &(n, w)| {
+            let x = solid.position(n);
+            [acc[0] + w * x[0], acc[1] + w * x[1]]
+        }),
+    };
+    let mut mid_tip = [l, h / 2.0];
     let mut snapshots = Vec::new();
     let mut min_gap = f64::INFINITY;
     let fields = p.flag("output.fields");
     let report = tm.run(times, &mut |tm, i, time| {
         let pt = tm.solid.position(tip);
+        if let Some(last) = midline.last() {
+            mid_tip = at(&tm.solid, last);
+        }
         if on_curve[i] {
             path.rows.push(vec![time, tm.heating.bottom(time), pt[0], pt[1]]);
         }
@@ -114,9 +135,8 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
             }
         }
         for (k, _) in snap_idx.iter().enumerate().filter(|(_, s)| **s == i) {
-            for (row, &n) in shapes.iter_mut().zip(&midline) {
-                let x = tm.solid.position(n);
-                row.extend_from_slice(&x);
+            for (row, col) in shapes.iter_mut().zip(&midline) {
+                row.extend_from_slice(&at(&tm.solid, col));
             }
             if fields {
                 snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time));
@@ -130,6 +150,8 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
         scalars.insert("max_penetration".into(), (-min_gap).max(0.0));
     }
     scalars.insert("n_elements".into(), tm.solid.mesh.n_elements() as f64);
+    scalars.insert("mid_tip_x_end".into(), mid_tip[0]);
+    scalars.insert("mid_tip_y_end".into(), mid_tip[1]);
     let mut out = beam_output(cols, if complete { shapes } else { Vec::new() }, path, scalars, report);
     out.mesh = Some(tm.solid.mesh.clone());
     out.snapshots = snapshots;
@@ -156,8 +178,8 @@ fn beam_output(
     report: crate::solver::stepping::SolveReport,
 ) -> SceneOutput {
     if let Some(last) = path.rows.last() {
-        scalars.insert("tip_x_end".into(), last[2]);
-        scalars.insert("tip_y_end".into(), last[3]);
+        scalars.insert("corner_x_end".into(), last[2]);
+        scalars.insert("corner_y_end".into(), last[3]);
     }
     let shape_cols: Vec<String> = cols[1..].to_vec();
     SceneOutput {
@@ -187,6 +209,12 @@ fn run_reissner(
         return Err(format!(
             "key `model.beam`: value \"reissner\" needs support.kind = \"cantilever\" (the beam has no contact), found \"{}\"; allowed: fe",
             p.text("support.kind")
+        ));
+    }
+    if p.real("support.gravity") != 0.0 {
+        return Err(format!(
+            "key `model.beam`: value \"reissner\" carries no loads, found support.gravity = {} m/s2; allowed: fe, or support.gravity = \"0 m/s2\"",
+            p.real("support.gravity")
         ));
     }
     let heating = Heating::from_params(p)?;
@@ -252,6 +280,7 @@ fn run_reissner(
     let cols = shape_columns(p);
     let mut shapes: Vec<Vec<f64>> = midline_x.iter().map(|&x| vec![x]).collect();
     let mut report = SolveReport::new(0.0);
+    let mut mid_tip = [l, h / 2.0];
     // Equilibrium is local in time too (hyperelastic, unloaded): sub-steps only bound the
     // change between warm starts, by the same largest T_B step as the FE march.
     let max_dt = p.real("solver.max_step") / heating.rate;
@@ -276,6 +305,7 @@ fn run_reissner(
         }
         t_prev = time;
         let tip = beam.position([l, 0.0]);
+        mid_tip = beam.position([l, h / 2.0]);
         if stops.on_curve[i] {
             path.rows.push(vec![time, heating.bottom(time), tip[0], tip[1]]);
         }
@@ -289,6 +319,8 @@ fn run_reissner(
     let complete = report.status == Status::Ok && shapes.first().is_some_and(|r| r.len() == cols.len());
     let mut scalars = BTreeMap::new();
     scalars.insert("n_fibres".into(), (bounds.len() - 1) as f64 * 4.0);
+    scalars.insert("mid_tip_x_end".into(), mid_tip[0]);
+    scalars.insert("mid_tip_y_end".into(), mid_tip[1]);
     Ok(beam_output(cols, if complete { shapes } else { Vec::new() }, path, scalars, report))
 }
 
@@ -329,7 +361,7 @@ impl Scene for LceBeam {
         "lce_beam"
     }
     fn about(&self) -> &'static str {
-        "architected two-layer LCE beam: blocks of director x / y / passive with per-block T_NI, heated from below; midline shapes and tip path"
+        "architected two-layer LCE beam: blocks of director x / y / passive with per-block T_NI, heated from below; midline shapes (at h/2) and the path of the corner P = (L, 0). Scalars: corner_x_end/corner_y_end = P at the end, mid_tip_x_end/mid_tip_y_end = the midline tip (L, h/2) at the end"
     }
     fn specs(&self) -> Vec<Spec> {
         let mut s = geometry_specs();
@@ -361,17 +393,17 @@ impl Scene for LceBeam {
             ),
             Spec::positive("material.g", Unit::Pressure, 13.33e3, 1e12, "shear modulus μ of LCE and passive blocks"),
         ]);
-        s.extend(order_specs(50.0));
+        s.extend(order_specs());
         s.extend(Heating::specs(150.0, 2.083, 0.2, true));
         s.extend(thermo::solver_specs());
         s.extend(thermo::mesh_specs(8, 2));
-        s.extend(output_specs(&[0.7, 1.0, 1.5]));
+        s.extend(output_specs(&[0.7, 1.0, 1.5], "T_B/T_NI of the midline shapes and pictures, T_NI = design.t_ni_x"));
         s
     }
 
     fn outputs(&self) -> super::OutputDecl {
         super::OutputDecl {
-            scalars: vec!["tip_x_end", "tip_y_end"],
+            scalars: vec!["corner_x_end", "corner_y_end", "mid_tip_x_end", "mid_tip_y_end"],
             curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
         }
     }
@@ -379,7 +411,7 @@ impl Scene for LceBeam {
         thermo::preset(level, [(4, 1), (24, 4)])
     }
     fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("tip_y_end")
+        super::Headline::Scalar("corner_y_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let wl = p.real("design.block_width");
@@ -428,12 +460,12 @@ impl Scene for LceBeam {
             let blocks: Vec<(f64, f64)> =
                 (0..nb).map(|k| (k as f64 * l / nb as f64, (k + 1) as f64 * l / nb as f64)).collect();
             let at = |block: usize, y: f64| material(block, usize::from(y >= h / 2.0));
-            return run_reissner(p, &blocks, &[h / 2.0], &at, p.real("material.t_ni"), midline_x(&mesh, h));
+            return run_reissner(p, &blocks, &[h / 2.0], &at, p.real("design.t_ni_x"), midline_x(&mesh, h));
         }
         let nq = qp_count(&mesh);
         let materials =
             mesh.tags.iter().flat_map(|&t| std::iter::repeat_n(material(t as usize / 2, t as usize % 2), nq)).collect();
-        run_beam(p, mesh, materials, p.real("material.t_ni"))
+        run_beam(p, mesh, materials, p.real("design.t_ni_x"))
     }
 }
 
@@ -444,7 +476,7 @@ impl Scene for LceCrosslinkBeam {
         "lce_crosslink_beam"
     }
     fn about(&self) -> &'static str {
-        "LCE cantilever with director x whose cross-link density (G) differs between two layers or is graded through the thickness"
+        "LCE cantilever with director x whose cross-link density (G) differs between two layers or is graded through the thickness; midline shapes (at h/2) and the path of the corner P = (L, 0). Scalars: corner_x_end/corner_y_end = P at the end, mid_tip_x_end/mid_tip_y_end = the midline tip (L, h/2) at the end"
     }
     fn specs(&self) -> Vec<Spec> {
         let mut s = geometry_specs();
@@ -469,17 +501,18 @@ impl Scene for LceCrosslinkBeam {
             Spec::positive("material.alpha_1", Unit::None, 1.0, 100.0, "exponent α_I of φ below Ḡ").assumed(),
             Spec::positive("material.alpha_2", Unit::None, 2.0, 100.0, "exponent α_II of φ above Ḡ"),
         ]);
-        s.extend(order_specs(50.0));
+        s.extend(order_specs());
+        s.push(Spec::real("material.t_ni", Unit::Temperature, 50.0, -100.0, 400.0, "transition temperature T_NI"));
         s.extend(Heating::specs(100.0, 2.083, 0.8, true));
         s.extend(thermo::solver_specs());
         s.extend(thermo::mesh_specs(32, 2));
-        s.extend(output_specs(&[0.75, 2.0]));
+        s.extend(output_specs(&[0.75, 2.0], "T_B/T_NI of the midline shapes and pictures"));
         s
     }
 
     fn outputs(&self) -> super::OutputDecl {
         super::OutputDecl {
-            scalars: vec!["tip_x_end", "tip_y_end"],
+            scalars: vec!["corner_x_end", "corner_y_end", "mid_tip_x_end", "mid_tip_y_end"],
             curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
         }
     }
@@ -487,7 +520,7 @@ impl Scene for LceCrosslinkBeam {
         thermo::preset(level, [(16, 1), (96, 6)])
     }
     fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("tip_y_end")
+        super::Headline::Scalar("corner_y_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;

@@ -1,4 +1,4 @@
-//! Printed LCE bilayer hinge between two stiff tiles (MODEL §5, thesis 4.5.1.2): the
+//! Printed LCE bilayer hinge between two stiff tiles (docs/model.md §5, §5.2; thesis 4.5.1.2): the
 //! bottom layer's director is out of plane (e3), the top layer's along x; heated from
 //! below, the hinge bends towards the top layer and the right tile rotates.
 
@@ -24,7 +24,7 @@ impl Scene for LceHinge {
         "lce_hinge"
     }
     fn about(&self) -> &'static str {
-        "3D-printed LCE bilayer hinge (bottom director e3, top director x) between stiff tiles, heated from below: tile rotation vs temperature"
+        "3D-printed LCE bilayer hinge (bottom director e3, top director x) between stiff tiles, heated from below: tile rotation vs temperature. Assumed (docs/model.md §5.2): the whole bottom face, tiles included, is held at T_B, and the tiles conduct and store heat like the LCE (same k, ρ, C; only their stiffness differs)"
     }
     fn specs(&self) -> Vec<Spec> {
         let mut s = vec![
@@ -178,12 +178,15 @@ impl Scene for LceHinge {
             let (mut temp, mut q) = (Vec::new(), Vec::new());
             tm.fields_at(time, &mut temp, &mut q);
             let nq = tm.solid.n_qp();
+            // Area mean of T over the LCE (the hinge), not over tiles.
+            let values = &tm.solid.values;
             let (mut tsum, mut n) = (0.0, 0.0);
             for e in 0..tm.solid.mesh.n_elements() {
                 if tm.solid.mesh.tags[e] != TILE {
                     for k in 0..nq {
-                        tsum += tm.solid.values.interpolate(tm.solid.mesh.element(e), k, &temp);
-                        n += 1.0;
+                        let w = values.jxw[e * nq + k];
+                        tsum += w * values.interpolate(tm.solid.mesh.element(e), k, &temp);
+                        n += w;
                     }
                 }
             }
@@ -195,12 +198,9 @@ impl Scene for LceHinge {
                 for &e in &centre {
                     let conn = tm.solid.mesh.element(e);
                     let y: f64 = conn.iter().map(|&c| tm.solid.mesh.nodes[c][1]).sum::<f64>() / conn.len() as f64;
-                    let (mut f11, mut te, mut qe) = (0.0, 0.0, 0.0);
-                    for kq in 0..nq {
-                        f11 += tm.solid.deformation_gradient(&tm.solid.u, e, kq)[0][0] / nq as f64;
-                        te += tm.solid.values.interpolate(conn, kq, &temp) / nq as f64;
-                        qe += q[e * nq + kq] / nq as f64;
-                    }
+                    let f11 = values.cell_mean(e, |kq| tm.solid.deformation_gradient(&tm.solid.u, e, kq)[0][0]);
+                    let te = values.cell_mean(e, |kq| values.interpolate(conn, kq, &temp));
+                    let qe = values.cell_mean(e, |kq| q[e * nq + kq]);
                     profiles.rows.push(vec![tb, y, te, qe, f11 - 1.0]);
                 }
                 if fields {

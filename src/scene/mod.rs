@@ -139,6 +139,44 @@ pub trait Scene: Sync {
     fn headline(&self) -> Headline;
 }
 
+/// The preset a run asked for, the knobs of it that the input pinned itself (those keep
+/// the input's value: a preset never overrides an explicit key) and the value every knob
+/// of the preset has in the run. Recorded in summary.json and in a dataset's metadata.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FidelityUse {
+    pub requested: &'static str,
+    pub pinned: Vec<String>,
+    pub knobs: BTreeMap<String, serde_json::Value>,
+}
+
+impl FidelityUse {
+    /// `pinned(key)`: whether the config, `[fixed]`, `[sample]` or `--set` sets `key`.
+    pub fn new(scene: &dyn Scene, level: Fidelity, params: &Params, pinned: impl Fn(&str) -> bool) -> Self {
+        // The knobs of every level, so a pinned knob shows whichever preset is asked for.
+        let mut keys: Vec<&'static str> = Fidelity::ALL.iter().flat_map(|l| scene.preset(*l)).map(|(k, _)| k).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        let knobs = keys
+            .iter()
+            .map(|k| (k.to_string(), params.values.get(*k).map_or(serde_json::Value::Null, |v| v.to_json())))
+            .collect();
+        let pinned = scene.preset(level).into_iter().map(|(k, _)| k).filter(|k| pinned(k)).map(String::from).collect();
+        Self { requested: level.name(), pinned, knobs }
+    }
+
+    /// A warning when the input pins knobs of a non-default preset it asked for.
+    pub fn warning(&self) -> Option<String> {
+        (!self.pinned.is_empty()).then(|| {
+            format!(
+                "fidelity \"{}\": the input sets {} itself, so the preset does not change {}; the input's value is used",
+                self.requested,
+                self.pinned.join(", "),
+                if self.pinned.len() == 1 { "it" } else { "them" }
+            )
+        })
+    }
+}
+
 /// Applies a preset's knobs to `params` (the preset overrides what is there).
 pub fn apply_preset(scene: &dyn Scene, level: Fidelity, params: &mut Params) -> Result<(), String> {
     let specs = scene.specs();
@@ -176,6 +214,20 @@ pub fn parse_config(text: &str) -> Result<(Box<dyn Scene>, Params), String> {
 /// As [`parse_config`], with `level` (e.g. from `--fidelity`) replacing the config's own
 /// `fidelity`. The config's keys override the preset.
 pub fn parse_config_at(text: &str, level: Option<Fidelity>) -> Result<(Box<dyn Scene>, Params), String> {
+    parse_config_full(text, level).map(|c| (c.scene, c.params))
+}
+
+/// A parsed scene config: the scene, its parameters, the preset level used and the
+/// keys the config set itself.
+pub struct Config {
+    pub scene: Box<dyn Scene>,
+    pub params: Params,
+    pub level: Fidelity,
+    pub keys: Vec<String>,
+}
+
+/// As [`parse_config_at`], keeping the level and the keys the config set.
+pub fn parse_config_full(text: &str, level: Option<Fidelity>) -> Result<Config, String> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
     let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
     let name = match table.get("scene") {
@@ -200,5 +252,10 @@ pub fn parse_config_at(text: &str, level: Option<Fidelity>) -> Result<(Box<dyn S
     let mut base = Params::defaults(&specs);
     apply_preset(scene.as_ref(), fidelity, &mut base)?;
     let params = Params::from_table_over(base, &table, &specs, &["scene", "fidelity"])?;
-    Ok((scene, params))
+    let keys = table
+        .iter()
+        .filter_map(|(section, v)| v.as_table().map(|t| (section, t)))
+        .flat_map(|(section, t)| t.keys().map(move |k| format!("{section}.{k}")))
+        .collect();
+    Ok(Config { scene, params, level: fidelity, keys })
 }

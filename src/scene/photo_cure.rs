@@ -1,4 +1,4 @@
-//! Cure map of a resin vat under the scanning laser (thesis sect. 5.5.1, MODEL §4–5):
+//! Cure map of a resin vat under the scanning laser (thesis sect. 5.5.1, docs/model.md §4–5):
 //! the w × h domain is cured through t_c = w/v (+ dark time); outputs are the c_a/c̄_a,
 //! G/Ḡ and ρ cell fields, the light map, the centre-column depth profiles, the
 //! uncured-zone depth and the process energy Γ.
@@ -171,6 +171,7 @@ impl Scene for PhotoCure {
             scalars: vec![
                 "mean_G_ratio",
                 "mean_c_a_ratio",
+                "mean_c_a",
                 "mean_rho",
                 "uncured_fraction",
                 "cure_depth",
@@ -263,8 +264,11 @@ impl Scene for PhotoCure {
         let mean = |f: &dyn Fn(usize) -> f64| (0..field.rho.len()).map(|k| values.jxw[k] * f(k)).sum::<f64>() / volume;
         scalars.insert("mean_G_ratio".into(), mean(&|k| field.g[k] / law.g_bar));
         scalars.insert("mean_c_a_ratio".into(), mean(&|k| law.chain_ratio(field.rho[k])));
+        scalars.insert("mean_c_a".into(), mean(&|k| law.chain_density(field.rho[k])));
         scalars.insert("mean_rho".into(), mean(&|k| field.rho[k]));
-        scalars.insert("uncured_fraction".into(), field.uncured_fraction);
+        // Never −0.0 (a sum of zero volumes can carry the sign).
+        scalars
+            .insert("uncured_fraction".into(), if field.uncured_fraction > 0.0 { field.uncured_fraction } else { 0.0 });
         scalars.insert("profile_x".into(), xc);
         scalars.insert("cure_depth".into(), cure_depth);
         // Below the deepest point of the column everything counts as uncured once the gel

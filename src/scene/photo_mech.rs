@@ -1,4 +1,4 @@
-//! Mechanics of photopolymerized parts (thesis sect. 5.2.3 and 5.5.2, MODEL §4.3, §5):
+//! Mechanics of photopolymerized parts (thesis sect. 5.2.3 and 5.5.2, docs/model.md §4.3, §5):
 //! the w × h part is cured by the process model of `photo_cure` (ρ, G(X) and the uncured
 //! flag at every quadrature point), then loaded as
 //!
@@ -23,7 +23,7 @@
 //! with a roller at x = 0 is the homogeneous uniaxial test of the verification suite.
 //!
 //! **Uncured material** (ρ ≤ ρ_gel) carries the ersatz modulus G_min = `cure.g_min_ratio` Ḡ
-//! (default 1e-4 here, not MODEL's 1e-6: see [`mechanics_process_specs`]).
+//! (default 1e-4 here, not docs/model.md's 1e-6: see [`mechanics_process_specs`]).
 //! The sample is flagged (`uncured_path` = 1) when no edge-connected chain of cured cells
 //! joins the loaded cells to the clamped edge, i.e. when the load can only be carried
 //! through ersatz material, and `load_point_uncured` = 1 when the force is applied to
@@ -623,7 +623,7 @@ fn specs_for(test: Test) -> Vec<Spec> {
 
 /// The process parameters of `photo_cure`, with the ersatz modulus the mechanics needs.
 ///
-/// MODEL §4.3 sets G_min = 1e-6 Ḡ. Loaded, cells that soft fold over (they cost no energy
+/// docs/model.md §4.3 sets G_min = 1e-6 Ḡ. Loaded, cells that soft fold over (they cost no energy
 /// the Newton line search can see next to 267 MPa material) and the solve stalls at a few
 /// newtons for the thesis' A4 part. At 1e-4 Ḡ every thesis setup converges, and δ moves by
 /// at most 0.7 % between 1e-5 and 1e-4 where both converge (at most 0.8 % more at 1e-3):
@@ -633,7 +633,7 @@ pub fn mechanics_process_specs() -> Vec<Spec> {
     for sp in s.iter_mut() {
         if sp.key == "cure.g_min_ratio" {
             sp.default = Value::Real(1e-4);
-            sp.doc = "ersatz modulus of uncured material G_min/Ḡ (1e-4 for the mechanics, MODEL: 1e-6)";
+            sp.doc = "ersatz modulus of uncured material G_min/Ḡ (1e-4 for the mechanics, docs/model.md: 1e-6)";
             sp.assumed = true;
         }
     }
@@ -674,6 +674,7 @@ fn decl(test: Test) -> OutputDecl {
         "delta_prime_end",
         "mean_G_ratio",
         "mean_c_a_ratio",
+        "mean_c_a",
         "tau_prime",
         "uncured_fraction",
         "uncured_depth",
@@ -707,6 +708,11 @@ fn setup_label(speed: f64, intensity: f64) -> String {
 fn fmt_num(v: f64) -> String {
     let s = format!("{v:.4}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// A fraction that is never negative and never −0.0 (`f64::max` may return either zero).
+fn non_negative_zero(x: f64) -> f64 {
+    if x > 0.0 { x } else { 0.0 }
 }
 
 fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
@@ -821,8 +827,11 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
     s.insert("delta_prime_end".into(), prime);
     s.insert("mean_G_ratio".into(), mean(&|k| field.g[k] / g_bar));
     s.insert("mean_c_a_ratio".into(), mean(&|k| chain(k, &field)));
+    // Chain density c_a = G/(k_B T) (1/m³), the one output cure.temperature enters.
+    let t_kelvin = p.real("cure.temperature") + 273.15;
+    s.insert("mean_c_a".into(), mean(&|k| chain(k, &field)) * g_bar / (crate::process::cure::K_B * t_kelvin));
     s.insert("tau_prime".into(), 1.0 - relaxation_ratio(&field, &values, g_bar));
-    s.insert("uncured_fraction".into(), field.uncured_fraction.max(0.0));
+    s.insert("uncured_fraction".into(), non_negative_zero(field.uncured_fraction));
     let rho_gel = law.map_or(0.0, |l| l.rho_gel);
     let all_cured = rho_col.iter().all(|r| *r > rho_gel);
     s.insert("uncured_depth".into(), if all_cured { 0.0 } else { h - gel_depth(&depths, &rho_col, rho_gel) });
@@ -932,7 +941,7 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
                 st.intensity,
                 st.gamma,
                 meang,
-                fld.uncured_fraction.max(0.0),
+                non_negative_zero(fld.uncured_fraction),
                 if path { 0.0 } else { 1.0 },
                 end.force,
                 d,

@@ -1,4 +1,4 @@
-//! Process optimization (thesis sect. 5.3 and 5.5.2, MODEL §4.4): find the scan speed v
+//! Process optimization (thesis sect. 5.3 and 5.5.2, docs/model.md §4.4): find the scan speed v
 //! and peak intensity I_m that make the tension part of `photo_tension` as stiff as the
 //! fully cured one at the least process energy.
 //!

@@ -1,4 +1,4 @@
-//! PEGDA point cure (thesis sect. 5.4.1, MODEL §5): a static laser on one point of the
+//! PEGDA point cure (thesis sect. 5.4.1, docs/model.md §5): a static laser on one point of the
 //! resin surface, ρ(t) for several intensities with and without oxygen inhibition.
 //!
 //! The point sits on the surface, so it sees the surface intensity itself and no light

@@ -1,4 +1,4 @@
-//! Homogeneous LCE strips (MODEL §5, thesis 4.5.1.1 and 4.5.1.3). The state is uniform,
+//! Homogeneous LCE strips (docs/model.md §5, thesis 4.5.1.1 and 4.5.1.3). The state is uniform,
 //! so the scene solves one material point instead of a mesh; `tests/` checks the FE
 //! strip agrees.
 

@@ -198,10 +198,9 @@ impl ThermoMechanical {
         }
     }
 
-    /// Element averages of a quadrature-point field.
+    /// Element means (area-weighted) of a quadrature-point field.
     pub fn cell_average(&self, qp: &[f64]) -> Vec<f64> {
-        let nq = self.solid.n_qp();
-        qp.chunks(nq).map(|c| c.iter().sum::<f64>() / nq as f64).collect()
+        self.solid.values.cell_means(qp)
     }
 
     /// Marches through `stop_times` (increasing), calling `on_stop` at each.

@@ -1,5 +1,5 @@
-//! Validation of the LCE order law (MODEL §3) against the measured actuation of two printed
-//! inks, LTNI and HTNI (shared/data/lewis-lce-inks): fit (Q0, T_NI, c) to the free-strip
+//! Validation of the LCE order law (docs/model.md §3) against the measured actuation of two
+//! printed inks, LTNI and HTNI (data/inks, MIT licence): fit (Q0, T_NI, c) to the free-strip
 //! L/L0(T) along the director, then compare the model's blocked stress with the measured one.
 //! The method and the numbers are discussed in docs/validation.md.
 
@@ -15,20 +15,70 @@ use crate::material::lce::{OrderLaw, spontaneous_stretch, step_ratios};
 pub const ACTUATION_FILE: &str = "actuation_strain_vs_T.csv";
 pub const STRAINS_MODULI_FILE: &str = "strains_moduli.csv";
 pub const MODULUS_FILE: &str = "youngs_modulus_vs_T.csv";
-/// Environment variable that overrides [`default_data_dir`].
+/// Environment variable that names a folder to read instead of the embedded copy.
 pub const DATA_ENV: &str = "MORPHGEN_INK_DATA";
 
-/// The data set's location in the project checkout, unless [`DATA_ENV`] names another.
-pub fn default_data_dir() -> PathBuf {
-    data_dir_from(std::env::var_os(DATA_ENV))
+/// The three data files, compiled into the binary so an installed `morphgen` (no checkout
+/// beside it) still validates; the files and their licence live in data/inks.
+const EMBEDDED: [(&str, &str); 3] = [
+    (ACTUATION_FILE, include_str!("../../data/inks/actuation_strain_vs_T.csv")),
+    (STRAINS_MODULI_FILE, include_str!("../../data/inks/strains_moduli.csv")),
+    (MODULUS_FILE, include_str!("../../data/inks/youngs_modulus_vs_T.csv")),
+];
+
+/// Where the ink data is read from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum InkSource {
+    /// The copy of data/inks compiled into the binary.
+    Embedded,
+    /// A folder holding the three CSV files.
+    Dir(PathBuf),
 }
 
-/// Split from [`default_data_dir`] so the override is testable without mutating the
-/// process environment, which races with other tests.
-fn data_dir_from(var: Option<std::ffi::OsString>) -> PathBuf {
-    match var {
-        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/lewis-lce-inks")),
+impl InkSource {
+    /// `--data` wins, then [`DATA_ENV`], then the embedded copy.
+    pub fn resolve(flag: Option<PathBuf>) -> InkSource {
+        Self::resolve_from(flag, std::env::var_os(DATA_ENV))
+    }
+
+    /// Split from [`InkSource::resolve`] so the override is testable without mutating the
+    /// process environment, which races with other tests.
+    fn resolve_from(flag: Option<PathBuf>, var: Option<std::ffi::OsString>) -> InkSource {
+        match (flag, var) {
+            (Some(dir), _) => InkSource::Dir(dir),
+            (None, Some(dir)) if !dir.is_empty() => InkSource::Dir(PathBuf::from(dir)),
+            _ => InkSource::Embedded,
+        }
+    }
+
+    /// What a report says the data was read from.
+    pub fn describe(&self) -> String {
+        match self {
+            InkSource::Embedded => "data/inks (embedded in the binary)".to_string(),
+            InkSource::Dir(d) => d.display().to_string(),
+        }
+    }
+
+    /// The text of one data file and the name errors cite.
+    fn read(&self, file: &str) -> Result<(String, String), String> {
+        match self {
+            InkSource::Embedded => EMBEDDED
+                .iter()
+                .find(|(name, _)| *name == file)
+                .map(|(name, text)| (format!("data/inks/{name}"), (*text).to_string()))
+                .ok_or_else(|| format!("data/inks/{file}: not embedded")),
+            InkSource::Dir(dir) => {
+                let path = dir.join(file);
+                let text = fs::read_to_string(&path).map_err(|e| {
+                    format!(
+                        "{}: cannot read: {e} (point --data or {DATA_ENV} at a folder with {ACTUATION_FILE}, \
+                         {STRAINS_MODULI_FILE} and {MODULUS_FILE}, or leave both unset for the embedded copy)",
+                        path.display()
+                    )
+                })?;
+                Ok((path.display().to_string(), text))
+            }
+        }
     }
 }
 
@@ -60,7 +110,7 @@ impl Ink {
 
 /// One CSV file as records of raw cells, each with the line it starts on (for errors).
 struct Csv {
-    path: PathBuf,
+    name: String,
     records: Vec<(usize, Vec<String>)>,
 }
 
@@ -138,15 +188,14 @@ fn parse_records(text: &str) -> Result<Vec<(usize, Vec<String>)>, usize> {
 }
 
 impl Csv {
-    fn read(path: &Path) -> Result<Csv, String> {
-        let text = fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-        let records =
-            parse_records(&text).map_err(|line| format!("{}:{line}: unterminated quoted field", path.display()))?;
-        Ok(Csv { path: path.to_path_buf(), records })
+    fn read(source: &InkSource, file: &str) -> Result<Csv, String> {
+        let (name, text) = source.read(file)?;
+        let records = parse_records(&text).map_err(|line| format!("{name}:{line}: unterminated quoted field"))?;
+        Ok(Csv { name, records })
     }
 
     fn name(&self) -> String {
-        self.path.display().to_string()
+        self.name.clone()
     }
 
     /// Index of the first record holding a cell named `name`.
@@ -316,11 +365,11 @@ pub struct InkData {
     pub modulus_alt: ModulusCurve,
 }
 
-/// Reads everything the validation uses for one ink from the three CSV files in `dir`.
-pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
+/// Reads everything the validation uses for one ink from the three CSV files of `source`.
+pub fn load_ink(source: &InkSource, ink: Ink) -> Result<InkData, String> {
     let lab = ink.label();
 
-    let act = Csv::read(&dir.join(ACTUATION_FILE))?;
+    let act = Csv::read(source, ACTUATION_FILE)?;
     let h = act.header_row("temp [C]")?;
     let cols =
         [act.column(h, "temp [C]")?, act.column(h, &format!("AVG {lab}"))?, act.column(h, &format!("STD {lab}"))?];
@@ -334,7 +383,7 @@ pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
     }
     let strain = StrainCurve { temps: column_of(&rows, 0), mean: column_of(&rows, 1), std: column_of(&rows, 2) };
 
-    let sm = Csv::read(&dir.join(STRAINS_MODULI_FILE))?;
+    let sm = Csv::read(source, STRAINS_MODULI_FILE)?;
     let h = sm.header_row(&format!("Temp_{lab}1"))?;
     let len_col = sm.column(h, &format!("Avg Normalized Length L/L0 ({lab})"))?;
     let cols =
@@ -365,7 +414,7 @@ pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
         return Err(format!("{}: no blocked-stress samples for {lab}", sm.name()));
     }
 
-    let ym = Csv::read(&dir.join(MODULUS_FILE))?;
+    let ym = Csv::read(source, MODULUS_FILE)?;
     let h = ym.header_row("Temp")?;
     let cols = [ym.column(h, "Temp")?, ym.column(h, &format!("{lab}avg"))?, ym.column(h, &format!("{lab}stdev"))?];
     let rows = ym.numeric(h, &cols)?;
@@ -383,7 +432,7 @@ pub fn load_ink(dir: &Path, ink: Ink) -> Result<InkData, String> {
 // Free-strip model and its fit
 // ---------------------------------------------------------------------------------------
 
-/// L/L0 along the director of a free strip, stress-free at `t_ref` (MODEL §3.3).
+/// L/L0 along the director of a free strip, stress-free at `t_ref` (docs/model.md §3.3).
 pub fn free_strip_length(law: &OrderLaw, t_ref: f64, t: f64) -> f64 {
     spontaneous_stretch(law.order(t_ref), law.order(t))
 }
@@ -843,15 +892,16 @@ pub struct InkSummary {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct InkReport {
-    pub data_dir: PathBuf,
+    /// Where the data was read from.
+    pub data: String,
     pub inks: Vec<InkSummary>,
     /// The CSV files written.
     pub files: Vec<PathBuf>,
 }
 
 /// Fit, rise and blocked-stress comparison of one ink, without writing anything.
-pub fn analyse_ink(data_dir: &Path, ink: Ink) -> Result<(InkData, InkSummary), String> {
-    let data = load_ink(data_dir, ink)?;
+pub fn analyse_ink(source: &InkSource, ink: Ink) -> Result<(InkData, InkSummary), String> {
+    let data = load_ink(source, ink)?;
     let fit = fit_order_law(&data.strain.temps, &data.strain.mean)?;
     let preset_law = preset(ink.label()).ok_or("missing preset")?;
     let preset_rms = (sum_of_squares(&preset_law, fit.t_ref, &fit.temps, &fit.data) / fit.temps.len() as f64).sqrt();
@@ -869,12 +919,12 @@ fn write_file(path: &Path, text: &str, files: &mut Vec<PathBuf>) -> Result<(), S
 /// Writes, per ink, `ink_strain_<ink>.csv` (data, model and residual at the measured
 /// temperatures), `ink_strain_model_<ink>.csv` (fitted and preset curves every 0.5 °C) and
 /// `ink_blocked_<ink>.csv` (the blocked-stress table) into `out_dir`.
-pub fn write_report(data_dir: &Path, out_dir: &Path) -> Result<InkReport, String> {
+pub fn write_report(source: &InkSource, out_dir: &Path) -> Result<InkReport, String> {
     fs::create_dir_all(out_dir).map_err(|e| format!("{}: cannot create: {e}", out_dir.display()))?;
     let mut inks = Vec::new();
     let mut files = Vec::new();
     for ink in Ink::ALL {
-        let (data, summary) = analyse_ink(data_dir, ink)?;
+        let (data, summary) = analyse_ink(source, ink)?;
         let name = ink.label().to_lowercase();
         let fit = &summary.fit;
 
@@ -937,7 +987,7 @@ pub fn write_report(data_dir: &Path, out_dir: &Path) -> Result<InkReport, String
         write_file(&out_dir.join(format!("ink_blocked_{name}.csv")), &s, &mut files)?;
         inks.push(summary);
     }
-    Ok(InkReport { data_dir: data_dir.to_path_buf(), inks, files })
+    Ok(InkReport { data: source.describe(), inks, files })
 }
 
 #[cfg(test)]
@@ -945,8 +995,8 @@ mod tests {
     use super::*;
     use crate::material::lce::{Director, Lce};
 
-    fn data_dir() -> PathBuf {
-        default_data_dir()
+    fn data_dir() -> InkSource {
+        InkSource::Embedded
     }
 
     fn scratch_dir(tag: &str) -> PathBuf {
@@ -983,18 +1033,19 @@ mod tests {
     #[test]
     fn reader_errors_name_file_and_line() {
         let dir = scratch_dir("bad");
-        let err = load_ink(&dir, Ink::Ltni).unwrap_err();
-        assert!(err.contains(ACTUATION_FILE) && err.contains("cannot read"), "{err}");
+        let src = InkSource::Dir(dir.clone());
+        let err = load_ink(&src, Ink::Ltni).unwrap_err();
+        assert!(err.contains(ACTUATION_FILE) && err.contains("cannot read") && err.contains(DATA_ENV), "{err}");
 
-        let good = fs::read_to_string(data_dir().join(ACTUATION_FILE)).unwrap();
+        let good = data_dir().read(ACTUATION_FILE).unwrap().1;
         let mut lines: Vec<&str> = good.lines().collect();
         lines[4] = "35,0.92x,0.003,,0.99,0.006";
         fs::write(dir.join(ACTUATION_FILE), lines.join("\n")).unwrap();
-        let err = load_ink(&dir, Ink::Ltni).unwrap_err();
+        let err = load_ink(&src, Ink::Ltni).unwrap_err();
         assert!(err.contains(&format!("{ACTUATION_FILE}:5:")) && err.contains("0.92x"), "{err}");
         lines[4] = "35,,0.003,,0.99,0.006";
         fs::write(dir.join(ACTUATION_FILE), lines.join("\n")).unwrap();
-        let err = load_ink(&dir, Ink::Ltni).unwrap_err();
+        let err = load_ink(&src, Ink::Ltni).unwrap_err();
         assert!(err.contains(&format!("{ACTUATION_FILE}:5:")) && err.contains("empty"), "{err}");
         let _ = fs::remove_dir_all(&dir);
     }
@@ -1132,11 +1183,24 @@ mod tests {
     }
 
     #[test]
-    fn data_dir_override() {
-        assert_eq!(data_dir_from(Some("/x/inks".into())), PathBuf::from("/x/inks"));
-        let default = data_dir_from(None);
-        assert!(default.ends_with("shared/data/lewis-lce-inks"));
-        assert_eq!(data_dir_from(Some("".into())), default);
+    fn data_source_override() {
+        let dir = |d: &str| InkSource::Dir(PathBuf::from(d));
+        assert_eq!(InkSource::resolve_from(None, Some("/x/inks".into())), dir("/x/inks"));
+        assert_eq!(InkSource::resolve_from(Some("/y".into()), Some("/x/inks".into())), dir("/y"));
+        assert_eq!(InkSource::resolve_from(None, None), InkSource::Embedded);
+        assert_eq!(InkSource::resolve_from(None, Some("".into())), InkSource::Embedded);
+    }
+
+    #[test]
+    fn embedded_copy_equals_the_project_files() {
+        // A folder read and the compiled-in copy give the same data (the binary's copy is
+        // not stale), and the folder needs no checkout beside the binary at run time.
+        let folder = InkSource::Dir(PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/data/inks")));
+        for ink in Ink::ALL {
+            let a = serde_json::to_string(&load_ink(&folder, ink).unwrap()).unwrap();
+            let b = serde_json::to_string(&load_ink(&InkSource::Embedded, ink).unwrap()).unwrap();
+            assert_eq!(a, b);
+        }
     }
 
     #[test]

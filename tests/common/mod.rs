@@ -16,3 +16,15 @@ pub fn scratch(prefix: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// The Python interpreter of the tests that read datasets from Python: `MORPHGEN_PYTHON`,
+/// which `scripts/test` sets to the project-local `.venv` made from scripts/requirements.txt.
+pub fn python() -> Command {
+    match std::env::var_os("MORPHGEN_PYTHON") {
+        Some(p) if !p.is_empty() => Command::new(p),
+        _ => panic!(
+            "MORPHGEN_PYTHON is not set: run the tests with scripts/test (it makes .venv from \
+             scripts/requirements.txt), or set MORPHGEN_PYTHON to a python that has those packages"
+        ),
+    }
+}
