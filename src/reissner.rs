@@ -424,7 +424,7 @@ mod tests {
     }
 
     /// Inputs outside the model are errors with a reason; an extreme actuation (Q0 = 0.999,
-    /// a free stretch ≈ 14) either converges to a finite state or fails the same way.
+    /// a free stretch ≈ 14) converges to a finite equilibrium.
     #[test]
     fn inadmissible_inputs_are_errors() {
         let (h, l) = (1e-3, 1e-2);
@@ -445,8 +445,14 @@ mod tests {
         let extreme = Lce { order: OrderLaw { q0: 0.999, t_ni: 0.0, c: 1.0 }, ..lce(0.0, 1e5) };
         let mat = move |y: f64| if y < 0.5 * h { Material::Lce(extreme) } else { Material::Passive(1e5) };
         let mut bi = Beam::new(vec![Section::layered(0.0, l, &[0.0, 0.5 * h, h], 4, mat)], 0.5 * h, 500.0);
+        // Measured: it converges (47 Newton iterations) to a beam curled up many turns (the
+        // ordered bottom layer grows ~14×, so the bottom is the convex side: κ > 0).
         let (res, p) = (bi.update(&|_| -500.0), bi.position([l, h]));
-        let finite = bi.states[0].mu.iter().chain(&p).all(|v| v.is_finite()) && bi.states[0].curvature.is_finite();
-        assert!(res.as_ref().map_or_else(|e| e.contains("beam section 0"), |_| finite), "{res:?} {p:?}");
+        let kappa = bi.states[0].curvature;
+        assert!(res.is_ok(), "{res:?}");
+        assert!(bi.states[0].mu.iter().chain(&p).all(|v| v.is_finite()) && kappa.is_finite(), "{p:?} κ {kappa}");
+        assert!(kappa * h > 1.0, "curls towards the top layer: κh = {}", kappa * h);
+        // The state it reports is an equilibrium: restarting from it takes no iteration.
+        assert_eq!(bi.update(&|_| -500.0), Ok(0));
     }
 }

@@ -112,6 +112,7 @@ fn ignored(case: &Case) -> Vec<String> {
     let specs = sc.specs();
     let numerical: Vec<&str> = Fidelity::ALL.iter().flat_map(|l| sc.preset(*l)).map(|(k, _)| k).collect();
     let mut bad = Vec::new();
+    let mut checked = 0;
     let mut baselines = Vec::new();
     for ctx in &case.contexts {
         let p = params(sc.as_ref(), ctx);
@@ -141,7 +142,9 @@ fn ignored(case: &Case) -> Vec<String> {
         if !changed {
             bad.push(format!("{}: {key}", case.scene));
         }
+        checked += 1;
     }
+    println!("{}: {checked} physics parameters perturbed, {} change no output", case.scene, bad.len());
     bad
 }
 
@@ -154,6 +157,25 @@ const MECH: &[&[(&str, &str)]] = &[
     &[("material.network", "\"mooney_rivlin\"")],
     &[("cure.source", "\"uniform\""), ("cure.uniform_ratio", "0.5")],
     &[("compare.speeds", "[\"2 mm/s\"]"), ("compare.intensities", "[\"200 W/m2\"]")],
+];
+
+/// Keys of the process and network models that act only when a variant is selected.
+const PHOTO_VARIANT_KEYS: &[&str] = &[
+    "material.n",
+    "material.c2_c1",
+    "light.q",
+    "absorbance.a_i",
+    "absorbance.a_pol",
+    "absorbance.a_mon",
+    "resin.c_o0",
+    "kinetics.k_p0",
+    "kinetics.k_pd0",
+    "kinetics.k_tsd",
+    "kinetics.k_ttd0",
+    "kinetics.d",
+    "kinetics.c_rd",
+    "kinetics.k_o",
+    "kinetics.dt_explicit",
 ];
 
 /// `kv` added to every context.
@@ -248,6 +270,29 @@ fn cases() -> Vec<Case> {
             scene: "photo_tension",
             contexts: with(("load.force", "\"50 N\""), photo_contexts(MECH)),
             exempt: vec![],
+        },
+        // One weight, a 2 × 2 map and few iterations keep each run short; the default
+        // context only (each run is an optimisation), so the keys that act only in another
+        // model variant are checked through photo_tension, whose forward model and
+        // declarations photo_optimize uses.
+        Case {
+            scene: "photo_optimize",
+            contexts: vec![vec![
+                ("optimize.weights", "[1.0]"),
+                ("map.points", "2"),
+                ("optimize.max_iterations", "3"),
+                ("output.fields", "false"),
+            ]],
+            exempt: [
+                ("optimize.tolerance", "a stopping criterion (numerical), not reached in 3 iterations"),
+                (
+                    "load.y",
+                    "the point load acts on the right-edge node nearest load.y, 2.5 mm apart at this mesh; checked in photo_tension",
+                ),
+            ]
+            .into_iter()
+            .chain(PHOTO_VARIANT_KEYS.iter().map(|k| (*k, "acts only in a model variant; checked in photo_tension")))
+            .collect(),
         },
     ]
     .into_iter()

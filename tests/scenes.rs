@@ -118,14 +118,31 @@ fn per_block_transition_temperatures() {
 }
 
 /// The default beams run and bend; the plane-supported beam does not sink into the plane.
+/// Bending: the last midline shape's tangent turns by more than 0.5 rad, and the corner
+/// moves by more than 10 % of L. Direction, for the cross-link beam: both layers lie above
+/// Ḡ, where φ falls with G, so the softer top layer (G_bottom/1.25) contracts more on
+/// heating and the beam bends towards it (tip up).
 #[test]
 fn beams_run_and_respect_contact() {
+    let l = 8e-3;
     for name in ["lce_beam", "lce_crosslink_beam"] {
         let s = scene::find(name).unwrap();
         let out = s.run(&params(s.as_ref(), &[])).unwrap();
         assert!(out.report.ok(), "{name}: {:?}", out.report);
         let tip = out.curves.iter().find(|c| c.name == "tip_path").unwrap();
         assert!(tip.rows.iter().flatten().all(|v| v.is_finite()));
+        let mid = out.curves.iter().find(|c| c.name == "midline").unwrap();
+        let (nx, ny) = (mid.columns.len() - 2, mid.columns.len() - 1);
+        // Total turning of the midline's tangent (a straight beam has none; the alternating
+        // blocks of lce_beam give an S, whose turning adds up over both bends).
+        let angles: Vec<f64> = mid.rows.windows(2).map(|w| (w[1][ny] - w[0][ny]).atan2(w[1][nx] - w[0][nx])).collect();
+        let turning: f64 = angles.windows(2).map(|a| (a[1] - a[0]).abs()).sum();
+        assert!(turning > 0.5, "{name}: the midline turns by only {turning} rad");
+        let (cx, cy) = (out.scalars["corner_x_end"], out.scalars["corner_y_end"]);
+        assert!((cx - l).hypot(cy) > 0.1 * l, "{name}: corner at ({cx}, {cy})");
+        if name == "lce_crosslink_beam" {
+            assert!(cy > 0.0 && out.scalars["mid_tip_y_end"] > 0.0, "bends towards the softer top layer: {cy}");
+        }
     }
     let s = scene::find("lce_beam").unwrap();
     let out = s
@@ -159,4 +176,44 @@ fn fields_only_on_request() {
     assert_eq!(with.snapshots.len(), 1);
     assert!(without.snapshots.is_empty());
     assert_eq!(with.curves[1].rows, without.curves[1].rows);
+}
+
+/// The midline is taken at h/2 itself, also when no node row lies there (layers of
+/// thickness ratio 0.7, the nearest node row 6 % of h above h/2). Reference: a homogeneous
+/// cantilever (equal layers, uniform heating) is symmetric about its mid-plane, so the
+/// mid-plane stays at y = h/2 (u_y is odd about it), within 1e-3 h here (measured 3e-4 h:
+/// the uneven mesh breaks the symmetry at discretisation level near the clamp; the row
+/// nearest h/2 would be 6e-2 h off). Away from the clamp the strip stretches freely: x(L) ≈ L λ∥ from the order law.
+#[test]
+fn midline_is_at_half_thickness_on_uneven_layers() {
+    let s = scene::find("lce_crosslink_beam").unwrap();
+    let out = s
+        .run(&params(
+            s.as_ref(),
+            &[
+                ("design.ratio", "1.0"),
+                ("design.thickness_ratio", "0.7"),
+                ("heating.mode", "\"uniform\""),
+                ("heating.t_end", "\"80 degC\""),
+                ("output.shape_ratios", "[1.5]"),
+            ],
+        ))
+        .unwrap();
+    assert!(out.report.ok(), "{:?}", out.report);
+    let (h, l) = (0.5e-3, 8e-3);
+    // Free stretch along x from the order law with φ(G_bottom) (docs/model.md §3.4), at
+    // T = 1.5 T_NI = 75 °C.
+    let (g, g_opt, g_t, a2): (f64, f64, f64, f64) = (5e6, 0.4e6, 6e6, 2.0);
+    let phi = 1.0 - ((g - g_opt) / (g_t - g_opt)).powf(a2);
+    let order = |t: f64| 0.3 / (1.0 + ((t - 50.0) / 20.0).exp());
+    let (s0, s1) = (order(25.0), order(25.0) + phi * (order(75.0) - order(25.0)));
+    let lam = ((1.0 + 2.0 * s1) * (1.0 - s0) / ((1.0 + 2.0 * s0) * (1.0 - s1))).cbrt();
+    let mid = out.curves.iter().find(|c| c.name == "midline").unwrap();
+    let worst = mid.rows.iter().map(|r| (r[2] - 0.5 * h).abs()).fold(0.0, f64::max);
+    println!("midline |y − h/2| ≤ {:.2e} h", worst / h);
+    assert!(worst < 1e-3 * h, "the midline leaves h/2 by {:.2e} h", worst / h);
+    let tip = mid.rows.last().unwrap();
+    // Within 1 % of the contraction L(1 − λ∥) (measured 0.23 %: the clamp holds the lateral
+    // contraction back over a length of about h).
+    assert!((tip[1] - l * lam).abs() < 1e-2 * l * (1.0 - lam).abs(), "x(L) {} vs L λ∥ {}", tip[1], l * lam);
 }

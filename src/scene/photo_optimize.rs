@@ -700,6 +700,12 @@ impl Scene for PhotoOptimize {
         }
         s.insert("delta_fc".into(), fwd.delta_fc);
         s.insert("Gamma_max".into(), fwd.gamma_max);
+        // Chain density of the fully cured resin c̄_a = Ḡ/(k_B T), 1/m³: what the
+        // c_a/c̄_a ratios of the optimal parts are relative to.
+        s.insert(
+            "c_a_bar".into(),
+            p.real("cure.g_bar") / (crate::process::cure::K_B * (p.real("cure.temperature") + 273.15)),
+        );
 
         let mut snapshots = Vec::new();
         let mut mesh_out = None;

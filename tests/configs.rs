@@ -1,0 +1,180 @@
+//! The shipped configs are examples, and every example is a test: each file in configs/
+//! runs (its first sample, for a campaign) at the draft preset and its headline output is
+//! pinned against an independent value — a closed form where one exists, otherwise a
+//! run of the same input at the reference preset (finest mesh and steps), recorded below
+//! with the date it was measured — within a tolerance of about twice the measured draft
+//! error. Every scene's declared dataset outputs (`Scene::outputs`) are checked against
+//! what its run produces.
+
+use morphgen::fidelity;
+use morphgen::scene::{self, Headline, Scene, SceneOutput};
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// Where a pinned value comes from.
+enum Reference {
+    /// A closed form evaluated in this file.
+    Exact(fn() -> f64),
+    /// The value of a reference-preset run (`morphgen fidelity FILE --samples 1`,
+    /// 2026-12-15).
+    ReferenceRun(f64),
+}
+
+struct Pin {
+    file: &'static str,
+    output: &'static str,
+    reference: Reference,
+    /// Allowed |draft − reference| / max(|reference|, floor).
+    rel_tol: f64,
+    floor: f64,
+}
+
+/// λ∥ of a free strip from the order law alone: s(T) = Q0 / (1 + exp((T − T_NI)/c)),
+/// λ∥ = [(1 + 2 s)(1 − s_ref) / ((1 + 2 s_ref)(1 − s))]^(1/3), stress-free at T_ref.
+fn free_lambda(q0: f64, t_ni: f64, c: f64, t_ref: f64, t: f64, phi: f64) -> f64 {
+    let s = |t: f64| q0 / (1.0 + ((t - t_ni) / c).exp());
+    let (s0, s1) = (s(t_ref), s(t_ref) + phi * (s(t) - s(t_ref)));
+    ((1.0 + 2.0 * s1) * (1.0 - s0) / ((1.0 + 2.0 * s0) * (1.0 - s1))).cbrt()
+}
+
+/// configs/lce_strip.toml: director y, cooled 120 → 25 °C, Q0 0.46, T_NI 86 °C, c 10 K.
+fn strip_lambda() -> f64 {
+    free_lambda(0.46, 86.0, 10.0, 120.0, 25.0, 1.0)
+}
+
+/// configs/lce_strip_crosslink.toml: G = 2.8333 MPa above Ḡ = 1 MPa, below G_t = 5 MPa:
+/// φ = 1 − ((G − Ḡ)/(G_t − Ḡ))^α_II (docs/model.md §3.4), α_II = 0.65; contraction 1 − λ∥
+/// at 150 °C with Q_eff = s_ref + φ (s(T) − s_ref).
+fn crosslink_contraction() -> f64 {
+    let (g, g_opt, g_t, a2): (f64, f64, f64, f64) = (2.8333e6, 1e6, 5e6, 0.65);
+    let phi = 1.0 - ((g - g_opt) / (g_t - g_opt)).powf(a2);
+    1.0 - free_lambda(0.5, 65.0, 8.0, 25.0, 150.0, phi)
+}
+
+fn pins() -> Vec<Pin> {
+    use Reference::*;
+    let pin = |file, output, reference, rel_tol| Pin { file, output, reference, rel_tol, floor: 0.0 };
+    vec![
+        pin("lce_strip.toml", "lambda_par_end", Exact(strip_lambda), 1e-12),
+        pin("lce_strip_crosslink.toml", "contraction_end", Exact(crosslink_contraction), 1e-9),
+        // draft run 1.117841e+02, error 4.9e-03
+        pin("inverse_hinge.toml", "rotation_end_deg", ReferenceRun(112.3306293208675), 1e-2),
+        // draft run 1.117841e+02, error 4.9e-03
+        pin("inverse_hinge_quick.toml", "rotation_end_deg", ReferenceRun(112.3306293208675), 1e-2),
+        // draft run 1.796129e+02, error 2.7e-02
+        pin("quickstart.toml", "rotation_end_deg", ReferenceRun(184.55850939968872), 6e-2),
+        // draft run 1.069538e+02, error 4.4e-03
+        pin("lce_hinge.toml", "rotation_end_deg", ReferenceRun(107.4219192218515), 9e-3),
+        // draft run -5.023573e-03, error 2.0e-02
+        pin("lce_beam.toml", "corner_y_end", ReferenceRun(-0.00512368588036263), 4e-2),
+        // draft run 3.628606e-03, error 1.8e-03
+        pin("lce_crosslink_beam.toml", "corner_y_end", ReferenceRun(0.0036353286376776396), 4e-3),
+        // draft run 8.334517e-01, error 6.2e-06
+        pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 2e-5),
+        // draft run 2.663211e-01, error 1.9e-04
+        pin("photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.2662695297384721), 4e-4),
+        // draft run 1.232758e+00, error 7.2e-03
+        pin("photo_cantilever.toml", "delta_ratio_end", ReferenceRun(1.2239591197467088), 2e-2),
+        // draft run 5.271088e+00, error 6.1e-03
+        pin("photo_cantilever_sensitivity.toml", "delta_ratio_end", ReferenceRun(5.239313375208288), 2e-2),
+        // draft run 1.300775e+00, error 3.8e-03
+        pin("photo_tension.toml", "delta_ratio_end", ReferenceRun(1.3057296028986072), 8e-3),
+        // draft run 8.202986e-02, error 1.4e-02
+        pin("photo_optimize.toml", "h_opt", ReferenceRun(0.0832021402891196), 3e-2),
+        // draft run 3.637506e-03, error 1.8e-03
+        pin("bench/crosslink_beam_uniform.toml", "corner_y_end", ReferenceRun(0.003644082888026419), 4e-3),
+        // draft run 8.319560e-01, error 6.2e-06
+        pin("bench/photo_point_matched.toml", "rho_I50_O2_end", ReferenceRun(0.831961159540243), 2e-5),
+        // draft run -4.943008e-03, error 2.0e-02
+        pin("fidelity/lce_beam.toml", "corner_y_end", ReferenceRun(-0.005045948192128236), 5e-2),
+        // draft run 1.903970e-03, error 1.2e-03
+        pin("fidelity/lce_crosslink_beam.toml", "corner_y_end", ReferenceRun(0.00190174390636773), 3e-3),
+        // draft run 1.951423e-01, error 2.6e-03
+        pin("fidelity/photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.19463120242886237), 6e-3),
+        // draft run 3.200303e+00, error 5.0e-03
+        pin("fidelity/photo_cantilever.toml", "delta_ratio_end", ReferenceRun(3.184536611663948), 1e-2),
+        // draft run 5.637742e+00, error 4.0e-02
+        pin("fidelity/photo_tension.toml", "delta_ratio_end", ReferenceRun(5.874291747910119), 9e-2),
+    ]
+}
+
+fn first_sample(file: &str) -> (Box<dyn Scene>, morphgen::params::Params) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(file);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (sc, samples) = fidelity::samples_from(&text, 1).unwrap_or_else(|e| panic!("{file}: {e}"));
+    let draft = &fidelity::variants(&[])[0];
+    assert_eq!(draft.label, "draft");
+    let p = fidelity::params_at(sc.as_ref(), &samples[0], draft).unwrap_or_else(|e| panic!("{file}: {e}"));
+    (sc, p)
+}
+
+/// Every declared scalar and curve column is produced; a failed run is not accepted here.
+fn check_declared_outputs(file: &str, sc: &dyn Scene, out: &SceneOutput) {
+    let decl = sc.outputs();
+    for s in &decl.scalars {
+        assert!(out.scalars.contains_key(*s), "{file}: {} declares scalar {s}, the run has none", sc.name());
+    }
+    for (name, cols) in &decl.curves {
+        let c = out.curves.iter().find(|c| c.name == *name);
+        let c = c.unwrap_or_else(|| panic!("{file}: {} declares curve {name}, the run has none", sc.name()));
+        for col in cols {
+            assert!(c.columns.iter().any(|x| x == col), "{file}: curve {name} lacks declared column {col}");
+        }
+        assert!(!c.rows.is_empty(), "{file}: curve {name} is empty");
+    }
+}
+
+#[test]
+fn every_shipped_config_meets_its_pinned_headline() {
+    let mut failures = Vec::new();
+    for pin in pins() {
+        let (sc, p) = first_sample(pin.file);
+        let out = sc.run(&p).unwrap_or_else(|e| panic!("{}: {e}", pin.file));
+        assert!(out.report.ok(), "{}: {:?}", pin.file, out.report.status);
+        check_declared_outputs(pin.file, sc.as_ref(), &out);
+        let got = out.scalars.get(pin.output).copied().unwrap_or(f64::NAN);
+        let want = match pin.reference {
+            Reference::Exact(f) => f(),
+            Reference::ReferenceRun(v) => v,
+        };
+        let err = (got - want).abs() / want.abs().max(pin.floor);
+        println!("{:<40} {:<18} {got:<24e} {want:<24e} {err:.2e} (tol {:.0e})", pin.file, pin.output, pin.rel_tol);
+        if err.is_nan() || err > pin.rel_tol {
+            failures.push(format!(
+                "{} {}: {got} vs {want} (rel. error {err:.2e} > {:.0e})",
+                pin.file, pin.output, pin.rel_tol
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Every config file has a pin, and every scene is covered by one (so its outputs are
+/// checked against its declaration).
+#[test]
+fn every_config_file_and_scene_is_pinned() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+    let mut files = BTreeSet::new();
+    for dir in [root.clone(), root.join("bench"), root.join("fidelity")] {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                files.insert(p.strip_prefix(&root).unwrap().to_string_lossy().to_string());
+            }
+        }
+    }
+    let pinned: BTreeSet<String> = pins().iter().map(|p| p.file.to_string()).collect();
+    let missing: Vec<&String> = files.difference(&pinned).collect();
+    assert!(missing.is_empty(), "configs without a pinned headline: {missing:?}");
+    let scenes: BTreeSet<&str> = pins().iter().map(|p| first_sample(p.file).0.name()).collect();
+    for sc in scene::registry() {
+        assert!(scenes.contains(sc.name()), "no config exercises scene {}", sc.name());
+        if let Headline::Scalar(h) = sc.headline() {
+            assert!(
+                sc.outputs().scalars.contains(&h) || sc.outputs().scalars.is_empty(),
+                "{}: headline {h}",
+                sc.name()
+            );
+        }
+    }
+}
