@@ -137,3 +137,68 @@ fn validate_inks_writes_fit_tables() {
         bin().args(["validate-inks", "--out"]).arg(d.join("x")).args(["--data", "/nonexistent"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// A preset that a config's own keys override says so: `--fidelity draft` on
+/// configs/photo_point.toml (which pins kinetics.tolerance) warns naming the key, and
+/// summary.json records the preset asked for, the pinned keys and every knob's value.
+#[test]
+fn fidelity_on_a_pinned_config_warns_and_records() {
+    let d = scratch("fidelity-pins");
+    let out = bin()
+        .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/configs/photo_point.toml"), "--fidelity", "draft", "--out"])
+        .arg(d.join("r"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("warning") && err.contains("kinetics.tolerance") && err.contains("draft"), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["fidelity"]["requested"], "draft");
+    assert_eq!(s["fidelity"]["pinned"], serde_json::json!(["kinetics.tolerance"]));
+    // The config's value (1e-4), not the draft preset's.
+    assert_eq!(s["fidelity"]["knobs"]["kinetics.tolerance"], serde_json::json!(1e-4));
+    // Without a pinned knob: no warning.
+    let out = bin()
+        .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/configs/lce_strip.toml"), "--fidelity", "draft", "--out"])
+        .arg(d.join("s"))
+        .output()
+        .unwrap();
+    assert!(out.status.success() && !String::from_utf8_lossy(&out.stderr).contains("warning"));
+}
+
+/// The beam's physics keys: gravity is explicit (the plane needs it, and it changes the
+/// cantilever), lce_beam has no `material.t_ni` and says which keys set T_NI, and the
+/// midline tip differs from the corner.
+#[test]
+fn beam_gravity_and_transition_keys() {
+    let d = scratch("beam-keys");
+    let (code, err) = run_config(&d, "scene = \"lce_beam\"\n[support]\nkind = \"plane\"\n");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("support.gravity") && err.contains("9.81"), "{err}");
+    let (code, err) = run_config(&d, "scene = \"lce_beam\"\n[material]\nt_ni = \"60 degC\"\n");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("material.t_ni") && err.contains("design.t_ni_x") && err.contains("design.t_ni_blocks"),
+        "{err}"
+    );
+    let end = |gravity: &str| {
+        let out = bin()
+            .args(["run", concat!(env!("CARGO_MANIFEST_DIR"), "/configs/lce_beam.toml"), "--fidelity", "draft"])
+            .args(["--set", "heating.t_end=\"60 degC\"", "--set", "output.shape_ratios=[1.1]"])
+            .args(["--set", &format!("support.gravity=\"{gravity}\""), "--out"])
+            .arg(d.join(format!("g{gravity}")))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(format!("g{gravity}/summary.json"))).unwrap())
+                .unwrap();
+        let f = |k: &str| s["scalars"][k].as_f64().unwrap();
+        (f("corner_y_end"), f("mid_tip_y_end"))
+    };
+    let (corner, mid) = end("0 m/s2");
+    let (corner_g, _) = end("9.81 m/s2");
+    assert!(corner_g < corner - 1e-4, "weight lowers the tip: {corner_g} vs {corner}");
+    assert!((mid - corner).abs() > 1e-6, "the midline tip is not the corner: {mid} vs {corner}");
+}

@@ -286,6 +286,28 @@ fn spot_check_validate_inspect_and_python_consumers() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("bit-identically"));
     assert!(d.join("spot/summary.json").is_file() && d.join("spot/stretch_vs_T.png").is_file());
+    // Seeds are u64: half of them are at least 2^63, and spot-check finds those too.
+    let big = content(&ds)
+        .iter()
+        .flat_map(|b| b.column_by_name("seed").unwrap().as_primitive::<UInt64Type>().values().to_vec())
+        .find(|s| *s >= 1 << 63)
+        .expect("some seed ≥ 2^63");
+    let o = bin()
+        .arg("spot-check")
+        .arg(&ds)
+        .args(["--seed", &big.to_string(), "--out"])
+        .arg(d.join("spot-big"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "seed {big}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("bit-identically"));
+    // Each shard records the preset and its knobs in its file metadata.
+    let shard = std::fs::read_dir(ds.join("shards")).unwrap().map(|e| e.unwrap().path()).next().unwrap();
+    let meta = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&shard).unwrap()).unwrap();
+    let kv = meta.metadata().file_metadata().key_value_metadata().unwrap();
+    let fid = kv.iter().find(|k| k.key == "morphgen.fidelity").and_then(|k| k.value.clone()).unwrap();
+    let fid: serde_json::Value = serde_json::from_str(&fid).unwrap();
+    assert_eq!(fid["requested"], "standard", "{fid}");
     let o = bin().arg("inspect").arg(&ds).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("material.t_ni min"));
