@@ -75,13 +75,83 @@ pub fn shard_file(k: u64) -> String {
     format!("shards/part-{k:05}.parquet")
 }
 
+/// Reads manifest.json and checks that it describes this folder's own layout (see
+/// [`Manifest::check`]); nothing it names is trusted before that.
 pub fn read_manifest(dir: &Path) -> Result<Option<Manifest>, String> {
     let p = dir.join("manifest.json");
     if !p.exists() {
         return Ok(None);
     }
     let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-    serde_json::from_str(&text).map(Some).map_err(|e| format!("{} is not a morphgen manifest: {e}", p.display()))
+    let m: Manifest =
+        serde_json::from_str(&text).map_err(|e| format!("{} is not a morphgen manifest: {e}", p.display()))?;
+    m.check().map_err(|e| format!("{}: {e} (edited or damaged: nothing it names is used)", p.display()))?;
+    Ok(Some(m))
+}
+
+impl Manifest {
+    /// Every entry is shard k of this dataset: file shards/part-k.parquet inside the
+    /// folder, index range and row count those of shard k, failures at most its rows,
+    /// each k once; the shard count follows from samples and shard_rows. A manifest edited
+    /// to name another path or another range is refused, never followed.
+    pub fn check(&self) -> Result<(), String> {
+        if self.shard_rows == 0 || self.n_shards != self.samples.div_ceil(self.shard_rows) {
+            return Err(format!(
+                "n_shards {} does not follow from samples {} and shard_rows {}",
+                self.n_shards, self.samples, self.shard_rows
+            ));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, e) in self.shards.iter().enumerate() {
+            let k = e.index_lo / self.shard_rows;
+            let (lo, hi) = (k * self.shard_rows, ((k + 1) * self.shard_rows).min(self.samples));
+            let bad = if k >= self.n_shards || e.index_lo != lo {
+                Some(format!(
+                    "index_lo {} is not the start of a shard (multiples of {} below {})",
+                    e.index_lo, self.shard_rows, self.samples
+                ))
+            } else if e.file != shard_file(k) {
+                Some(format!("file \"{}\"; allowed \"{}\"", e.file, shard_file(k)))
+            } else if e.index_hi != hi || e.rows != hi - lo {
+                Some(format!("index_hi {} / rows {}; allowed {hi} / {}", e.index_hi, e.rows, hi - lo))
+            } else if e.failed > e.rows {
+                Some(format!("failed {} exceeds its {} rows", e.failed, e.rows))
+            } else if !seen.insert(k) {
+                Some(format!("shard {} is listed twice", e.file))
+            } else {
+                None
+            };
+            if let Some(b) = bad {
+                return Err(format!("shard entry {i}: {b}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What a shard file itself says: its rows, index range [lo, hi) and failed rows.
+pub fn shard_facts(path: &Path) -> Result<(u64, u64, u64, u64), String> {
+    use arrow_array::cast::AsArray;
+    use arrow_array::types::UInt64Type;
+    let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .and_then(|b| b.build())
+        .map_err(|e| format!("unreadable Parquet: {e}"))?;
+    let (mut rows, mut lo, mut hi, mut failed) = (0u64, u64::MAX, 0u64, 0u64);
+    for batch in reader {
+        let batch = batch.map_err(|e| format!("unreadable Parquet: {e}"))?;
+        let idx = batch.column_by_name("index").ok_or("no index column")?;
+        let idx = idx.as_primitive_opt::<UInt64Type>().ok_or("index column is not u64")?;
+        for &i in idx.values() {
+            lo = lo.min(i);
+            hi = hi.max(i + 1);
+        }
+        rows += batch.num_rows() as u64;
+        let status = batch.column_by_name("status").ok_or("no status column")?;
+        let status = status.as_string_opt::<i32>().ok_or("status column is not text")?;
+        failed += status.iter().filter(|s| *s != Some("ok")).count() as u64;
+    }
+    Ok((rows, if rows == 0 { 0 } else { lo }, hi, failed))
 }
 
 /// Writes a file atomically (temp name, fsync, rename, fsync folder).
@@ -98,6 +168,63 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
+/// The file in a dataset folder that names the process writing it (pid, host, start).
+pub const WRITER_FILE: &str = ".morphgen-writer";
+
+/// An exclusive advisory lock (flock) on the dataset folder, held while a process writes
+/// it; the kernel releases it on any exit, a kill included.
+pub struct OutLock {
+    _dir: std::fs::File,
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "unknown host".into())
+}
+
+/// Creates `dir` if needed and locks it, or says who holds it.
+pub fn lock_out(dir: &Path) -> Result<OutLock, GenError> {
+    let input = GenError::Input;
+    if dir.exists() && !dir.is_dir() {
+        return Err(input(format!("--out {}: exists and is not a folder", dir.display())));
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| input(format!("--out {}: the folder is not writable: {e}", dir.display())))?;
+    let f = std::fs::File::open(dir).map_err(|e| input(format!("--out {}: cannot open: {e}", dir.display())))?;
+    match f.try_lock() {
+        Ok(()) => Ok(OutLock { _dir: f }),
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let who = std::fs::read_to_string(dir.join(WRITER_FILE))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .map(|v| format!("pid {} on host {}", v["pid"], v["host"].as_str().unwrap_or("?")))
+                .unwrap_or_else(|| "a process that has not yet named itself".into());
+            Err(input(format!(
+                "--out {}: another morphgen is writing this folder ({who}); wait for it to finish, or use another --out",
+                dir.display()
+            )))
+        }
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(GenError::Failure(format!("--out {}: cannot lock the folder: {e}", dir.display())))
+        }
+    }
+}
+
+/// Records this process as the folder's writer (after the folder was found to be ours).
+fn name_writer(dir: &Path) -> Result<(), GenError> {
+    let who = serde_json::json!({
+        "pid": std::process::id(),
+        "host": host_name(),
+        "started_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
+    });
+    write_atomic(&dir.join(WRITER_FILE), who.to_string().as_bytes()).map_err(GenError::Failure)
+}
+
 /// Checks the output folder and returns the shards already done (resume).
 fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Result<Vec<ShardEntry>, GenError> {
     let input = GenError::Input;
@@ -105,7 +232,8 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
         return Err(input(format!("--out {}: exists and is not a folder", dir.display())));
     }
     let manifest = read_manifest(dir).map_err(GenError::Input)?;
-    let nonempty = dir.exists() && std::fs::read_dir(dir).map(|mut d| d.next().is_some()).unwrap_or(false);
+    let nonempty = dir.exists()
+        && std::fs::read_dir(dir).map(|d| d.flatten().any(|e| e.file_name() != WRITER_FILE)).unwrap_or(false);
     let mut done = Vec::new();
     match (&manifest, opts.resume, opts.force) {
         (Some(m), true, _) => {
@@ -127,8 +255,23 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             }
             for s in &m.shards {
                 let p = dir.join(&s.file);
-                if file_sha256(&p).is_ok_and(|h| h == s.sha256) {
-                    done.push(s.clone());
+                // Reused only when the bytes match the checksum and the file's own rows,
+                // index range and failures match the entry; otherwise recomputed, said so.
+                let verdict = match file_sha256(&p) {
+                    Err(e) => Err(format!("cannot read it ({e})")),
+                    Ok(h) if h != s.sha256 => Err("its bytes do not match the manifest's SHA-256".to_string()),
+                    Ok(_) => match shard_facts(&p) {
+                        Err(e) => Err(e),
+                        Ok(f) if f != (s.rows, s.index_lo, s.index_hi, s.failed) => Err(format!(
+                            "it holds rows {} indices {}..{} failed {}, the manifest says {} {}..{} {}",
+                            f.0, f.1, f.2, f.3, s.rows, s.index_lo, s.index_hi, s.failed
+                        )),
+                        Ok(_) => Ok(()),
+                    },
+                };
+                match verdict {
+                    Ok(()) => done.push(s.clone()),
+                    Err(why) => eprintln!("--resume: {}: {why}; recomputing it", s.file),
                 }
             }
         }
@@ -186,7 +329,7 @@ fn only_own_leftovers(dir: &Path, c: &Campaign) -> bool {
         let name = e.file_name().to_string_lossy().to_string();
         let ok = match name.as_str() {
             "campaign.toml" => std::fs::read_to_string(e.path()).is_ok_and(|t| t == c.text),
-            "campaign.tmp" | "manifest.tmp" => true,
+            "campaign.tmp" | "manifest.tmp" | WRITER_FILE => true,
             "shards" => std::fs::read_dir(e.path())
                 .map(|d| d.flatten().all(|f| f.file_name().to_string_lossy().ends_with(".tmp")))
                 .unwrap_or(false),
@@ -220,7 +363,19 @@ pub struct Summary {
 pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, GenError> {
     let t0 = std::time::Instant::now();
     let campaign_sha = sha256_hex(c.text.as_bytes());
-    let done = prepare(c, dir, opts, &campaign_sha)?;
+    // An empty folder this run created is removed again when the input is refused.
+    let existed = dir.exists();
+    let _lock = lock_out(dir)?;
+    let done = match prepare(c, dir, opts, &campaign_sha) {
+        Ok(d) => d,
+        Err(e) => {
+            if !existed {
+                let _ = std::fs::remove_dir(dir);
+            }
+            return Err(e);
+        }
+    };
+    name_writer(dir)?;
     write_atomic(&dir.join("campaign.toml"), c.text.as_bytes()).map_err(GenError::Failure)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
@@ -297,6 +452,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Gen
     let card = stats::card(c, &st, opts.shard_label().as_deref());
     write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(GenError::Failure)?;
     write_manifest(&entries, true)?;
+    let _ = std::fs::remove_file(dir.join(WRITER_FILE));
     write_s += tw.elapsed().as_secs_f64();
     Ok(Summary {
         rows_written: written,

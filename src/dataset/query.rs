@@ -187,6 +187,19 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             }
         })
         .collect();
+    // Files a reader of shards/*.parquet would see that the manifest does not vouch for.
+    let listed: std::collections::BTreeSet<&str> = m.shards.iter().map(|e| e.file.as_str()).collect();
+    if let Ok(rd) = std::fs::read_dir(dir.join("shards")) {
+        let mut stray: Vec<String> = rd
+            .flatten()
+            .map(|e| format!("shards/{}", e.file_name().to_string_lossy()))
+            .filter(|f| !listed.contains(f.as_str()))
+            .collect();
+        stray.sort();
+        for f in stray {
+            problems.push(format!("{f}: not in the manifest (readers of shards/*.parquet would see it); remove it"));
+        }
+    }
     for k in &shards {
         let rel = generate::shard_file(*k);
         let Some(e) = m.shards.iter().find(|e| e.file == rel) else {
