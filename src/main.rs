@@ -1,6 +1,6 @@
 use clap::{Parser, Subcommand};
+use morphgen::output::folder::{self as run, RunError};
 use morphgen::params;
-use morphgen::run::{self, RunError};
 use morphgen::scene;
 use std::io::Write;
 use std::path::PathBuf;
@@ -214,7 +214,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             Ok(())
         }
         Command::Bench { out, repeats, reference, threads, scenes, configs, quick } => {
-            use morphgen::bench;
+            use morphgen::studies::bench;
             run::check_out(&out, "bench.md")?;
             let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
             if let Some(bad) = scenes.iter().find(|s| !names.contains(&s.as_str())) {
@@ -232,7 +232,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             Ok(())
         }
         Command::Fidelity { config, out, samples, sweep } => {
-            use morphgen::fidelity;
+            use morphgen::studies::fidelity;
             if samples == 0 {
                 return Err(RunError::Input("--samples: value 0 is out of range; allowed at least 1".into()));
             }
@@ -362,8 +362,8 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             }
         }
         Command::ValidateInks { out, data } => {
-            let source = morphgen::validation::inks::InkSource::resolve(data);
-            let rep = morphgen::validation::inks::write_report(&source, &out).map_err(RunError::Input)?;
+            let source = morphgen::studies::inks::InkSource::resolve(data);
+            let rep = morphgen::studies::inks::write_report(&source, &out).map_err(RunError::Input)?;
             say!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
             Ok(())
         }

@@ -6,8 +6,8 @@
 //! error. Every scene's declared dataset outputs (`Scene::outputs`) are checked against
 //! what its run produces.
 
-use morphgen::fidelity;
 use morphgen::scene::{self, Headline, Scene, SceneOutput};
+use morphgen::studies::fidelity;
 use std::collections::BTreeSet;
 use std::path::Path;
 

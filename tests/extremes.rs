@@ -7,9 +7,9 @@
 //! per scene stays under a stated bound. Coarse meshes and short heating keep the file
 //! fast. `cargo test --release --test extremes -- --nocapture` prints the table.
 
+use morphgen::fe::stepping::Status;
 use morphgen::params::Params;
 use morphgen::scene::{self, SceneOutput};
-use morphgen::solver::stepping::Status;
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 

@@ -3,11 +3,11 @@
 //! state, a Mooney–Rivlin solid and an Arruda–Boyce solid (N = 2, so the 8-chain
 //! nonlinearity is strong at the test's strains).
 
-use morphgen::assembly::DofMapBuilder;
+use morphgen::fe::assembly::DofMapBuilder;
+use morphgen::fe::mesh::{Axis, Mesh, Order, Side};
+use morphgen::fe::solid::Solid;
 use morphgen::material::lce::{Director, Lce, OrderLaw};
 use morphgen::material::{ArrudaBoyce, Law, MooneyRivlin};
-use morphgen::mesh::{Axis, Mesh, Order, Side};
-use morphgen::solid::Solid;
 
 fn lce_layers(tag: u32) -> Law {
     Lce {
@@ -62,7 +62,7 @@ fn assembled_tangent_matches_central_difference() {
             .collect();
         let mut u = u;
         for (d, &e) in s.dofs.eq.iter().enumerate() {
-            if e == morphgen::assembly::FIXED {
+            if e == morphgen::fe::assembly::FIXED {
                 u[d] = 0.0;
             }
         }

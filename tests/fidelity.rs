@@ -4,8 +4,8 @@
 //! states for every scene, checked here on the scenes cheap enough for CI).
 
 use morphgen::dataset::campaign::Campaign;
-use morphgen::fidelity::{self, Sweep};
 use morphgen::scene::{self, Fidelity};
+use morphgen::studies::fidelity::{self, Sweep};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -127,7 +127,7 @@ fn tip(name: &str, sets: &[(&str, toml::Value)]) -> [f64; 2] {
         p.set(&specs, k, v.clone()).unwrap();
     }
     let out = sc.run(&p).unwrap();
-    assert_eq!(out.report.status, morphgen::solver::stepping::Status::Ok, "{name} {sets:?}");
+    assert_eq!(out.report.status, morphgen::fe::stepping::Status::Ok, "{name} {sets:?}");
     [out.scalars["corner_x_end"], out.scalars["corner_y_end"]]
 }
 

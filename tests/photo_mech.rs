@@ -2,10 +2,10 @@
 //! optimization: closed-form references independent of the FE code, with the tolerance
 //! and its reason next to each check.
 
+use morphgen::fe::stepping::Status;
 use morphgen::params::Params;
-use morphgen::scene::photo_mech::{Test, part_from};
+use morphgen::scene::photo::mech::{Test, part_from};
 use morphgen::scene::{self, Scene, SceneOutput};
-use morphgen::solver::stepping::Status;
 
 const G_BAR: f64 = 267e6;
 

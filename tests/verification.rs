@@ -3,13 +3,13 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use morphgen::assembly::{DofMapBuilder, FIXED};
+use morphgen::fe::assembly::{DofMapBuilder, FIXED};
+use morphgen::fe::mesh::{Axis, Mesh, Order, Side};
+use morphgen::fe::newton::{self, NewtonSettings};
+use morphgen::fe::solid::Solid;
+use morphgen::fe::stepping::{StepControl, march};
 use morphgen::material::lce::{Director, Lce, OrderLaw, spontaneous_stretch, step_ratios};
 use morphgen::material::{ArrudaBoyce, Law, MooneyRivlin, NeoClassical};
-use morphgen::mesh::{Axis, Mesh, Order, Side};
-use morphgen::solid::Solid;
-use morphgen::solver::newton::{self, NewtonSettings};
-use morphgen::solver::stepping::{StepControl, march};
 
 const ORDERS: [Order; 2] = [Order::Linear, Order::Quadratic];
 
@@ -326,8 +326,8 @@ fn fixed_components_have_no_equation() {
 /// an inverted element and never as NaN.
 #[test]
 fn chain_locking_is_reported_by_name() {
+    use morphgen::fe::solid::AssemblyError;
     use morphgen::material::{ArrudaBoyce, Law};
-    use morphgen::solid::AssemblyError;
     let mesh = strip_mesh(Order::Linear, 1e-3, 1e-3, 1, 1);
     let dofs = DofMapBuilder::new(mesh.n_nodes(), 2).build();
     let law: Law = ArrudaBoyce::new(1e5, 1.5).unwrap().into();

@@ -90,9 +90,17 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
         }
     }
     // Pictures and VTU of the sample.
-    let (result, wall) = crate::run::simulate(c.scene.as_ref(), &fresh.params).map_err(|e| e.to_string())?;
-    crate::run::write_results(out, c.scene.as_ref(), &fresh.params, Some(&c.fidelity), &result, wall, &c.text)
-        .map_err(|e| e.to_string())?;
+    let (result, wall) = crate::output::folder::simulate(c.scene.as_ref(), &fresh.params).map_err(|e| e.to_string())?;
+    crate::output::folder::write_results(
+        out,
+        c.scene.as_ref(),
+        &fresh.params,
+        Some(&c.fidelity),
+        &result,
+        wall,
+        &c.text,
+    )
+    .map_err(|e| e.to_string())?;
     Ok(SpotCheck { index, identical: differing.is_empty(), differing, status: fresh.status.to_string() })
 }
 

@@ -126,8 +126,8 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
             row.cutbacks = out.report.cutbacks as u64;
             row.final_residual = out.report.final_residual;
             match &out.report.status {
-                crate::solver::stepping::Status::Failed(r) => row.reason = Some(r.clone()),
-                crate::solver::stepping::Status::Ok => match outputs(c, &out) {
+                crate::fe::stepping::Status::Failed(r) => row.reason = Some(r.clone()),
+                crate::fe::stepping::Status::Ok => match outputs(c, &out) {
                     Ok((s, cv, fv)) => {
                         row.scalars = s;
                         row.curves = cv;

@@ -9,9 +9,8 @@
 //! multiplier. Stress and tangent follow from the chain rule through the invariants with
 //! exact first and second derivatives of I1, I2 with respect to F2 (see `Kinematics`).
 
-use super::Tensor2;
-use super::law::Inadmissible;
 use super::neo_classical::Tangent;
+use super::{Inadmissible, Tensor2};
 
 /// Largest admissible chain stretch ratio λch/√N of the Arruda–Boyce law. The 8-chain
 /// network locks as λch → √N (β = L⁻¹ → ∞); states at or beyond 99 % of the locking

@@ -2,30 +2,9 @@
 //! can mix them (LCE layers, neo-Hookean tiles, rubber blocks) in one contiguous vector
 //! and the assembly dispatches with a `match` instead of a virtual call.
 
-use super::Tensor2;
 use super::isotropic::{ArrudaBoyce, MooneyRivlin};
 use super::neo_classical::{NeoClassical, Tangent, det};
-
-/// Why a deformation gradient is outside a law's domain. Callers turn it into a step
-/// cut-back, never into a NaN.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Inadmissible {
-    /// det F2 ≤ 0, or a non-finite F2.
-    Inverted,
-    /// Arruda–Boyce chain locking: λch/√N = `ratio` ≥ `limit`.
-    ChainLocking { ratio: f64, limit: f64 },
-}
-
-impl std::fmt::Display for Inadmissible {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Inadmissible::Inverted => write!(f, "inverted state (det F ≤ 0)"),
-            Inadmissible::ChainLocking { ratio, limit } => {
-                write!(f, "chain locking: λch/√N = {ratio:.4} ≥ limit {limit}")
-            }
-        }
-    }
-}
+use super::{Inadmissible, Tensor2};
 
 /// Common interface of the plane-stress laws, for code generic over the law type
 /// (material-point solutions, tests). Storage uses [`Law`].

@@ -122,6 +122,31 @@ impl Lce {
     }
 }
 
+/// Material at a quadrature point of a thermo-mechanical LCE body: an LCE, or passive
+/// material (printed tiles, passive blocks).
+#[derive(Clone, Copy, Debug)]
+pub enum Material {
+    Lce(Lce),
+    /// Incompressible neo-Hookean, shear modulus in Pa.
+    Passive(f64),
+}
+
+impl Material {
+    pub fn law(&self, t_start: f64, t: f64) -> super::Law {
+        match self {
+            Material::Lce(m) => m.law(t_start, t).into(),
+            Material::Passive(g) => super::Law::neo_hookean(*g),
+        }
+    }
+    /// Effective order parameter, or NaN-free 0 for passive material.
+    pub fn q_eff(&self, t_start: f64, t: f64) -> f64 {
+        match self {
+            Material::Lce(m) => m.q_eff(t_start, t),
+            Material::Passive(_) => 0.0,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

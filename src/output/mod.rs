@@ -1,9 +1,11 @@
-//! Result writers: VTU/PVD files for ParaView and PNG plots.
+//! Result writers: the result folder of one run (`folder`: summary.json, CSV, pictures,
+//! VTU), VTU/PVD files for ParaView and PNG plots.
 //!
 //! Every writer produces its file under a temporary sibling name and renames it at the
 //! end, so an interrupted run never leaves a truncated file under the final name (a
 //! dataset generator that is killed half-way can be resumed by checking which files
 //! exist).
+pub mod folder;
 pub mod plot;
 pub mod vtu;
 

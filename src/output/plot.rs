@@ -21,7 +21,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::mesh::{Mesh, Order};
+use crate::fe::mesh::{Mesh, Order};
 
 /// A named polyline or data series.
 pub struct Series {
@@ -557,7 +557,7 @@ fn draw_colorbar<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Axis;
+    use crate::fe::mesh::Axis;
 
     struct TestDir(PathBuf);
 

@@ -9,7 +9,7 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
-use crate::mesh::{Mesh, Order};
+use crate::fe::mesh::{Mesh, Order};
 
 /// A named data array attached to points or cells, `components` values per entry.
 pub struct Field<'a> {
@@ -289,7 +289,7 @@ fn escape_attr(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Axis;
+    use crate::fe::mesh::Axis;
     use std::path::PathBuf;
 
     fn test_dir(name: &str) -> PathBuf {

@@ -13,7 +13,7 @@
 //!
 //! which tends to I_m √(πc) w / v with a relative correction −√(c/π)/w for w ≫ √c.
 
-use crate::element::gauss_1d;
+use crate::fe::element::gauss_1d;
 
 /// Surface intensity Ī(x, t) seen by the column at abscissa x (W/m²).
 pub trait Surface: Sync {

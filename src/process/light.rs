@@ -22,10 +22,10 @@
 //! only rescales by Ī(x, τ) (exact) or re-solves with new boundary values (FE).
 
 use super::laser::Surface;
-use crate::assembly::{DofMap, DofMapBuilder, FIXED, SparsePattern};
-use crate::element::{ElementValues, Quadrature};
-use crate::mesh::{Axis, Mesh, Order};
-use crate::solver::linear::SparseLu;
+use crate::fe::assembly::{DofMap, DofMapBuilder, FIXED, SparsePattern};
+use crate::fe::element::{ElementValues, Quadrature};
+use crate::fe::linear::SparseLu;
+use crate::fe::mesh::{Axis, Mesh, Order};
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub enum LightSolver {
@@ -555,7 +555,7 @@ mod tests {
         // Top-node values are the Dirichlet data.
         let mut nodal = vec![0.0; mesh.n_nodes()];
         fe.intensity_nodes(&laser, 15.0, &mut nodal).unwrap();
-        for n in mesh.side_nodes(crate::mesh::Side::Top) {
+        for n in mesh.side_nodes(crate::fe::mesh::Side::Top) {
             assert_eq!(nodal[n], laser.intensity(mesh.nodes[n][0], 15.0));
         }
     }

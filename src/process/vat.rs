@@ -21,8 +21,8 @@ use super::cure::CureLaw;
 use super::kinetics::{self, Absorbance, Integrator, Kinetics, PointState, Stats};
 use super::laser::{Laser, Surface};
 use super::light::{Light, LightSolver};
-use crate::element::ElementValues;
-use crate::mesh::Mesh;
+use crate::fe::element::ElementValues;
+use crate::fe::mesh::Mesh;
 
 /// Called after every macro step with the time, the index of the output stop reached
 /// (if any) and the vat.
@@ -343,8 +343,8 @@ pub fn gel_depth(depths: &[f64], rho: &[f64], rho_gel: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::element::Quadrature;
-    use crate::mesh::{Axis, Order};
+    use crate::fe::element::Quadrature;
+    use crate::fe::mesh::{Axis, Order};
     use crate::process::kinetics::ImplicitSettings;
     use crate::process::laser::Uniform;
 

@@ -1,17 +1,11 @@
 //! Scenes: a declared parameter list, a forward simulation and named outputs.
 
-pub mod beam;
-pub mod hinge;
-pub mod photo_cure;
-pub mod photo_mech;
-pub mod photo_optimize;
-pub mod photo_point;
-pub mod strip;
-pub mod thermo;
+pub mod lce;
+pub mod photo;
 
-use crate::mesh::Mesh;
+use crate::fe::mesh::Mesh;
+use crate::fe::stepping::SolveReport;
 use crate::params::{Params, Spec};
-use crate::solver::stepping::SolveReport;
 use std::collections::BTreeMap;
 
 /// A named table: the scene's curves (x–y data, midline shapes, paths).
@@ -188,16 +182,16 @@ pub fn apply_preset(scene: &dyn Scene, level: Fidelity, params: &mut Params) -> 
 
 pub fn registry() -> Vec<Box<dyn Scene>> {
     vec![
-        Box::new(strip::LceStrip),
-        Box::new(strip::LceStripCrosslink),
-        Box::new(hinge::LceHinge),
-        Box::new(beam::LceBeam),
-        Box::new(beam::LceCrosslinkBeam),
-        Box::new(photo_point::PhotoPoint),
-        Box::new(photo_cure::PhotoCure),
-        Box::new(photo_mech::PhotoCantilever),
-        Box::new(photo_mech::PhotoTension),
-        Box::new(photo_optimize::PhotoOptimize),
+        Box::new(lce::strip::LceStrip),
+        Box::new(lce::strip::LceStripCrosslink),
+        Box::new(lce::hinge::LceHinge),
+        Box::new(lce::beam::LceBeam),
+        Box::new(lce::beam::LceCrosslinkBeam),
+        Box::new(photo::point::PhotoPoint),
+        Box::new(photo::cure::PhotoCure),
+        Box::new(photo::mech::PhotoCantilever),
+        Box::new(photo::mech::PhotoTension),
+        Box::new(photo::optimize::PhotoOptimize),
     ]
 }
 

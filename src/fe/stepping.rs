@@ -1,8 +1,8 @@
 //! Adaptive stepping in a scalar pseudo-time (time, temperature or load factor) with
 //! cut-back on divergence or an inverted element, stopping exactly at output points.
 
-use super::newton::{self, NewtonSettings};
-use crate::solid::Solid;
+use crate::fe::newton::{self, NewtonSettings};
+use crate::fe::solid::Solid;
 
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct StepControl {

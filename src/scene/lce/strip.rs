@@ -2,11 +2,11 @@
 //! so the scene solves one material point instead of a mesh; `tests/` checks the FE
 //! strip agrees.
 
-use super::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::fe::stepping::{SolveReport, Status};
 use crate::material::lce::{Director, Effectiveness, Lce, OrderLaw};
 use crate::material::point;
 use crate::params::{Params, Spec, Unit};
-use crate::solver::stepping::{SolveReport, Status};
+use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 const Q0_MAX: f64 = 0.999;
@@ -114,15 +114,15 @@ impl Scene for LceStrip {
         s.extend(temperature_specs(120.0, 25.0));
         s
     }
-    fn outputs(&self) -> super::OutputDecl {
-        super::OutputDecl {
+    fn outputs(&self) -> crate::scene::OutputDecl {
+        crate::scene::OutputDecl {
             scalars: vec!["lambda_par_end", "lambda_perp_end", "q_eff_end"],
             curves: vec![("strip", vec!["T", "Q_eff", "lambda_par", "lambda_perp", "lambda_x", "lambda_y"])],
         }
     }
     // A closed-form material point: no discretisation knob, so every preset is the same.
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("lambda_par_end")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("lambda_par_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let m = Lce { order: order_from(p), g: 1.0, effectiveness: None, director: director_from(p) };
@@ -162,8 +162,8 @@ impl Scene for LceStripCrosslink {
         s.extend(temperature_specs(25.0, 150.0));
         s
     }
-    fn outputs(&self) -> super::OutputDecl {
-        super::OutputDecl {
+    fn outputs(&self) -> crate::scene::OutputDecl {
+        crate::scene::OutputDecl {
             scalars: vec!["phi", "lambda_par_end", "contraction_end"],
             curves: vec![
                 ("strip", vec!["T", "Q_eff", "lambda_par", "lambda_perp", "lambda_x", "lambda_y"]),
@@ -171,8 +171,8 @@ impl Scene for LceStripCrosslink {
             ],
         }
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("contraction_end")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("contraction_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;

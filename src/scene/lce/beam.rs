@@ -5,15 +5,16 @@
 //! §5). Outputs: midline shapes (at h/2) at chosen T_B, the path of the corner P = (L, 0) and
 //! the end positions of P and of the midline tip (L, h/2).
 
-use super::strip::effectiveness_from;
-use super::thermo::{self, Heating, Material, ThermoMechanical};
-use super::{Curve, PlotSpec, Scene, SceneOutput};
-use crate::assembly::DofMapBuilder;
-use crate::element::Quadrature;
+use crate::fe::assembly::DofMapBuilder;
+use crate::fe::element::Quadrature;
+use crate::fe::mesh::{Axis, Mesh, Side};
+use crate::fe::solid::{Contact, Solid};
+use crate::material::lce::Material;
 use crate::material::lce::{Director, Lce, OrderLaw};
-use crate::mesh::{Axis, Mesh, Side};
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::solid::{Contact, Solid};
+use crate::scene::lce::strip::effectiveness_from;
+use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
+use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 fn geometry_specs() -> Vec<Spec> {
@@ -175,7 +176,7 @@ fn beam_output(
     rows: Vec<Vec<f64>>,
     path: Curve,
     mut scalars: BTreeMap<String, f64>,
-    report: crate::solver::stepping::SolveReport,
+    report: crate::fe::stepping::SolveReport,
 ) -> SceneOutput {
     if let Some(last) = path.rows.last() {
         scalars.insert("corner_x_end".into(), last[2]);
@@ -203,8 +204,8 @@ fn run_reissner(
     t_ni_ref: f64,
     midline_x: Vec<f64>,
 ) -> Result<SceneOutput, String> {
-    use crate::reissner::{Beam, Section};
-    use crate::solver::stepping::{SolveReport, Status};
+    use crate::fe::reissner::{Beam, Section};
+    use crate::fe::stepping::{SolveReport, Status};
     if p.text("support.kind") != "cantilever" {
         return Err(format!(
             "key `model.beam`: value \"reissner\" needs support.kind = \"cantilever\" (the beam has no contact), found \"{}\"; allowed: fe",
@@ -237,22 +238,22 @@ fn run_reissner(
     let column = Mesh::structured(
         &Axis::uniform(0.0, l, 1),
         &Axis::uniform(0.0, h, 4 * ny),
-        crate::mesh::Order::Linear,
+        crate::fe::mesh::Order::Linear,
         |_, _| 0,
     );
     let mut left = column.side_nodes(Side::Left);
     left.sort_by(|a, b| column.nodes[*a][1].total_cmp(&column.nodes[*b][1]));
     let ys: Vec<f64> = left.iter().map(|&n| column.nodes[n][1]).collect();
     let history = if heating.conduction {
-        let values = crate::element::ElementValues::new(&column, &Quadrature::for_order(column.order))?;
+        let values = crate::fe::element::ElementValues::new(&column, &Quadrature::for_order(column.order))?;
         let tb = |t: f64| heating.bottom(t);
-        Some(crate::heat::solve(
+        Some(crate::fe::heat::solve(
             &column,
             &values,
             &heating.props,
             &column.side_nodes(Side::Bottom),
             &tb,
-            crate::heat::Schedule { t_initial: heating.t_start, t_end: heating.duration(), dt: heating.dt },
+            crate::fe::heat::Schedule { t_initial: heating.t_start, t_end: heating.duration(), dt: heating.dt },
         )?)
     } else {
         None
@@ -401,17 +402,17 @@ impl Scene for LceBeam {
         s
     }
 
-    fn outputs(&self) -> super::OutputDecl {
-        super::OutputDecl {
+    fn outputs(&self) -> crate::scene::OutputDecl {
+        crate::scene::OutputDecl {
             scalars: vec!["corner_x_end", "corner_y_end", "mid_tip_x_end", "mid_tip_y_end"],
             curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
         }
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         thermo::preset(level, [(4, 1), (24, 4)])
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("corner_y_end")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("corner_y_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let wl = p.real("design.block_width");
@@ -510,17 +511,17 @@ impl Scene for LceCrosslinkBeam {
         s
     }
 
-    fn outputs(&self) -> super::OutputDecl {
-        super::OutputDecl {
+    fn outputs(&self) -> crate::scene::OutputDecl {
+        crate::scene::OutputDecl {
             scalars: vec!["corner_x_end", "corner_y_end", "mid_tip_x_end", "mid_tip_y_end"],
             curves: vec![("tip_path", vec!["time", "T_B", "x_P", "y_P"])],
         }
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         thermo::preset(level, [(16, 1), (96, 6)])
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("corner_y_end")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("corner_y_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = effectiveness_from(p)?;
@@ -558,7 +559,7 @@ impl Scene for LceCrosslinkBeam {
             return run_reissner(p, &[(0.0, l)], &interfaces, &at, order.t_ni, midline_x(&mesh, h));
         }
         let quad = Quadrature::for_order(mesh.order);
-        let values = crate::element::ElementValues::new(&mesh, &quad)?;
+        let values = crate::fe::element::ElementValues::new(&mesh, &quad)?;
         let mut materials = Vec::with_capacity(values.xq.len());
         for (i, xq) in values.xq.iter().enumerate() {
             let e = i / quad.points.len();

@@ -11,9 +11,9 @@
 //! first). Samples that fail at either level are counted, not compared.
 
 use crate::dataset::campaign::Campaign;
+use crate::fe::stepping::Status;
 use crate::params::Params;
 use crate::scene::{self, Fidelity, Headline, Scene, SceneOutput};
-use crate::solver::stepping::Status;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -355,7 +355,7 @@ impl Study {
 
     /// Writes fidelity.md, fidelity.csv, fidelity.json and pareto.png into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), String> {
-        let w = |name: &str, text: String| crate::run::write_text(&dir.join(name), &text);
+        let w = |name: &str, text: String| crate::output::folder::write_text(&dir.join(name), &text);
         w("fidelity.md", self.markdown())?;
         w("fidelity.csv", self.csv())?;
         w("fidelity.json", serde_json::to_string_pretty(&self.summaries).map_err(|e| e.to_string())?)?;

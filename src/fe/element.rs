@@ -2,7 +2,7 @@
 //! (shape gradients in the reference configuration, integration weights) computed once
 //! per mesh and reused by every assembly.
 
-use crate::mesh::{Mesh, Order};
+use crate::fe::mesh::{Mesh, Order};
 
 /// Gauss–Legendre points and weights on [−1, 1].
 pub fn gauss_1d(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -178,7 +178,7 @@ impl ElementValues {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::Axis;
+    use crate::fe::mesh::Axis;
 
     #[test]
     fn partition_of_unity_and_quadrature_exactness() {

@@ -7,10 +7,10 @@
 //! within one report, not absolute times across reports.
 
 use crate::dataset::{campaign::Campaign, generate};
-use crate::fidelity::{Variant, params_at};
 use crate::params::Params;
 use crate::profile::{self, PHASES, Phase};
 use crate::scene::{self, Fidelity, Scene};
+use crate::studies::fidelity::{Variant, params_at};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -98,8 +98,8 @@ fn measure(sc: &dyn Scene, p: &Params) -> SampleCost {
             o.report.steps,
             o.report.newton_iterations,
             match &o.report.status {
-                crate::solver::stepping::Status::Ok => "ok".to_string(),
-                crate::solver::stepping::Status::Failed(w) => format!("failed: {w}"),
+                crate::fe::stepping::Status::Ok => "ok".to_string(),
+                crate::fe::stepping::Status::Failed(w) => format!("failed: {w}"),
             },
         ),
         Err(e) => (0, 0, format!("error: {e}")),
@@ -241,11 +241,11 @@ fn time_n(n: usize, mut f: impl FnMut()) -> f64 {
 }
 
 fn comparisons(log: &mut dyn FnMut(&str)) -> Result<Vec<Comparison>, String> {
-    use crate::assembly::DofMapBuilder;
+    use crate::fe::assembly::DofMapBuilder;
+    use crate::fe::linear::{SparseLdlt, SparseLu};
+    use crate::fe::mesh::{Axis, Mesh, Order, Side};
+    use crate::fe::solid::Solid;
     use crate::material::Law;
-    use crate::mesh::{Axis, Mesh, Order, Side};
-    use crate::solid::Solid;
-    use crate::solver::linear::{SparseLdlt, SparseLu};
     let mut out = Vec::new();
     // A bilayer-beam-sized solid (the standard lce_beam mesh: 32 × 4 Q9).
     let mesh =
@@ -274,7 +274,7 @@ fn comparisons(log: &mut dyn FnMut(&str)) -> Result<Vec<Comparison>, String> {
             solid.dofs.element_eqs(solid.mesh.element(e), &mut eqs);
             for &i in &eqs {
                 for &j in &eqs {
-                    if i != crate::assembly::FIXED && j != crate::assembly::FIXED {
+                    if i != crate::fe::assembly::FIXED && j != crate::fe::assembly::FIXED {
                         trip.push(faer::sparse::Triplet::new(i, j, 1.0));
                     }
                 }
@@ -330,7 +330,7 @@ fn comparisons(log: &mut dyn FnMut(&str)) -> Result<Vec<Comparison>, String> {
 
     // Light with constant absorbance: built once vs. rebuilt at every time level.
     {
-        use crate::element::{ElementValues, Quadrature};
+        use crate::fe::element::{ElementValues, Quadrature};
         use crate::process::light::{Light, LightSolver};
         let vat =
             Mesh::structured(&Axis::uniform(0.0, 0.03, 30), &Axis::uniform(0.0, 0.002, 10), Order::Linear, |_, _| 0);
@@ -373,13 +373,13 @@ fn comparisons(log: &mut dyn FnMut(&str)) -> Result<Vec<Comparison>, String> {
 /// lce_strip as the scene runs it (homogeneous: the material point) against the same
 /// cooling path on a 4 × 4 Q9 mesh of the strip.
 fn material_point_vs_fe() -> Result<Comparison, String> {
-    use crate::assembly::DofMapBuilder;
+    use crate::fe::assembly::DofMapBuilder;
+    use crate::fe::mesh::{Axis, Mesh, Order};
+    use crate::fe::newton::NewtonSettings;
+    use crate::fe::solid::Solid;
+    use crate::fe::stepping::{StepControl, march};
     use crate::material::lce::{Director, Lce, OrderLaw};
     use crate::material::{Law, point};
-    use crate::mesh::{Axis, Mesh, Order};
-    use crate::solid::Solid;
-    use crate::solver::newton::NewtonSettings;
-    use crate::solver::stepping::{StepControl, march};
     let sc = scene::find("lce_strip").ok_or("no lce_strip scene")?;
     let p = Params::defaults(&sc.specs());
     let after = time_n(20, || {
@@ -438,8 +438,8 @@ fn fields_vs_none() -> Result<Comparison, String> {
         let mut p = Params::defaults(&specs);
         p.set(&specs, "output.fields", toml::Value::Boolean(fields))?;
         let t0 = Instant::now();
-        let (r, wall) = crate::run::simulate(sc.as_ref(), &p).map_err(|e| e.to_string())?;
-        crate::run::write_results(&dir, sc.as_ref(), &p, None, &r, wall, "").map_err(|e| e.to_string())?;
+        let (r, wall) = crate::output::folder::simulate(sc.as_ref(), &p).map_err(|e| e.to_string())?;
+        crate::output::folder::write_results(&dir, sc.as_ref(), &p, None, &r, wall, "").map_err(|e| e.to_string())?;
         Ok(t0.elapsed().as_secs_f64())
     };
     let before = timed(true)?;
@@ -539,7 +539,7 @@ impl Report {
     }
 
     pub fn write(&self, dir: &Path) -> Result<(), String> {
-        let w = |name: &str, text: String| crate::run::write_text(&dir.join(name), &text);
+        let w = |name: &str, text: String| crate::output::folder::write_text(&dir.join(name), &text);
         w("bench.md", self.markdown())?;
         w("bench.json", serde_json::to_string_pretty(self).map_err(|e| e.to_string())?)
     }

@@ -14,7 +14,7 @@
 //! either), and LDLᵀ stays.
 //! The supernodal variants are not used (faer 0.24 reports accuracy problems there).
 
-use crate::assembly::SparsePattern;
+use crate::fe::assembly::SparsePattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::cholesky::{self, SymbolicCholesky, SymmetricOrdering};
 use faer::sparse::linalg::lu::{self, NumericLu, SymbolicLu};
@@ -334,7 +334,7 @@ pub fn relative_residual(pattern: &SparsePattern, values: &[f64], x: &[f64], b: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::assembly::DofMapBuilder;
+    use crate::fe::assembly::DofMapBuilder;
 
     #[test]
     fn refactor_on_same_pattern_solves_exactly() {

@@ -2,15 +2,16 @@
 //! bottom layer's director is out of plane (e3), the top layer's along x; heated from
 //! below, the hinge bends towards the top layer and the right tile rotates.
 
-use super::thermo::{self, Heating, Material, ThermoMechanical};
-use super::{Curve, PlotSpec, Scene, SceneOutput};
-use crate::assembly::DofMapBuilder;
+use crate::fe::assembly::DofMapBuilder;
+use crate::fe::mesh::{Axis, Mesh, Side};
+use crate::fe::solid::Solid;
 use crate::material::Law;
+use crate::material::inks;
+use crate::material::lce::Material;
 use crate::material::lce::{Director, Lce, OrderLaw};
-use crate::mesh::{Axis, Mesh, Side};
 use crate::params::{Params, Spec, Unit};
-use crate::solid::Solid;
-use crate::validation::inks;
+use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
+use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 pub struct LceHinge;
@@ -77,23 +78,23 @@ impl Scene for LceHinge {
         s
     }
 
-    fn outputs(&self) -> super::OutputDecl {
-        super::OutputDecl {
+    fn outputs(&self) -> crate::scene::OutputDecl {
+        crate::scene::OutputDecl {
             scalars: vec!["rotation_end_deg", "T_B_end"],
             curves: vec![("rotation", vec!["time", "T_B", "T_hinge_mean", "rotation_deg"])],
         }
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         let mut k = thermo::preset(level, [(4, 1), (24, 6)]);
         match level {
-            super::Fidelity::Draft => k.push(("mesh.tile_cells_x", 2.into())),
-            super::Fidelity::Reference => k.push(("mesh.tile_cells_x", 12.into())),
-            super::Fidelity::Standard => {}
+            crate::scene::Fidelity::Draft => k.push(("mesh.tile_cells_x", 2.into())),
+            crate::scene::Fidelity::Reference => k.push(("mesh.tile_cells_x", 12.into())),
+            crate::scene::Fidelity::Standard => {}
         }
         k
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("rotation_end_deg")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("rotation_end_deg")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let heating = Heating::from_params(p)?;
@@ -124,7 +125,7 @@ impl Scene for LceHinge {
             },
         );
         let lce = |director| Lce { order, g: p.real("material.g"), effectiveness: None, director };
-        let nq = crate::element::Quadrature::for_order(mesh.order).points.len();
+        let nq = crate::fe::element::Quadrature::for_order(mesh.order).points.len();
         let materials: Vec<Material> = mesh
             .tags
             .iter()

@@ -3,10 +3,10 @@
 //! edges insulated. Backward Euler with a fixed step, so the system matrix
 //! M/Δt + K is assembled and factored once per scene; each step is one solve.
 
-use crate::assembly::{DofMapBuilder, FIXED, SparsePattern};
-use crate::element::ElementValues;
-use crate::mesh::Mesh;
-use crate::solver::linear::SymmetricSolver;
+use crate::fe::assembly::{DofMapBuilder, FIXED, SparsePattern};
+use crate::fe::element::ElementValues;
+use crate::fe::linear::SymmetricSolver;
+use crate::fe::mesh::Mesh;
 
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct ThermalProperties {
@@ -157,8 +157,8 @@ pub fn solve(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::element::Quadrature;
-    use crate::mesh::{Axis, Order, Side};
+    use crate::fe::element::Quadrature;
+    use crate::fe::mesh::{Axis, Order, Side};
 
     /// 1D slab of height H at T0, bottom held at T1 from t = 0, top insulated:
     /// θ = (T − T1)/(T0 − T1) = Σ 4/((2n+1)π) sin((2n+1)π y/(2H)) exp(−((2n+1)π/(2H))² α t).

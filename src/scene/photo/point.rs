@@ -8,12 +8,12 @@
 //! params.rs has no units for intensity, concentration or rate constants, so those
 //! parameters are plain numbers in SI (the unit is in each description).
 
-use super::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::kinetics::{
     self, DiffusionRates, ImplicitSettings, Integrator, Kinetics, Rates, Stats, integrate_point,
 };
-use crate::solver::stepping::{SolveReport, Status};
+use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 const BIG: f64 = 1e12;
@@ -167,15 +167,15 @@ impl Scene for PhotoPoint {
         s.push(Spec::integer("output.samples", 301, 2, 100_000, "output times of the ρ(t) curve"));
         s
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         match level {
-            super::Fidelity::Draft => vec![("kinetics.tolerance", 1e-2.into())],
-            super::Fidelity::Standard => Vec::new(),
-            super::Fidelity::Reference => vec![("kinetics.tolerance", 1e-8.into())],
+            crate::scene::Fidelity::Draft => vec![("kinetics.tolerance", 1e-2.into())],
+            crate::scene::Fidelity::Standard => Vec::new(),
+            crate::scene::Fidelity::Reference => vec![("kinetics.tolerance", 1e-8.into())],
         }
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Curve("cure")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Curve("cure")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let intensities = p.list("exposure.intensities").to_vec();

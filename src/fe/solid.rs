@@ -2,11 +2,11 @@
 //! the per-quadrature-point laws (the history kept apart from the element), with the
 //! residual and exact tangent assembled into a pattern built once.
 
-use crate::assembly::{DofMap, FIXED, SparsePattern};
-use crate::element::{ElementValues, Quadrature};
+use crate::fe::assembly::{DofMap, FIXED, SparsePattern};
+use crate::fe::element::{ElementValues, Quadrature};
+use crate::fe::linear::SymmetricSolver;
+use crate::fe::mesh::Mesh;
 use crate::material::Law;
-use crate::mesh::Mesh;
-use crate::solver::linear::SymmetricSolver;
 
 /// A force on one node component, N; scaled by the solid's load factor.
 #[derive(Clone, Copy, Debug)]
@@ -149,7 +149,7 @@ impl Solid {
                 let f = self.deformation_gradient(u, e, q);
                 let law = &self.laws[e * self.values.n_qp + q];
                 let (p, c) = law.stress_tangent(&f, with_tangent).ok_or_else(|| match law.check(&f) {
-                    Err(crate::material::law::Inadmissible::ChainLocking { .. }) => AssemblyError::Inadmissible {
+                    Err(crate::material::Inadmissible::ChainLocking { .. }) => AssemblyError::Inadmissible {
                         element: e,
                         reason: law.check(&f).err().map(|r| r.to_string()).unwrap_or_default(),
                     },

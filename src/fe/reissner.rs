@@ -28,9 +28,9 @@
 //! thickness). The deformed offset d(y) = ∫_{y_ref}^{y} μ dy' takes μ constant on a cell:
 //! at layer boundaries it is the quadrature sum Σ wᵢ μᵢ, inside a cell linear in y.
 
-use crate::element::gauss_1d;
+use crate::fe::element::gauss_1d;
 use crate::material::Law;
-use crate::scene::thermo::Material;
+use crate::material::lce::Material;
 
 /// Newton iterations, per section (outer) and per fibre evaluation (inner).
 const MAX_ITER: usize = 60;

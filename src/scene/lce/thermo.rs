@@ -3,39 +3,14 @@
 //! order parameter at every quadrature point; the solid is marched in time with
 //! adaptive steps and output taken at the requested bottom temperatures.
 
-use crate::heat::{self, ThermalHistory, ThermalProperties};
-use crate::material::Law;
-use crate::material::lce::Lce;
-use crate::mesh::Side;
+use crate::fe::heat::{self, ThermalHistory, ThermalProperties};
+use crate::fe::mesh::Side;
+use crate::fe::newton::NewtonSettings;
+use crate::fe::solid::Solid;
+use crate::fe::stepping::{self, SolveReport, StepControl};
+use crate::material::lce::Material;
 use crate::params::{Params, Spec, Unit};
 use crate::scene::{Fidelity, Preset};
-use crate::solid::Solid;
-use crate::solver::newton::NewtonSettings;
-use crate::solver::stepping::{self, SolveReport, StepControl};
-
-/// Material at a quadrature point.
-#[derive(Clone, Copy, Debug)]
-pub enum Material {
-    Lce(Lce),
-    /// Incompressible neo-Hookean, shear modulus in Pa.
-    Passive(f64),
-}
-
-impl Material {
-    pub fn law(&self, t_start: f64, t: f64) -> Law {
-        match self {
-            Material::Lce(m) => m.law(t_start, t).into(),
-            Material::Passive(g) => Law::neo_hookean(*g),
-        }
-    }
-    /// Effective order parameter, or NaN-free 0 for passive material.
-    pub fn q_eff(&self, t_start: f64, t: f64) -> f64 {
-        match self {
-            Material::Lce(m) => m.q_eff(t_start, t),
-            Material::Passive(_) => 0.0,
-        }
-    }
-}
 
 /// Bottom-heating schedule: T_B ramps from `t_start` to `t_end` at `rate`, then holds.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -275,11 +250,11 @@ pub fn stop_times(h: &Heating, curve_step: f64, snapshot_temps: &[f64]) -> Stops
 
 impl ThermoMechanical {
     /// Picture/VTU state at time t: displacement, nodal T, cell Q_eff and G.
-    pub fn snapshot(&self, label: String, at: f64, time: f64) -> super::Snapshot {
+    pub fn snapshot(&self, label: String, at: f64, time: f64) -> crate::scene::Snapshot {
         let (mut temp, mut q) = (Vec::new(), Vec::new());
         self.fields_at(time, &mut temp, &mut q);
         let g: Vec<f64> = self.solid.laws.iter().map(|l| l.modulus()).collect();
-        super::Snapshot {
+        crate::scene::Snapshot {
             label,
             at,
             displacement: self.solid.u.clone(),
@@ -321,8 +296,8 @@ pub fn preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
     ]
 }
 
-pub fn order_from(p: &Params) -> crate::mesh::Order {
-    if p.text("mesh.order") == "linear" { crate::mesh::Order::Linear } else { crate::mesh::Order::Quadratic }
+pub fn order_from(p: &Params) -> crate::fe::mesh::Order {
+    if p.text("mesh.order") == "linear" { crate::fe::mesh::Order::Linear } else { crate::fe::mesh::Order::Quadratic }
 }
 
 /// Checks a list of output temperatures lies within the heating range.

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
+use crate::material::inks::{Ink, preset};
 use crate::material::lce::{OrderLaw, spontaneous_stretch, step_ratios};
 
 pub const ACTUATION_FILE: &str = "actuation_strain_vs_T.csv";
@@ -79,28 +80,6 @@ impl InkSource {
                 Ok((path.display().to_string(), text))
             }
         }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-pub enum Ink {
-    Ltni,
-    Htni,
-}
-
-impl Ink {
-    pub const ALL: [Ink; 2] = [Ink::Ltni, Ink::Htni];
-
-    /// The spelling used in the data files' column names.
-    pub fn label(self) -> &'static str {
-        match self {
-            Ink::Ltni => "LTNI",
-            Ink::Htni => "HTNI",
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Ink> {
-        Ink::ALL.into_iter().find(|ink| ink.label().eq_ignore_ascii_case(name))
     }
 }
 
@@ -698,29 +677,6 @@ pub fn rise_summary(fit: &OrderFit) -> RiseSummary {
 // Presets
 // ---------------------------------------------------------------------------------------
 
-/// The presets were fitted with the strip stress-free at this temperature.
-pub const PRESET_T_REF: f64 = 25.0;
-
-/// LTNI: [`fit_order_law`] on actuation_strain_vs_T.csv, 4 significant digits; the test
-/// `presets_match_fit_and_meet_the_rms_bound` fails if the fit moves away from them.
-pub const LTNI: OrderLaw = OrderLaw { q0: 0.5563, t_ni: 44.17, c: 4.066 };
-/// HTNI, obtained and guarded like [`LTNI`].
-pub const HTNI: OrderLaw = OrderLaw { q0: 0.8192, t_ni: 109.1, c: 15.14 };
-
-const PRESET_NAMES: [&str; 2] = ["ltni", "htni"];
-
-pub fn preset_names() -> &'static [&'static str] {
-    &PRESET_NAMES
-}
-
-/// The fitted order law of a printed ink by name, case-insensitive.
-pub fn preset(name: &str) -> Option<OrderLaw> {
-    match Ink::from_name(name)? {
-        Ink::Ltni => Some(LTNI),
-        Ink::Htni => Some(HTNI),
-    }
-}
-
 // ---------------------------------------------------------------------------------------
 // Blocked stress
 // ---------------------------------------------------------------------------------------
@@ -993,6 +949,7 @@ pub fn write_report(source: &InkSource, out_dir: &Path) -> Result<InkReport, Str
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::material::inks::{HTNI, LTNI, PRESET_T_REF, preset_names};
     use crate::material::lce::{Director, Lce};
 
     fn data_dir() -> InkSource {

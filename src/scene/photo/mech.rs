@@ -39,18 +39,19 @@
 //! Every run also loads the fully cured part (G = Ḡ everywhere) at the same load levels:
 //! it is the thesis' reference δ̄* (Figs. 5.13, 5.15) and the target of the optimization.
 
-use super::photo_cure::{CureField, ProcessParams, cure_part, process_from, process_specs, qp_column, vat_mesh};
-use super::photo_point::{failed_output, report_from};
-use super::{Curve, Fidelity, OutputDecl, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
-use crate::assembly::DofMapBuilder;
-use crate::element::{ElementValues, Quadrature};
+use crate::fe::assembly::DofMapBuilder;
+use crate::fe::element::{ElementValues, Quadrature};
+use crate::fe::mesh::{Axis, Mesh, Order};
+use crate::fe::newton::NewtonSettings;
+use crate::fe::solid::{PointLoad, Solid};
+use crate::fe::stepping::{SolveReport, Status, StepControl, march};
 use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
-use crate::mesh::{Axis, Mesh, Order};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::gel_depth;
-use crate::solid::{PointLoad, Solid};
-use crate::solver::newton::NewtonSettings;
-use crate::solver::stepping::{SolveReport, Status, StepControl, march};
+use crate::process::vat::{CureField, ProcessParams, cure_part};
+use crate::scene::photo::cure::{cure_preset, process_from, process_specs, qp_column, vat_mesh};
+use crate::scene::photo::point::{failed_output, report_from};
+use crate::scene::{Curve, Fidelity, OutputDecl, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
 /// Constitutive law of the cured network, built from the local modulus G(X).
@@ -237,7 +238,7 @@ impl Part {
             }
         }
         let mut b = DofMapBuilder::new(body.n_nodes(), 2);
-        let left = body.side_nodes(crate::mesh::Side::Left);
+        let left = body.side_nodes(crate::fe::mesh::Side::Left);
         let rc = self.right_column();
         let right: Vec<usize> = (0..body.grid.1).map(|j| body.grid_node(rc, j)).collect();
         let (component, sign) = match self.loading {
@@ -638,22 +639,6 @@ pub fn mechanics_process_specs() -> Vec<Spec> {
         }
     }
     s
-}
-
-/// Presets of the cure: mesh (draft, reference), light updates per spot and the kinetics
-/// tolerance. Standard is the spec defaults.
-pub fn cure_preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
-    let (c, steps, tol) = match level {
-        Fidelity::Standard => return Vec::new(),
-        Fidelity::Draft => (cells[0], 2, 1e-2),
-        Fidelity::Reference => (cells[1], 12, 1e-5),
-    };
-    vec![
-        ("mesh.cells_x", c.0.into()),
-        ("mesh.cells_y", c.1.into()),
-        ("time.steps_per_spot", steps.into()),
-        ("kinetics.tolerance", tol.into()),
-    ]
 }
 
 /// Cure presets plus the load stepping of the mechanics.
@@ -1071,13 +1056,13 @@ impl Scene for PhotoCantilever {
     fn outputs(&self) -> OutputDecl {
         decl(Test::Cantilever)
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(8, 3), (60, 20)])
     }
     // δY/δ̄Y: the displacement under a point load is log-singular in 2D, so δY alone
     // converges only like 1/log(1/h); the ratio to the fully cured part cancels that.
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("delta_ratio_end")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("delta_ratio_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(Test::Cantilever, p)
@@ -1107,11 +1092,11 @@ impl Scene for PhotoTension {
     fn outputs(&self) -> OutputDecl {
         decl(Test::Tension)
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(15, 5), (60, 20)])
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("delta_ratio_end")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("delta_ratio_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(Test::Tension, p)

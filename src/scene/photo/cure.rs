@@ -9,18 +9,20 @@
 //! params.rs has no units for speed, intensity, absorbance, concentrations or rate
 //! constants: those are plain numbers in SI, the unit named in each description.
 
-use super::photo_point::{failed_output, integrator_from, integrator_specs, kinetics_from, report_from, resin_specs};
-use super::{Curve, PlotSpec, Scene, SceneOutput, Snapshot};
-use crate::element::{ElementValues, Quadrature};
-use crate::mesh::{Axis, Mesh, Order};
+use crate::fe::element::{ElementValues, Quadrature};
+use crate::fe::mesh::{Axis, Mesh, Order};
+use crate::fe::stepping::Status;
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::cure::CureLaw;
 use crate::process::kinetics::Absorbance;
 use crate::process::laser::Laser;
 use crate::process::light::LightSolver;
-pub use crate::process::vat::{CureField, ProcessParams, cure_part};
+use crate::process::vat::{CureField, ProcessParams};
 use crate::process::vat::{Vat, gel_depth};
-use crate::solver::stepping::Status;
+use crate::scene::photo::point::{
+    failed_output, integrator_from, integrator_specs, kinetics_from, report_from, resin_specs,
+};
+use crate::scene::{Curve, Fidelity, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
 /// Laser, light, absorbance, resin, kinetics, time resolution and cure-law parameters.
@@ -166,8 +168,8 @@ impl Scene for PhotoCure {
         s.extend(process_specs());
         s
     }
-    fn outputs(&self) -> super::OutputDecl {
-        super::OutputDecl {
+    fn outputs(&self) -> crate::scene::OutputDecl {
+        crate::scene::OutputDecl {
             scalars: vec![
                 "mean_G_ratio",
                 "mean_c_a_ratio",
@@ -184,11 +186,11 @@ impl Scene for PhotoCure {
             ],
         }
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
-        super::photo_mech::cure_preset(level, [(15, 5), (90, 30)])
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
+        cure_preset(level, [(15, 5), (90, 30)])
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("mean_c_a_ratio")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("mean_c_a_ratio")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
@@ -309,11 +311,28 @@ impl Scene for PhotoCure {
     }
 }
 
+/// Presets of the cure: mesh (draft, reference), light updates per spot and the kinetics
+/// tolerance. Standard is the spec defaults.
+pub fn cure_preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
+    let (c, steps, tol) = match level {
+        Fidelity::Standard => return Vec::new(),
+        Fidelity::Draft => (cells[0], 2, 1e-2),
+        Fidelity::Reference => (cells[1], 12, 1e-5),
+    };
+    vec![
+        ("mesh.cells_x", c.0.into()),
+        ("mesh.cells_y", c.1.into()),
+        ("time.steps_per_spot", steps.into()),
+        ("kinetics.tolerance", tol.into()),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::process::kinetics::{ImplicitSettings, Integrator, Stats, integrate_point};
     use crate::process::laser::Surface;
+    use crate::process::vat::cure_part;
 
     fn params(over: &[(&str, &str)]) -> Params {
         let specs = PhotoCure.specs();

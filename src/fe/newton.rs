@@ -1,6 +1,6 @@
 //! Newton–Raphson with a backtracking line search on the residual norm.
 
-use crate::solid::{AssemblyError, Solid};
+use crate::fe::solid::{AssemblyError, Solid};
 
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct NewtonSettings {

@@ -33,15 +33,15 @@
 //! The forward model does not depend on the weight, so evaluations are cached and shared
 //! by the map and every weight's search.
 
-use super::photo_cure::cure_part;
-use super::photo_mech::{
+use crate::fe::element::ElementValues;
+use crate::fe::mesh::Mesh;
+use crate::fe::stepping::{SolveReport, Status};
+use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::process::vat::cure_part;
+use crate::scene::photo::mech::{
     Part, PartField, Test, mechanics_process_specs, part_from, part_specs, process_at, relaxation_ratio, uniform_field,
 };
-use super::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
-use crate::element::ElementValues;
-use crate::mesh::Mesh;
-use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::solver::stepping::{SolveReport, Status};
+use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Mutex;
@@ -343,7 +343,7 @@ impl<'a> Forward<'a> {
     }
 
     /// Cured field and loaded part at x (for snapshots); `None` when the cure fails.
-    pub fn solve(&self, x: [f64; 2]) -> Result<Option<(PartField, super::photo_mech::Loaded)>, String> {
+    pub fn solve(&self, x: [f64; 2]) -> Result<Option<(PartField, crate::scene::photo::mech::Loaded)>, String> {
         let (v, i) = self.design.physical(x);
         let pr = process_at(self.params, self.part.width, v, i)?;
         let Ok(field) = cure_part(&self.mesh, &self.values, &pr).map(PartField::from) else { return Ok(None) };
@@ -489,11 +489,11 @@ impl Scene for PhotoOptimize {
             ],
         }
     }
-    fn preset(&self, level: super::Fidelity) -> super::Preset {
-        super::photo_mech::mech_preset(level, [(6, 2), (15, 5)])
+    fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
+        crate::scene::photo::mech::mech_preset(level, [(6, 2), (15, 5)])
     }
-    fn headline(&self) -> super::Headline {
-        super::Headline::Scalar("h_opt")
+    fn headline(&self) -> crate::scene::Headline {
+        crate::scene::Headline::Scalar("h_opt")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let part = part_from(p, Test::Tension)?;
@@ -540,7 +540,7 @@ impl Scene for PhotoOptimize {
             if let Status::Failed(why) = &r.status {
                 r.status = Status::Failed(format!("fully cured reference: {why}"));
             }
-            return Ok(super::photo_point::failed_output(r));
+            return Ok(crate::scene::photo::point::failed_output(r));
         }
 
         // Objective map.

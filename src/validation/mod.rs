@@ -1,2 +1,0 @@
-//! Validation against measured data.
-pub mod inks;
