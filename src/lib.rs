@@ -13,6 +13,7 @@
 
 pub mod alloc;
 pub mod dataset;
+pub mod error;
 pub mod fe;
 pub mod material;
 pub mod output;

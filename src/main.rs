@@ -1,5 +1,6 @@
 use clap::{Parser, Subcommand};
-use morphgen::output::folder::{self as run, RunError};
+use morphgen::error::Error;
+use morphgen::output::folder as run;
 use morphgen::params;
 use morphgen::scene;
 use std::io::Write;
@@ -141,37 +142,32 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(RunError::Input(m)) => {
-            eprintln!("error: {m}");
-            ExitCode::from(2)
-        }
-        Err(RunError::Failure(m)) => {
-            eprintln!("error: {m}");
-            ExitCode::from(1)
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
         }
     }
 }
 
-fn execute(cmd: Command) -> Result<(), RunError> {
+fn execute(cmd: Command) -> Result<(), Error> {
     match cmd {
         Command::Run { config, out, set, fidelity } => {
             let text = run::read_config(&config)?;
             let level = fidelity
                 .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
                 .transpose()
-                .map_err(RunError::Input)?;
+                .map_err(Error::Input)?;
             let scene::Config { scene: sc, params: mut p, level, mut keys } = scene::parse_config_full(&text, level)
-                .map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
+                .map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
             let specs = sc.specs();
             for kv in &set {
                 let (k, v) = kv
                     .split_once('=')
-                    .ok_or_else(|| RunError::Input(format!("--set {kv}: expected section.key=value")))?;
-                let item: toml::Value =
-                    format!("v = {v}").parse::<toml::Table>().ok().and_then(|mut t| t.remove("v")).ok_or_else(
-                        || RunError::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)")),
-                    )?;
-                p.set(&specs, k.trim(), item).map_err(|e| RunError::Input(format!("--set: {e}")))?;
+                    .ok_or_else(|| Error::Input(format!("--set {kv}: expected section.key=value")))?;
+                let item = params::toml_literal(v).ok_or_else(|| {
+                    Error::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)"))
+                })?;
+                p.set(&specs, k.trim(), item).map_err(|e| Error::Input(format!("--set: {e}")))?;
                 keys.push(k.trim().to_string());
             }
             let fidelity = scene::FidelityUse::new(sc.as_ref(), level, &p, |k| keys.iter().any(|x| x == k));
@@ -194,7 +190,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             for (k, v) in &result.scalars {
                 say!("  {k} = {v}");
             }
-            if result.report.ok() { Ok(()) } else { Err(RunError::Failure(format!("simulation failed: {status}"))) }
+            if result.report.ok() { Ok(()) } else { Err(Error::Failure(format!("simulation failed: {status}"))) }
         }
         Command::Scenes { name } => {
             let all = scene::registry();
@@ -205,7 +201,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             }
             if shown == 0 {
                 let names: Vec<&str> = all.iter().map(|s| s.name()).collect();
-                return Err(RunError::Input(format!(
+                return Err(Error::Input(format!(
                     "unknown scene \"{}\"; scenes: {}",
                     name.unwrap_or_default(),
                     names.join(", ")
@@ -218,15 +214,15 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             run::check_out(&out, "bench.md")?;
             let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
             if let Some(bad) = scenes.iter().find(|s| !names.contains(&s.as_str())) {
-                return Err(RunError::Input(format!("--scene: unknown scene \"{bad}\"; scenes: {}", names.join(", "))));
+                return Err(Error::Input(format!("--scene: unknown scene \"{bad}\"; scenes: {}", names.join(", "))));
             }
             if repeats == 0 {
-                return Err(RunError::Input("--repeats: value 0 is out of range; allowed at least 1".into()));
+                return Err(Error::Input("--repeats: value 0 is out of range; allowed at least 1".into()));
             }
             let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             let opts = bench::Options { repeats, reference, threads, scenes, configs, quick };
-            let report = bench::run(&opts, &mut |m| eprintln!("{m}")).map_err(RunError::Failure)?;
-            run::write_folder(&out, "bench.md", |dir| report.write(dir).map_err(RunError::Failure))?;
+            let report = bench::run(&opts, &mut |m| eprintln!("{m}")).map_err(Error::Failure)?;
+            run::write_folder(&out, "bench.md", |dir| report.write(dir).map_err(Error::Failure))?;
             say!("{}", report.markdown());
             say!("-> {}", out.display());
             Ok(())
@@ -234,24 +230,21 @@ fn execute(cmd: Command) -> Result<(), RunError> {
         Command::Fidelity { config, out, samples, sweep } => {
             use morphgen::studies::fidelity;
             if samples == 0 {
-                return Err(RunError::Input("--samples: value 0 is out of range; allowed at least 1".into()));
+                return Err(Error::Input("--samples: value 0 is out of range; allowed at least 1".into()));
             }
             let text = run::read_config(&config)?;
             run::check_out(&out, "fidelity.md")?;
-            let sweeps = sweep
-                .iter()
-                .map(|s| fidelity::Sweep::parse(s))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(RunError::Input)?;
+            let sweeps =
+                sweep.iter().map(|s| fidelity::Sweep::parse(s)).collect::<Result<Vec<_>, _>>().map_err(Error::Input)?;
             let (sc, set) = fidelity::samples_from(&text, samples)
-                .map_err(|e| RunError::Input(format!("{}: {e}", config.display())))?;
+                .map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
             // Check every variant's parameters before the first (long) run.
             for v in fidelity::variants(&sweeps) {
-                fidelity::params_at(sc.as_ref(), &set[0], &v).map_err(RunError::Input)?;
+                fidelity::params_at(sc.as_ref(), &set[0], &v).map_err(Error::Input)?;
             }
-            let study = fidelity::run_study(sc.as_ref(), &set, &sweeps, &mut |m| eprintln!("{m}"))
-                .map_err(RunError::Failure)?;
-            run::write_folder(&out, "fidelity.md", |dir| study.write(dir).map_err(RunError::Failure))?;
+            let study =
+                fidelity::run_study(sc.as_ref(), &set, &sweeps, &mut |m| eprintln!("{m}")).map_err(Error::Failure)?;
+            run::write_folder(&out, "fidelity.md", |dir| study.write(dir).map_err(Error::Failure))?;
             say!("{}", study.markdown());
             say!("-> {}", out.display());
             Ok(())
@@ -259,29 +252,21 @@ fn execute(cmd: Command) -> Result<(), RunError> {
         Command::Generate { campaign, out, threads, shard, resume, force, quiet } => {
             use morphgen::dataset::{campaign::Campaign, generate};
             let text = run::read_config(&campaign)?;
-            let c = Campaign::parse(&text).map_err(|e| RunError::Input(format!("{}: {e}", campaign.display())))?;
+            let c = Campaign::parse(&text).map_err(|e| Error::Input(format!("{}: {e}", campaign.display())))?;
             if let Some(w) = c.fidelity.warning() {
                 eprintln!("warning: {}: {w}", campaign.display());
             }
             let shard = match shard {
-                None => (0, 1),
-                Some(s) => {
-                    let parsed =
-                        s.split_once('/').and_then(|(i, n)| Some((i.parse::<u64>().ok()?, n.parse::<u64>().ok()?)));
-                    match parsed {
-                        Some((i, n)) if n >= 1 && i < n => (i, n),
-                        _ => {
-                            return Err(RunError::Input(format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4")));
-                        }
-                    }
-                }
+                None => generate::Shard::WHOLE,
+                Some(s) => generate::Shard::parse(&s)
+                    .ok_or_else(|| Error::Input(format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4")))?,
             };
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
             // Samples are CPU-bound: more workers than a few per core only add load.
             let max_threads = 4 * cores;
             let threads = match threads {
                 Some(t) if t == 0 || t > max_threads => {
-                    return Err(RunError::Input(format!(
+                    return Err(Error::Input(format!(
                         "--threads {t}: out of range; allowed 1 to {max_threads} (4 × the {cores} cores here)"
                     )));
                 }
@@ -289,10 +274,7 @@ fn execute(cmd: Command) -> Result<(), RunError> {
                 None => cores,
             };
             let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
-            let s = generate::generate(&c, &out, &opts).map_err(|e| match e {
-                generate::GenError::Input(m) => RunError::Input(m),
-                generate::GenError::Failure(m) => RunError::Failure(m),
-            })?;
+            let s = generate::generate(&c, &out, &opts)?;
             say!(
                 "{}: {} rows ({} computed in {} shards, {} shards reused), {} failed, {:.2} s, {:.1} samples/s, writing {:.1} % -> {}",
                 c.scene.name(),
@@ -309,11 +291,8 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             Ok(())
         }
         Command::Merge { shards, out } => {
-            use morphgen::dataset::{generate, merge};
-            let s = merge::merge(&shards, &out).map_err(|e| match e {
-                generate::GenError::Input(m) => RunError::Input(m),
-                generate::GenError::Failure(m) => RunError::Failure(m),
-            })?;
+            use morphgen::dataset::merge;
+            let s = merge::merge(&shards, &out)?;
             say!(
                 "merged {} shard folders (cluster run of {} tasks): {} rows in {} shard files ({} hard-linked, {} copied), {} failed -> {}",
                 s.folders,
@@ -332,38 +311,38 @@ fn execute(cmd: Command) -> Result<(), RunError> {
             let sel = match (index, seed) {
                 (Some(i), _) => Selector::Index(i),
                 (None, Some(s)) => Selector::Seed(s),
-                (None, None) => return Err(RunError::Input("give --index K or --seed S".into())),
+                (None, None) => return Err(Error::Input("give --index K or --seed S".into())),
             };
             let label = match &sel {
                 Selector::Index(i) => format!("index-{i}"),
                 Selector::Seed(s) => format!("seed-{s}"),
             };
             let out = out.unwrap_or_else(|| dataset.join(format!("spot-check-{label}")));
-            let r = query::spot_check(&dataset, &sel, &out).map_err(RunError::Input)?;
+            let r = query::spot_check(&dataset, &sel, &out).map_err(Error::Input)?;
             if r.identical {
                 say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display());
                 Ok(())
             } else {
-                Err(RunError::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))
+                Err(Error::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))
             }
         }
         Command::Inspect { dataset } => {
-            let s = morphgen::dataset::query::inspect(&dataset).map_err(RunError::Input)?;
+            let s = morphgen::dataset::query::inspect(&dataset).map_err(Error::Input)?;
             say!("{s}");
             Ok(())
         }
         Command::Validate { dataset } => {
-            let problems = morphgen::dataset::query::validate(&dataset).map_err(RunError::Input)?;
+            let problems = morphgen::dataset::query::validate(&dataset).map_err(Error::Input)?;
             if problems.is_empty() {
                 say!("{}: valid (checksums, schema, completeness)", dataset.display());
                 Ok(())
             } else {
-                Err(RunError::Failure(format!("{} problem(s):\n  {}", problems.len(), problems.join("\n  "))))
+                Err(Error::Failure(format!("{} problem(s):\n  {}", problems.len(), problems.join("\n  "))))
             }
         }
         Command::ValidateInks { out, data } => {
             let source = morphgen::studies::inks::InkSource::resolve(data);
-            let rep = morphgen::studies::inks::write_report(&source, &out).map_err(RunError::Input)?;
+            let rep = morphgen::studies::inks::write_report(&source, &out).map_err(Error::Input)?;
             say!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
             Ok(())
         }

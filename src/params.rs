@@ -410,6 +410,14 @@ impl Params {
         Self { values: specs.iter().map(|s| (s.key.to_string(), s.default.clone())).collect() }
     }
 
+    /// Overrides one value from its TOML literal as a config would write it
+    /// (`"0.25 mm"` with the quotes, `[1.2]`, `true`), checked against its spec.
+    pub fn set_literal(&mut self, specs: &[Spec], key: &str, literal: &str) -> Result<(), String> {
+        let item = toml_literal(literal)
+            .ok_or_else(|| format!("key `{key}`: value `{literal}` is not a TOML value (quote strings: '\"2 mm\"')"))?;
+        self.set(specs, key, item)
+    }
+
     /// Overrides one value (used by campaigns and tests), checked against its spec.
     pub fn set(&mut self, specs: &[Spec], key: &str, item: toml::Value) -> Result<(), String> {
         let spec = specs.iter().find(|s| s.key == key).ok_or_else(|| unknown_key(specs, key))?;
@@ -451,6 +459,11 @@ impl Params {
             _ => &[],
         }
     }
+}
+
+/// Reads one TOML value written as in a config (`"0.25 mm"`, `3`, `[1.2, 1.5]`).
+pub fn toml_literal(literal: &str) -> Option<toml::Value> {
+    format!("v = {literal}").parse::<toml::Table>().ok()?.remove("v")
 }
 
 /// "unknown key" naming the keys of its section, or the sections when that is unknown too.

@@ -11,7 +11,7 @@ use morphgen::params::{Kind, Params, Spec, Value};
 use morphgen::scene::{self, Fidelity, Scene, SceneOutput};
 
 fn item(v: &str) -> toml::Value {
-    format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap()
+    morphgen::params::toml_literal(v).unwrap()
 }
 
 /// The inputs of one run: draft preset, then the overrides.

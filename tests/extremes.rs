@@ -16,7 +16,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 type Case = Vec<(String, String)>;
 
 fn item(v: &str) -> toml::Value {
-    format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap()
+    morphgen::params::toml_literal(v).unwrap()
 }
 
 /// Every combination of the axes (each axis: a list of alternative override sets),

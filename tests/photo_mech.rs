@@ -4,7 +4,7 @@
 
 use morphgen::fe::stepping::Status;
 use morphgen::params::Params;
-use morphgen::scene::photo::mech::{Test, part_from};
+use morphgen::scene::photo::mech::{LoadCase, part_from};
 use morphgen::scene::{self, Scene, SceneOutput};
 
 const G_BAR: f64 = 267e6;
@@ -17,8 +17,7 @@ fn params(sc: &dyn Scene, over: &[(&str, &str)]) -> Params {
     let specs = sc.specs();
     let mut p = Params::defaults(&specs);
     for (k, v) in over {
-        let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
-        p.set(&specs, k, item).unwrap_or_else(|e| panic!("{k} = {v}: {e}"));
+        p.set_literal(&specs, k, v).unwrap_or_else(|e| panic!("{k} = {v}: {e}"));
     }
     p
 }
@@ -217,7 +216,7 @@ fn uncured_load_path_is_flagged() {
     // A synthetic field: a column of uncured cells cuts every path; one cured cell in it
     // restores a path.
     let sc = scene("photo_tension");
-    let part = part_from(&params(sc.as_ref(), &[]), Test::Tension).unwrap();
+    let part = part_from(&params(sc.as_ref(), &[]), LoadCase::Tension).unwrap();
     let mesh = part.mesh();
     let values = part.values(&mesh).unwrap();
     let (nx, ny, nq) = (part.cells.0, part.cells.1, values.n_qp);

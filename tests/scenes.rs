@@ -9,8 +9,7 @@ fn params(scene: &dyn Scene, overrides: &[(&str, &str)]) -> Params {
     let specs = scene.specs();
     let mut p = Params::defaults(&specs);
     for (k, v) in overrides {
-        let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
-        p.set(&specs, k, item).unwrap();
+        p.set_literal(&specs, k, v).unwrap();
     }
     p
 }

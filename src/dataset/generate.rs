@@ -4,6 +4,7 @@
 
 use super::campaign::Campaign;
 use super::{row, stats, writer};
+use crate::error::Error;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use sha2::{Digest, Sha256};
@@ -37,17 +38,38 @@ pub struct Manifest {
     pub complete: bool,
 }
 
-/// Bad input (exit 2) or a failure while running (exit 1).
-#[derive(Debug)]
-pub enum GenError {
-    Input(String),
-    Failure(String),
+/// Task I of N of a cluster run ("I/N"): it computes the shard files k with k mod N = I.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole run (task 0 of 1).
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// Reads "I/N" with 0 ≤ I < N.
+    pub fn parse(s: &str) -> Option<Shard> {
+        let (i, n) = s.split_once('/')?;
+        let (index, count) = (i.trim().parse::<u64>().ok()?, n.trim().parse::<u64>().ok()?);
+        (count >= 1 && index < count).then_some(Shard { index, count })
+    }
+
+    /// "I/N", or `None` for the whole run (what a manifest's `cluster_shard` holds).
+    pub fn label(&self) -> Option<String> {
+        (self.count > 1).then(|| format!("{}/{}", self.index, self.count))
+    }
+
+    /// Whether shard file `k` belongs to this task.
+    pub fn owns(&self, k: u64) -> bool {
+        k % self.count == self.index
+    }
 }
 
 pub struct Options {
     pub threads: usize,
-    /// (I, N): this process computes shard files k with k mod N = I.
-    pub shard: (u64, u64),
+    pub shard: Shard,
     pub resume: bool,
     pub force: bool,
     pub progress: bool,
@@ -188,8 +210,8 @@ fn host_name() -> String {
 }
 
 /// Creates `dir` if needed and locks it, or says who holds it.
-pub fn lock_out(dir: &Path) -> Result<OutLock, GenError> {
-    let input = GenError::Input;
+pub fn lock_out(dir: &Path) -> Result<OutLock, Error> {
+    let input = Error::Input;
     if dir.exists() && !dir.is_dir() {
         return Err(input(format!("--out {}: exists and is not a folder", dir.display())));
     }
@@ -210,28 +232,28 @@ pub fn lock_out(dir: &Path) -> Result<OutLock, GenError> {
             )))
         }
         Err(std::fs::TryLockError::Error(e)) => {
-            Err(GenError::Failure(format!("--out {}: cannot lock the folder: {e}", dir.display())))
+            Err(Error::Failure(format!("--out {}: cannot lock the folder: {e}", dir.display())))
         }
     }
 }
 
 /// Records this process as the folder's writer (after the folder was found to be ours).
-fn name_writer(dir: &Path) -> Result<(), GenError> {
+fn name_writer(dir: &Path) -> Result<(), Error> {
     let who = serde_json::json!({
         "pid": std::process::id(),
         "host": host_name(),
         "started_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
     });
-    write_atomic(&dir.join(WRITER_FILE), who.to_string().as_bytes()).map_err(GenError::Failure)
+    write_atomic(&dir.join(WRITER_FILE), who.to_string().as_bytes()).map_err(Error::Failure)
 }
 
 /// Checks the output folder and returns the shards already done (resume).
-fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Result<Vec<ShardEntry>, GenError> {
-    let input = GenError::Input;
+fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Result<Vec<ShardEntry>, Error> {
+    let input = Error::Input;
     if dir.exists() && !dir.is_dir() {
         return Err(input(format!("--out {}: exists and is not a folder", dir.display())));
     }
-    let manifest = read_manifest(dir).map_err(GenError::Input)?;
+    let manifest = read_manifest(dir).map_err(Error::Input)?;
     let nonempty = dir.exists()
         && std::fs::read_dir(dir).map(|d| d.flatten().any(|e| e.file_name() != WRITER_FILE)).unwrap_or(false);
     let mut done = Vec::new();
@@ -344,7 +366,7 @@ fn only_own_leftovers(dir: &Path, c: &Campaign) -> bool {
 
 impl Options {
     fn shard_label(&self) -> Option<String> {
-        (self.shard.1 > 1).then(|| format!("{}/{}", self.shard.0, self.shard.1))
+        self.shard.label()
     }
 }
 
@@ -360,7 +382,7 @@ pub struct Summary {
     pub write_s: f64,
 }
 
-pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, GenError> {
+pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Error> {
     let t0 = std::time::Instant::now();
     let campaign_sha = sha256_hex(c.text.as_bytes());
     // An empty folder this run created is removed again when the input is refused.
@@ -376,12 +398,12 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Gen
         }
     };
     name_writer(dir)?;
-    write_atomic(&dir.join("campaign.toml"), c.text.as_bytes()).map_err(GenError::Failure)?;
+    write_atomic(&dir.join("campaign.toml"), c.text.as_bytes()).map_err(Error::Failure)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
-        .map_err(|e| GenError::Failure(format!("thread pool: {e}")))?;
-    let mine: Vec<u64> = (0..c.n_shards()).filter(|k| k % opts.shard.1 == opts.shard.0).collect();
+        .map_err(|e| Error::Failure(format!("thread pool: {e}")))?;
+    let mine: Vec<u64> = (0..c.n_shards()).filter(|k| opts.shard.owns(*k)).collect();
     let mut entries: BTreeMap<u64, ShardEntry> = BTreeMap::new();
     for s in done {
         entries.insert(s.index_lo / c.shard_rows, s);
@@ -397,7 +419,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Gen
     let mut failed: u64 = entries.values().map(|e| e.failed).sum();
     pb.set_message(format!("failed {failed}"));
     let (mut written, mut computed, mut write_s) = (0u64, 0u64, 0.0f64);
-    let write_manifest = |entries: &BTreeMap<u64, ShardEntry>, complete: bool| -> Result<(), GenError> {
+    let write_manifest = |entries: &BTreeMap<u64, ShardEntry>, complete: bool| -> Result<(), Error> {
         let m = Manifest {
             morphgen_version: env!("CARGO_PKG_VERSION").into(),
             schema_version: writer::SCHEMA_VERSION.into(),
@@ -410,8 +432,8 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Gen
             shards: entries.values().cloned().collect(),
             complete,
         };
-        let text = serde_json::to_string_pretty(&m).map_err(|e| GenError::Failure(e.to_string()))?;
-        write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(GenError::Failure)
+        let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Failure(e.to_string()))?;
+        write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(Error::Failure)
     };
     write_manifest(&entries, false)?;
     for &k in &mine {
@@ -435,8 +457,8 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Gen
         let tw = std::time::Instant::now();
         let rel = shard_file(k);
         let path = dir.join(&rel);
-        writer::write_shard(c, &path, &rows).map_err(GenError::Failure)?;
-        let sha = file_sha256(&path).map_err(|e| GenError::Failure(format!("{}: {e}", path.display())))?;
+        writer::write_shard(c, &path, &rows).map_err(Error::Failure)?;
+        let sha = file_sha256(&path).map_err(|e| Error::Failure(format!("{}: {e}", path.display())))?;
         entries.insert(k, ShardEntry { file: rel, rows: hi - lo, index_lo: lo, index_hi: hi, sha256: sha, failed: nf });
         write_manifest(&entries, false)?;
         write_s += tw.elapsed().as_secs_f64();
@@ -446,11 +468,11 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Gen
     pb.finish_and_clear();
     let tw = std::time::Instant::now();
     let files: Vec<PathBuf> = entries.values().map(|e| dir.join(&e.file)).collect();
-    let st = stats::compute(&files).map_err(GenError::Failure)?;
-    let text = serde_json::to_string_pretty(&st).map_err(|e| GenError::Failure(e.to_string()))?;
-    write_atomic(&dir.join("stats.json"), text.as_bytes()).map_err(GenError::Failure)?;
+    let st = stats::compute(&files).map_err(Error::Failure)?;
+    let text = serde_json::to_string_pretty(&st).map_err(|e| Error::Failure(e.to_string()))?;
+    write_atomic(&dir.join("stats.json"), text.as_bytes()).map_err(Error::Failure)?;
     let card = stats::card(c, &st, opts.shard_label().as_deref());
-    write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(GenError::Failure)?;
+    write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(Error::Failure)?;
     write_manifest(&entries, true)?;
     let _ = std::fs::remove_file(dir.join(WRITER_FILE));
     write_s += tw.elapsed().as_secs_f64();

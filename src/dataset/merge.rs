@@ -10,8 +10,9 @@
 //! failure removes the temporary folder; the inputs are only ever read.
 
 use super::campaign::Campaign;
-use super::generate::{self, GenError, Manifest, ShardEntry};
+use super::generate::{self, Manifest, ShardEntry};
 use super::{stats, writer};
+use crate::error::Error;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
@@ -45,11 +46,9 @@ fn label_text(label: (u64, u64)) -> String {
 /// Parses a manifest's `cluster_shard` ("I/N", absent for a whole run).
 fn parse_label(s: Option<&str>) -> Result<(u64, u64), String> {
     let Some(s) = s else { return Ok((0, 1)) };
-    let parsed = s.split_once('/').and_then(|(i, n)| Some((i.trim().parse::<u64>().ok()?, n.trim().parse().ok()?)));
-    match parsed {
-        Some((i, n)) if n >= 1 && i < n => Ok((i, n)),
-        _ => Err(format!("cluster_shard \"{s}\" is not I/N with 0 ≤ I < N")),
-    }
+    generate::Shard::parse(s)
+        .map(|sh| (sh.index, sh.count))
+        .ok_or_else(|| format!("cluster_shard \"{s}\" is not I/N with 0 ≤ I < N"))
 }
 
 /// Campaigns parsed so far, by the SHA-256 of their text (parsing may run a probe
@@ -343,9 +342,9 @@ fn link_or_copy(src: &Path, dst: &Path) -> Result<(String, bool), Transfer> {
 }
 
 /// Merges the cluster shard folders `inputs` into one dataset at `out`.
-pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, GenError> {
-    let input = GenError::Input;
-    let fail = GenError::Failure;
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
+    let input = Error::Input;
+    let fail = Error::Failure;
     if inputs.is_empty() {
         return Err(input("merge: give at least one shard folder".into()));
     }

@@ -11,7 +11,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
-fn pl(e: PolarsError) -> String {
+fn polars_error(e: PolarsError) -> String {
     format!("polars: {e}")
 }
 
@@ -22,7 +22,8 @@ pub enum Selector {
 
 fn scan(dir: &Path) -> Result<LazyFrame, String> {
     let glob = dir.join("shards").join("*.parquet");
-    LazyFrame::scan_parquet(PlRefPath::new(glob.to_string_lossy().to_string()), ScanArgsParquet::default()).map_err(pl)
+    LazyFrame::scan_parquet(PlRefPath::new(glob.to_string_lossy().to_string()), ScanArgsParquet::default())
+        .map_err(polars_error)
 }
 
 pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
@@ -41,15 +42,15 @@ pub fn find(dir: &Path, sel: &Selector) -> Result<DataFrame, String> {
         Selector::Index(k) => ("index", *k),
         Selector::Seed(s) => ("seed", *s),
     };
-    let df = scan(dir)?.collect().map_err(pl)?;
-    let mask = df.column(name).map_err(pl)?.u64().map_err(pl)?.equal(v);
-    df.filter(&mask).map_err(pl)
+    let df = scan(dir)?.collect().map_err(polars_error)?;
+    let mask = df.column(name).map_err(polars_error)?.u64().map_err(polars_error)?.equal(v);
+    df.filter(&mask).map_err(polars_error)
 }
 
 fn read_single(path: &Path) -> Result<DataFrame, String> {
     LazyFrame::scan_parquet(PlRefPath::new(path.to_string_lossy().to_string()), ScanArgsParquet::default())
         .and_then(|l| l.collect())
-        .map_err(pl)
+        .map_err(polars_error)
 }
 
 #[derive(Debug)]
@@ -70,7 +71,8 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
     if stored.height() != 1 {
         return Err(format!("{} rows match the selector in {} (expected exactly one)", stored.height(), dir.display()));
     }
-    let index = stored.column("index").map_err(pl)?.u64().map_err(pl)?.get(0).ok_or("missing index")?;
+    let index =
+        stored.column("index").map_err(polars_error)?.u64().map_err(polars_error)?.get(0).ok_or("missing index")?;
     let fresh = row::compute(&c, index);
     let tmp = std::env::temp_dir().join(format!("morphgen-spot-{}-{index}", std::process::id()));
     std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
@@ -83,7 +85,7 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
         if name.as_str() == "wall_time_s" {
             continue;
         }
-        let a = stored.column(name).map_err(pl)?;
+        let a = stored.column(name).map_err(polars_error)?;
         let b = recomputed.column(name).map_err(|_| format!("recomputed row lacks column {name}"))?;
         if !a.as_materialized_series().equals_missing(b.as_materialized_series()) {
             differing.push(name.to_string());
@@ -115,7 +117,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         .agg([len().alias("rows")])
         .sort(["status"], Default::default())
         .collect()
-        .map_err(pl)?;
+        .map_err(polars_error)?;
     s.push_str(&format!(
         "dataset {} — scene {}, {} samples planned, manifest complete: {}\n\n",
         dir.display(),
@@ -131,7 +133,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         .agg([len().alias("rows")])
         .sort(["rows"], SortMultipleOptions::default().with_order_descending(true))
         .collect()
-        .map_err(pl)?;
+        .map_err(polars_error)?;
     s.push_str(&format!("failures by reason\n{fails}\n\n"));
     let mut cov = Vec::new();
     for p in &c.sampled {
@@ -141,7 +143,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         }
     }
     if !cov.is_empty() {
-        let df = lf.clone().select(cov).collect().map_err(pl)?;
+        let df = lf.clone().select(cov).collect().map_err(polars_error)?;
         s.push_str("coverage of the sampled parameters (SI units)\n");
         s.push_str(&one_row_listing(&df)?);
     }
@@ -154,7 +156,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         outs.push(col(name.as_str()).max().alias(format!("{name} max")));
     }
     if !outs.is_empty() {
-        let df = lf.filter(col("status").eq(lit("ok"))).select(outs).collect().map_err(pl)?;
+        let df = lf.filter(col("status").eq(lit("ok"))).select(outs).collect().map_err(polars_error)?;
         s.push_str("scalar outputs over ok rows\n");
         s.push_str(&one_row_listing(&df)?);
     }
@@ -165,7 +167,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
 fn one_row_listing(df: &DataFrame) -> Result<String, String> {
     let mut s = String::new();
     for c in df.columns() {
-        let v = c.get(0).map_err(pl)?;
+        let v = c.get(0).map_err(polars_error)?;
         s.push_str(&format!("  {:<40} {v}\n", c.name().as_str()));
     }
     s.push('\n');
@@ -186,13 +188,7 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
     let shards: Vec<u64> = (0..c.n_shards())
         .filter(|k| match &m.cluster_shard {
             None => true,
-            Some(l) => {
-                let (i, n) = l
-                    .split_once('/')
-                    .and_then(|(i, n)| Some((i.parse::<u64>().ok()?, n.parse::<u64>().ok()?)))
-                    .unwrap_or((0, 1));
-                k % n == i
-            }
+            Some(l) => generate::Shard::parse(l).unwrap_or(generate::Shard::WHOLE).owns(*k),
         })
         .collect();
     // Files a reader of shards/*.parquet would see that the manifest does not vouch for.

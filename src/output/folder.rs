@@ -3,6 +3,7 @@
 //! renamed into place at the end, so a crash never leaves a half-written result that
 //! looks complete.
 
+use crate::error::Error;
 use crate::output::{plot, vtu};
 use crate::params::{Params, Spec, Value};
 use crate::scene::{Curve, Scene, SceneOutput};
@@ -10,25 +11,10 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Error kinds of a run: bad input (exit 2) or an I/O / simulation failure (exit 1).
-#[derive(Debug)]
-pub enum RunError {
-    Input(String),
-    Failure(String),
-}
-
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunError::Input(s) | RunError::Failure(s) => f.write_str(s),
-        }
-    }
-}
-
 /// Runs a scene and times it.
-pub fn simulate(scene: &dyn Scene, params: &Params) -> Result<(SceneOutput, f64), RunError> {
+pub fn simulate(scene: &dyn Scene, params: &Params) -> Result<(SceneOutput, f64), Error> {
     let t0 = Instant::now();
-    let out = scene.run(params).map_err(RunError::Input)?;
+    let out = scene.run(params).map_err(Error::Input)?;
     Ok((out, t0.elapsed().as_secs_f64()))
 }
 
@@ -62,8 +48,8 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
     fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-fn io(e: std::io::Error, what: &Path) -> RunError {
-    RunError::Failure(format!("cannot write {}: {e}", what.display()))
+fn io(e: std::io::Error, what: &Path) -> Error {
+    Error::Failure(format!("cannot write {}: {e}", what.display()))
 }
 
 /// Writes everything under `out`. An existing `out` is replaced only if it holds a
@@ -76,18 +62,18 @@ pub fn write_results(
     result: &SceneOutput,
     wall: f64,
     config_text: &str,
-) -> Result<(), RunError> {
-    write_folder(out, "summary.json", |dir| fill(dir, scene, params, fidelity, result, wall, config_text))
+) -> Result<(), Error> {
+    write_folder(out, "summary.json", |dir| write_contents(dir, scene, params, fidelity, result, wall, config_text))
 }
 
 /// Refuses an `out` that exists, is not empty and does not hold `marker`; commands that
 /// compute for long check this before they start.
-pub fn check_out(out: &Path, marker: &str) -> Result<(), RunError> {
+pub fn check_out(out: &Path, marker: &str) -> Result<(), Error> {
     if out.exists() {
         let is_result = out.join(marker).is_file();
         let empty = fs::read_dir(out).map(|mut d| d.next().is_none()).unwrap_or(false);
         if !is_result && !empty {
-            return Err(RunError::Input(format!(
+            return Err(Error::Input(format!(
                 "--out {}: the folder exists and is not a morphgen result (no {marker}); choose another folder",
                 out.display()
             )));
@@ -99,20 +85,16 @@ pub fn check_out(out: &Path, marker: &str) -> Result<(), RunError> {
 /// Builds a result folder under a temporary name and renames it into place. An existing
 /// `out` is replaced only when empty or when it holds `marker` (a previous result of
 /// the same command); anything else is left untouched.
-pub fn write_folder(
-    out: &Path,
-    marker: &str,
-    fill: impl FnOnce(&Path) -> Result<(), RunError>,
-) -> Result<(), RunError> {
+pub fn write_folder(out: &Path, marker: &str, fill: impl FnOnce(&Path) -> Result<(), Error>) -> Result<(), Error> {
     check_out(out, marker)?;
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     fs::create_dir_all(parent)
-        .map_err(|e| RunError::Input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
+        .map_err(|e| Error::Input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
     let name = out.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_else(|| "result".into());
     let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
     let _ = fs::remove_dir_all(&tmp);
     fs::create_dir_all(&tmp)
-        .map_err(|e| RunError::Input(format!("--out {}: folder is not writable: {e}", out.display())))?;
+        .map_err(|e| Error::Input(format!("--out {}: folder is not writable: {e}", out.display())))?;
     let r = fill(&tmp);
     if let Err(e) = r {
         let _ = fs::remove_dir_all(&tmp);
@@ -129,7 +111,7 @@ pub fn write_folder(
     Ok(())
 }
 
-fn fill(
+fn write_contents(
     dir: &Path,
     scene: &dyn Scene,
     params: &Params,
@@ -137,7 +119,7 @@ fn fill(
     r: &SceneOutput,
     wall: f64,
     config_text: &str,
-) -> Result<(), RunError> {
+) -> Result<(), Error> {
     let mut files: Vec<String> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
     for c in &r.curves {
@@ -240,14 +222,14 @@ fn fill(
         "files": files,
         "warnings": warnings,
     });
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| RunError::Failure(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Failure(e.to_string()))?;
     fs::write(dir.join("summary.json"), text).map_err(|e| io(e, &dir.join("summary.json")))?;
     Ok(())
 }
 
 /// Reads a config file, naming the path on failure.
-pub fn read_config(path: &Path) -> Result<String, RunError> {
-    fs::read_to_string(path).map_err(|e| RunError::Input(format!("cannot read config {}: {e}", path.display())))
+pub fn read_config(path: &Path) -> Result<String, Error> {
+    fs::read_to_string(path).map_err(|e| Error::Input(format!("cannot read config {}: {e}", path.display())))
 }
 
 pub fn default_out(config: &Path) -> PathBuf {

@@ -161,10 +161,14 @@ fn throughput(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Vec<Throughpu
         for (k, &threads) in counts.iter().enumerate() {
             let dir = std::env::temp_dir().join(format!("morphgen-bench-{}-{threads}", std::process::id()));
             let _ = std::fs::remove_dir_all(&dir);
-            let o = generate::Options { threads, shard: (0, 1), resume: false, force: false, progress: false };
-            let s = generate::generate(&c, &dir, &o).map_err(|e| match e {
-                generate::GenError::Input(m) | generate::GenError::Failure(m) => m,
-            });
+            let o = generate::Options {
+                threads,
+                shard: generate::Shard::WHOLE,
+                resume: false,
+                force: false,
+                progress: false,
+            };
+            let s = generate::generate(&c, &dir, &o).map_err(|e| e.to_string());
             let _ = std::fs::remove_dir_all(&dir);
             let s = s?;
             log(&format!(

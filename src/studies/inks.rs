@@ -480,7 +480,7 @@ fn x_from_law(law: &OrderLaw) -> [f64; 3] {
 const LM_MAX_ITER: usize = 2000;
 const LM_GTOL: f64 = 1e-12;
 
-struct Eval {
+struct FitEval {
     r: Vec<f64>,
     /// Jacobian with respect to x.
     jx: Vec<[f64; 3]>,
@@ -488,7 +488,7 @@ struct Eval {
     gcos: f64,
 }
 
-fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<Eval> {
+fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<FitEval> {
     let law = law_from_x(x);
     let (r, jp) = residuals_and_jacobian(&law, t_ref, temps, data);
     let sse: f64 = r.iter().map(|v| v * v).sum();
@@ -498,7 +498,7 @@ fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<Eva
     let gcos = gradient_cosine(&jp, &r);
     let chain = [law.q0 * (1.0 - law.q0), 1.0, law.c];
     let jx = jp.iter().map(|row| std::array::from_fn(|k| row[k] * chain[k])).collect();
-    Some(Eval { r, jx, sse, gcos })
+    Some(FitEval { r, jx, sse, gcos })
 }
 
 /// Levenberg–Marquardt with Marquardt's diagonal scaling, from one start.

@@ -338,8 +338,7 @@ mod tests {
         let specs = PhotoCure.specs();
         let mut p = Params::defaults(&specs);
         for (k, v) in over {
-            let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
-            p.set(&specs, k, item).unwrap();
+            p.set_literal(&specs, k, v).unwrap();
         }
         p
     }

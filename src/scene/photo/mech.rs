@@ -398,7 +398,7 @@ pub fn process_at(p: &Params, width: f64, speed: f64, intensity: f64) -> Result<
 
 /// Which scene a spec list / run is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Test {
+pub enum LoadCase {
     Cantilever,
     Tension,
 }
@@ -414,7 +414,7 @@ fn positive_list(key: &'static str, unit: Unit, max: f64, doc: &'static str) -> 
 }
 
 /// Geometry, mesh, law, supports, load and solver parameters of a loaded part.
-pub fn part_specs(test: Test) -> Vec<Spec> {
+pub fn part_specs(test: LoadCase) -> Vec<Spec> {
     let mut s = vec![
         Spec::positive("geometry.width", Unit::Length, 0.03, 10.0, "part width w (scanned length)"),
         Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "part height h (layer thickness)"),
@@ -439,12 +439,12 @@ pub fn part_specs(test: Test) -> Vec<Spec> {
         Spec::positive("cure.uniform_ratio", Unit::None, 1.0, 1.0 + 1e-12, "uniform source: G/Ḡ"),
     ];
     match test {
-        Test::Cantilever => s.extend([
+        LoadCase::Cantilever => s.extend([
             Spec::positive("load.force", Unit::Force, 20.0, 1e6, "largest vertical (downward) force F"),
             Spec::real("load.x", Unit::Length, 0.03, 0.0, 10.0, "load point x (0 < x ≤ w; thesis: w)"),
             Spec::real("load.y", Unit::Length, 0.0, -10.0, 0.0, "load point y (−h ≤ y ≤ 0; thesis: 0, the top)"),
         ]),
-        Test::Tension => s.extend([
+        LoadCase::Tension => s.extend([
             Spec::positive("load.force", Unit::Force, 500.0, 1e6, "largest horizontal force F on the bar"),
             Spec::real("load.y", Unit::Length, -0.005, -10.0, 0.0, "height of the load on the bar (thesis: −h/2)"),
             Spec::choice(
@@ -494,7 +494,7 @@ fn output_specs() -> Vec<Spec> {
 }
 
 /// Reads the part of `p`, checking the load point against the geometry.
-pub fn part_from(p: &Params, test: Test) -> Result<Part, String> {
+pub fn part_from(p: &Params, test: LoadCase) -> Result<Part, String> {
     let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
     let network = match p.text("material.network") {
         "eight_chain" => Network::EightChain { n: p.real("material.n") },
@@ -509,7 +509,7 @@ pub fn part_from(p: &Params, test: Test) -> Result<Part, String> {
         }
     };
     let loading = match test {
-        Test::Cantilever => {
+        LoadCase::Cantilever => {
             let x = p.real("load.x");
             if !(x > 0.0 && x <= w) {
                 return Err(format!(
@@ -518,7 +518,7 @@ pub fn part_from(p: &Params, test: Test) -> Result<Part, String> {
             }
             Loading::Cantilever { point: [x, within_y(p.real("load.y"))?] }
         }
-        Test::Tension => {
+        LoadCase::Tension => {
             let bar = match p.text("bar.kind") {
                 "tie_x" => Bar::TieX,
                 "tie_xy" => Bar::TieXY,
@@ -596,10 +596,10 @@ struct Setup {
 }
 
 /// The displacement a test reports: deflection −u_y (cantilever), extension u_x (tension).
-fn delta(test: Test, lp: &LoadPoint) -> f64 {
+fn delta(test: LoadCase, lp: &LoadPoint) -> f64 {
     match test {
-        Test::Cantilever => -lp.u[1],
-        Test::Tension => lp.u[0],
+        LoadCase::Cantilever => -lp.u[1],
+        LoadCase::Tension => lp.u[0],
     }
 }
 
@@ -615,7 +615,7 @@ pub fn relaxation_ratio(field: &PartField, values: &ElementValues, g_bar: f64) -
 pub struct PhotoCantilever;
 pub struct PhotoTension;
 
-fn specs_for(test: Test) -> Vec<Spec> {
+fn specs_for(test: LoadCase) -> Vec<Spec> {
     let mut s = part_specs(test);
     s.extend(output_specs());
     s.extend(mechanics_process_specs());
@@ -652,7 +652,7 @@ pub fn mech_preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
     k
 }
 
-fn decl(test: Test) -> OutputDecl {
+fn decl(test: LoadCase) -> OutputDecl {
     let common = [
         "F_end",
         "delta_ratio_end",
@@ -669,14 +669,14 @@ fn decl(test: Test) -> OutputDecl {
         "t_c",
     ];
     match test {
-        Test::Cantilever => OutputDecl {
+        LoadCase::Cantilever => OutputDecl {
             scalars: [&["delta_y_end", "delta_x_end", "delta_y_fc_end"][..], &common].concat(),
             curves: vec![
                 ("load_deflection", vec!["F", "delta_y", "delta_x", "delta_y_fc"]),
                 ("depth_profile", vec!["xi", "rho", "G_ratio", "c_a_ratio"]),
             ],
         },
-        Test::Tension => OutputDecl {
+        LoadCase::Tension => OutputDecl {
             scalars: [&["delta_x_end", "delta_y_end", "rotation_end_deg", "delta_x_fc_end"][..], &common].concat(),
             curves: vec![
                 ("load_displacement", vec!["F", "delta_x", "delta_y", "rotation_deg", "delta_x_fc"]),
@@ -700,7 +700,7 @@ fn non_negative_zero(x: f64) -> f64 {
     if x > 0.0 { x } else { 0.0 }
 }
 
-fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
+fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
     let part = part_from(p, test)?;
     let (w, h) = (part.width, part.height);
     let gamma = p.real("cure.gamma");
@@ -758,14 +758,16 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
 
     // Curves.
     let mut curve = match test {
-        Test::Cantilever => Curve::new("load_deflection", &["F", "delta_y", "delta_x", "delta_y_fc"]),
-        Test::Tension => Curve::new("load_displacement", &["F", "delta_x", "delta_y", "rotation_deg", "delta_x_fc"]),
+        LoadCase::Cantilever => Curve::new("load_deflection", &["F", "delta_y", "delta_x", "delta_y_fc"]),
+        LoadCase::Tension => {
+            Curve::new("load_displacement", &["F", "delta_x", "delta_y", "rotation_deg", "delta_x_fc"])
+        }
     };
     for k in 0..rows {
         let (a, r) = (&loaded.points[k], &fc.points[k]);
         curve.rows.push(match test {
-            Test::Cantilever => vec![a.force, -a.u[1], a.u[0], -r.u[1]],
-            Test::Tension => vec![a.force, a.u[0], a.u[1], a.rotation_deg, r.u[0]],
+            LoadCase::Cantilever => vec![a.force, -a.u[1], a.u[0], -r.u[1]],
+            LoadCase::Tension => vec![a.force, a.u[0], a.u[1], a.rotation_deg, r.u[0]],
         });
     }
     let law = match &source {
@@ -792,12 +794,12 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
     let (d_end, d_fc) = (delta(test, &a_end), delta(test, &r_end));
     s.insert("F_end".to_string(), a_end.force);
     match test {
-        Test::Cantilever => {
+        LoadCase::Cantilever => {
             s.insert("delta_y_end".into(), d_end);
             s.insert("delta_x_end".into(), a_end.u[0]);
             s.insert("delta_y_fc_end".into(), d_fc);
         }
-        Test::Tension => {
+        LoadCase::Tension => {
             s.insert("delta_x_end".into(), d_end);
             s.insert("delta_y_end".into(), a_end.u[1]);
             s.insert("rotation_end_deg".into(), a_end.rotation_deg);
@@ -868,7 +870,7 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
         };
         setups.push(Setup { label, speed: v, intensity: i, field: f, loaded: l, gamma: pr.laser.energy(), failure });
     }
-    let prefix = if test == Test::Cantilever { "dY" } else { "dX" };
+    let prefix = if test == LoadCase::Cantilever { "dY" } else { "dX" };
     let mut cmp_cols = vec!["F".to_string(), format!("{prefix}_fc")];
     let mut cmp_data: Vec<Vec<f64>> =
         vec![fc.points.iter().map(|lp| lp.force).collect(), fc.points.iter().map(|lp| delta(test, lp)).collect()];
@@ -955,8 +957,8 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
     let flagged = !path_ok || load_uncured;
     let note = if flagged { " — FLAGGED: load path through uncured material (ersatz G_min)" } else { "" };
     let (cname, dcol, fccol, what) = match test {
-        Test::Cantilever => ("load_deflection", "delta_y", "delta_y_fc", "F–δY at the load point"),
-        Test::Tension => ("load_displacement", "delta_x", "delta_x_fc", "F–δX at (w, −h/2)"),
+        LoadCase::Cantilever => ("load_deflection", "delta_y", "delta_y_fc", "F–δY at the load point"),
+        LoadCase::Tension => ("load_displacement", "delta_x", "delta_x_fc", "F–δX at (w, −h/2)"),
     };
     plots.push(PlotSpec {
         file: format!("{cname}.png"),
@@ -1013,11 +1015,11 @@ fn run_test(test: Test, p: &Params) -> Result<SceneOutput, String> {
 
     let mut snapshots = Vec::new();
     if p.flag("output.fields") {
-        let comp = if test == Test::Cantilever { 1 } else { 0 };
+        let comp = if test == LoadCase::Cantilever { 1 } else { 0 };
         let scale = if d_fc != 0.0 { d_fc } else { 1.0 };
-        let uname = if test == Test::Cantilever { "u_y_over_delta_fc" } else { "u_x_over_delta_fc" };
+        let uname = if test == LoadCase::Cantilever { "u_y_over_delta_fc" } else { "u_x_over_delta_fc" };
         // Cantilever deflection is downward: the map shows −u_y/δ̄ so it is positive.
-        let sign = if test == Test::Cantilever { -1.0 } else { 1.0 };
+        let sign = if test == LoadCase::Cantilever { -1.0 } else { 1.0 };
         // Bar cells are drawn as fully cured (1): their true G/Ḡ (1e3) would flatten the
         // colour scale of the part.
         let bar_ratio = 1.0;
@@ -1051,10 +1053,10 @@ impl Scene for PhotoCantilever {
         "photopolymerized part clamped at x = 0, vertical force at the top-right corner: F–δY vs the fully cured part"
     }
     fn specs(&self) -> Vec<Spec> {
-        specs_for(Test::Cantilever)
+        specs_for(LoadCase::Cantilever)
     }
     fn outputs(&self) -> OutputDecl {
-        decl(Test::Cantilever)
+        decl(LoadCase::Cantilever)
     }
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(8, 3), (60, 20)])
@@ -1065,7 +1067,7 @@ impl Scene for PhotoCantilever {
         crate::scene::Headline::Scalar("delta_ratio_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        run_test(Test::Cantilever, p)
+        run_test(LoadCase::Cantilever, p)
     }
 }
 
@@ -1077,7 +1079,7 @@ impl Scene for PhotoTension {
         "photopolymerized part pulled through a rigid bar at mid-height: F–δX at (w, −h/2), bending of the graded part"
     }
     fn specs(&self) -> Vec<Spec> {
-        let mut s = specs_for(Test::Tension);
+        let mut s = specs_for(LoadCase::Tension);
         // δX/δ̄X of the bending graded part needs the mesh along x: 15 × 5 is 6.5 % off the
         // 60 × 20 reference, 40 × 10 within 0.6 % (docs/fidelity.md).
         for sp in s.iter_mut() {
@@ -1090,7 +1092,7 @@ impl Scene for PhotoTension {
         s
     }
     fn outputs(&self) -> OutputDecl {
-        decl(Test::Tension)
+        decl(LoadCase::Tension)
     }
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(15, 5), (60, 20)])
@@ -1099,6 +1101,6 @@ impl Scene for PhotoTension {
         crate::scene::Headline::Scalar("delta_ratio_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        run_test(Test::Tension, p)
+        run_test(LoadCase::Tension, p)
     }
 }

@@ -39,7 +39,8 @@ use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::cure_part;
 use crate::scene::photo::mech::{
-    Part, PartField, Test, mechanics_process_specs, part_from, part_specs, process_at, relaxation_ratio, uniform_field,
+    LoadCase, Part, PartField, mechanics_process_specs, part_from, part_specs, process_at, relaxation_ratio,
+    uniform_field,
 };
 use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
 use rayon::prelude::*;
@@ -48,14 +49,14 @@ use std::sync::Mutex;
 
 /// The design box in physical units: v in m/s, I_m in W/m².
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Design {
+pub struct ProcessBox {
     pub v_min: f64,
     pub v_max: f64,
     pub i_min: f64,
     pub i_max: f64,
 }
 
-impl Design {
+impl ProcessBox {
     pub fn physical(&self, x: [f64; 2]) -> (f64, f64) {
         (self.v_min + x[0] * (self.v_max - self.v_min), self.i_min + x[1] * (self.i_max - self.i_min))
     }
@@ -63,7 +64,7 @@ impl Design {
 
 /// The forward model at one design point.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Eval {
+pub struct ForwardEval {
     /// δ* (m); the fully cured value when the solve failed.
     pub delta: f64,
     pub delta_prime: f64,
@@ -80,7 +81,7 @@ pub enum Objective {
 }
 
 impl Objective {
-    pub fn value(&self, e: &Eval, weight: f64) -> f64 {
+    pub fn value(&self, e: &ForwardEval, weight: f64) -> f64 {
         let first = match self {
             Objective::H1 => e.delta_prime,
             Objective::H2 => e.tau_prime,
@@ -119,7 +120,9 @@ pub enum Stop {
 }
 
 impl Stop {
-    pub fn code(&self) -> f64 {
+    /// The reason as the number the `optima` table stores in its `stop` column (tables
+    /// hold numbers only): 0 iteration limit, 1 gradient, 2 step, 3 stalled.
+    pub fn table_value(&self) -> f64 {
         match self {
             Stop::Gradient => 1.0,
             Stop::Step => 2.0,
@@ -325,14 +328,14 @@ pub struct Forward<'a> {
     pub params: &'a Params,
     pub mesh: Mesh,
     pub values: ElementValues,
-    pub design: Design,
+    pub design: ProcessBox,
     pub delta_fc: f64,
     pub gamma_max: f64,
-    cache: Mutex<BTreeMap<(u64, u64), Eval>>,
+    cache: Mutex<BTreeMap<(u64, u64), ForwardEval>>,
 }
 
 impl<'a> Forward<'a> {
-    pub fn new(part: &'a Part, params: &'a Params, design: Design) -> Result<(Self, SolveReport), String> {
+    pub fn new(part: &'a Part, params: &'a Params, design: ProcessBox) -> Result<(Self, SolveReport), String> {
         let mesh = part.mesh();
         let values = part.values(&mesh)?;
         let gamma_max = process_at(params, part.width, design.v_min, design.i_max)?.laser.energy();
@@ -351,11 +354,12 @@ impl<'a> Forward<'a> {
         Ok(Some((field, loaded)))
     }
 
-    fn eval_one(&self, x: [f64; 2]) -> Result<Eval, String> {
+    fn eval_one(&self, x: [f64; 2]) -> Result<ForwardEval, String> {
         let (v, i) = self.design.physical(x);
         let pr = process_at(self.params, self.part.width, v, i)?;
         let gamma_prime = pr.laser.energy() / self.gamma_max;
-        let failed = |tau_prime| Eval { delta: self.delta_fc, delta_prime: 1.0, gamma_prime, tau_prime, solved: false };
+        let failed =
+            |tau_prime| ForwardEval { delta: self.delta_fc, delta_prime: 1.0, gamma_prime, tau_prime, solved: false };
         let field = match cure_part(&self.mesh, &self.values, &pr) {
             Ok(f) => PartField::from(f),
             Err(_) => return Ok(failed(1.0)),
@@ -366,7 +370,7 @@ impl<'a> Forward<'a> {
         if !loaded.report.ok() || delta <= 0.0 {
             return Ok(failed(tau_prime));
         }
-        Ok(Eval { delta, delta_prime: (delta - self.delta_fc) / delta, gamma_prime, tau_prime, solved: true })
+        Ok(ForwardEval { delta, delta_prime: (delta - self.delta_fc) / delta, gamma_prime, tau_prime, solved: true })
     }
 
     fn key(x: [f64; 2]) -> (u64, u64) {
@@ -376,7 +380,7 @@ impl<'a> Forward<'a> {
     }
 
     /// Evaluates a batch, the uncached points in parallel.
-    pub fn eval(&self, xs: &[[f64; 2]]) -> Result<Vec<Eval>, String> {
+    pub fn eval(&self, xs: &[[f64; 2]]) -> Result<Vec<ForwardEval>, String> {
         let todo: Vec<[f64; 2]> = {
             let c = self.cache.lock().map_err(|_| "forward cache poisoned".to_string())?;
             let mut t: Vec<[f64; 2]> = xs.iter().copied().filter(|x| !c.contains_key(&Self::key(*x))).collect();
@@ -384,7 +388,7 @@ impl<'a> Forward<'a> {
             t.dedup_by(|a, b| Self::key(*a) == Self::key(*b));
             t
         };
-        let done: Vec<([f64; 2], Eval)> =
+        let done: Vec<([f64; 2], ForwardEval)> =
             todo.par_iter().map(|x| self.eval_one(*x).map(|e| (*x, e))).collect::<Result<Vec<_>, String>>()?;
         let mut c = self.cache.lock().map_err(|_| "forward cache poisoned".to_string())?;
         for (x, e) in done {
@@ -427,7 +431,8 @@ impl Scene for PhotoOptimize {
         "optimal (v, I_m) of the tension part: min h_1a (Eq. 5.22) or h_2β (Eq. 5.24) by projected modified Newton; objective map"
     }
     fn specs(&self) -> Vec<Spec> {
-        let mut s: Vec<Spec> = part_specs(Test::Tension).into_iter().filter(|s| !s.key.starts_with("cure.")).collect();
+        let mut s: Vec<Spec> =
+            part_specs(LoadCase::Tension).into_iter().filter(|s| !s.key.starts_with("cure.")).collect();
         s.extend([
             Spec::positive("design.v_min", Unit::Speed, 3.75e-5, 1.0, "smallest scan speed v_min"),
             Spec::positive("design.v_max", Unit::Speed, 1e-3, 1.0, "largest scan speed v_max"),
@@ -496,8 +501,8 @@ impl Scene for PhotoOptimize {
         crate::scene::Headline::Scalar("h_opt")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        let part = part_from(p, Test::Tension)?;
-        let design = Design {
+        let part = part_from(p, LoadCase::Tension)?;
+        let design = ProcessBox {
             v_min: p.real("design.v_min"),
             v_max: p.real("design.v_max"),
             i_min: p.real("design.i_min"),
@@ -625,7 +630,7 @@ impl Scene for PhotoOptimize {
                 e.gamma_prime,
                 e.tau_prime,
                 (r.path.len() - 1) as f64,
-                r.stop.code(),
+                r.stop.table_value(),
             ]);
         }
 

@@ -276,8 +276,7 @@ mod tests {
         let specs = PhotoPoint.specs();
         let mut p = Params::defaults(&specs);
         for (k, v) in over {
-            let item: toml::Value = format!("v = {v}").parse::<toml::Table>().unwrap().remove("v").unwrap();
-            p.set(&specs, k, item).unwrap();
+            p.set_literal(&specs, k, v).unwrap();
         }
         p
     }
