@@ -12,6 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod alloc;
+pub mod atomic;
 pub mod dataset;
 pub mod error;
 pub mod fe;

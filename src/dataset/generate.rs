@@ -178,16 +178,8 @@ pub fn shard_facts(path: &Path) -> Result<(u64, u64, u64, u64), String> {
 
 /// Writes a file atomically (temp name, fsync, rename, fsync folder).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = path.with_extension("tmp");
-    let r = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        std::io::Write::write_all(&mut f, bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    r.map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    writer::sync_dir(path.parent().unwrap_or(Path::new(".")));
-    Ok(())
+    crate::atomic::replace(path, &path.with_extension("tmp"), true, |tmp| std::fs::write(tmp, bytes))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// The file in a dataset folder that names the process writing it (pid, host, start).

@@ -11,7 +11,7 @@
 
 use super::campaign::Campaign;
 use super::generate::{self, Manifest, ShardEntry};
-use super::{stats, writer};
+use super::stats;
 use crate::error::Error;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -404,7 +404,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
         )));
     }
     entries.sort_by_key(|e| e.index_lo);
-    writer::sync_dir(&tmp.path.join("shards"));
+    let synced = |d: &Path| crate::atomic::sync_dir(d).map_err(|e| fail(format!("cannot fsync {}: {e}", d.display())));
+    synced(&tmp.path.join("shards"))?;
 
     generate::write_atomic(&tmp.path.join("campaign.toml"), c.text.as_bytes()).map_err(fail)?;
     let files: Vec<PathBuf> = entries.iter().map(|e| tmp.path.join(&e.file)).collect();
@@ -427,7 +428,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| fail(e.to_string()))?;
     generate::write_atomic(&tmp.path.join("manifest.json"), text.as_bytes()).map_err(fail)?;
-    writer::sync_dir(&tmp.path);
+    synced(&tmp.path)?;
 
     // Publish. rename(2) replaces an empty folder atomically; a folder that gained files
     // meanwhile makes it fail and is left alone.
@@ -436,7 +437,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     }
     let mut tmp = tmp;
     tmp.keep = true;
-    writer::sync_dir(&parent);
+    synced(&parent)?;
     Ok(MergeSummary {
         folders: folders.len() as u64,
         tasks: first.label.1,

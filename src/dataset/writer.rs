@@ -261,21 +261,13 @@ pub fn write_shard(c: &Campaign, path: &Path, rows: &[Row]) -> Result<(), String
     let schema = schema(c);
     let batch = batch(c, &schema, rows)?;
     let props = properties(c, &schema)?;
+    // `.tmp` names are what a resume recognises as a killed write's leftovers.
     let tmp = path.with_extension("parquet.tmp");
-    let file = std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
-    let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(|e| e.to_string())?;
-    w.write(&batch).map_err(|e| format!("writing {}: {e}", tmp.display()))?;
-    let mut file = w.into_inner().map_err(|e| format!("finishing {}: {e}", tmp.display()))?;
-    file.flush().map_err(|e| e.to_string())?;
-    file.sync_all().map_err(|e| format!("fsync {}: {e}", tmp.display()))?;
-    drop(file);
-    std::fs::rename(&tmp, path).map_err(|e| format!("rename to {}: {e}", path.display()))?;
-    sync_dir(path.parent().unwrap_or(Path::new(".")));
-    Ok(())
-}
-
-pub fn sync_dir(dir: &Path) {
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
+    crate::atomic::replace(path, &tmp, true, |tmp| {
+        let file = std::fs::File::create(tmp)?;
+        let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(std::io::Error::other)?;
+        w.write(&batch).map_err(std::io::Error::other)?;
+        w.into_inner().map_err(std::io::Error::other)?.flush()
+    })
+    .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }

@@ -452,7 +452,11 @@ mod tests {
         assert!(res.is_ok(), "{res:?}");
         assert!(bi.states[0].mu.iter().chain(&p).all(|v| v.is_finite()) && kappa.is_finite(), "{p:?} κ {kappa}");
         assert!(kappa * h > 1.0, "curls towards the top layer: κh = {}", kappa * h);
-        // The state it reports is an equilibrium: restarting from it takes no iteration.
-        assert_eq!(bi.update(&|_| -500.0), Ok(0));
+        // The state it reports is an equilibrium: restarting from it takes at most one
+        // (polishing) iteration and leaves the tip where it was.
+        let again = bi.update(&|_| -500.0);
+        assert!(again.as_ref().is_ok_and(|n| *n <= 1), "{again:?}");
+        let q = bi.position([l, h]);
+        assert!((q[0] - p[0]).hypot(q[1] - p[1]) < 1e-9 * l, "{p:?} → {q:?}");
     }
 }

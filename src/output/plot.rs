@@ -143,20 +143,15 @@ fn render_png(
     path: &Path,
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
 ) -> Result<(), String> {
-    let tmp = super::temp_sibling(path, "png").map_err(|e| e.to_string())?;
-    let result = (|| {
+    let tmp = crate::atomic::temp_sibling(path, "png").map_err(|e| e.to_string())?;
+    crate::atomic::replace(path, &tmp, false, |tmp| {
         // The backend saves itself when dropped, even after a failed draw, so it must
-        // be gone (end of this closure) before the temporary file is removed below.
-        let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
-        draw(&root)?;
-        root.present().map_err(|e| format!("cannot write {}: {e}", path.display()))
-    })();
-    let result =
-        result.and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display())));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+        // be gone (end of this closure) before a failed write's temporary file is removed.
+        let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
+        draw(&root).map_err(std::io::Error::other)?;
+        root.present().map_err(std::io::Error::other)
+    })
+    .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {

@@ -144,18 +144,13 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
 /// if everything, including the final flush, succeeded.
 fn write_atomically(path: &Path, body: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
     let ext = path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = super::temp_sibling(path, &ext)?;
-    let result = (|| {
-        let mut w = BufWriter::new(File::create(&tmp)?);
+    let tmp = crate::atomic::temp_sibling(path, &ext)?;
+    crate::atomic::replace(path, &tmp, false, |tmp| {
+        let mut w = BufWriter::new(File::create(tmp)?);
         body(&mut w)?;
         w.into_inner().map_err(io::IntoInnerError::into_error)?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        // Best effort: the original error is the one worth reporting.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+        Ok(())
+    })
 }
 
 fn check_mesh(mesh: &Mesh) -> io::Result<()> {

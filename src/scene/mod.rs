@@ -49,6 +49,20 @@ pub struct SceneOutput {
     pub plots: Vec<PlotSpec>,
 }
 
+impl SceneOutput {
+    /// The output of a run that could not finish: no values, the report says why.
+    pub fn failed(report: SolveReport) -> Self {
+        Self {
+            scalars: BTreeMap::new(),
+            curves: Vec::new(),
+            mesh: None,
+            snapshots: Vec::new(),
+            report,
+            plots: Vec::new(),
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct PlotSpec {
     pub file: String,

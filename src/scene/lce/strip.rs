@@ -77,16 +77,7 @@ fn material_point_output(
 }
 
 fn failed(reason: String) -> SceneOutput {
-    let mut report = SolveReport::new(0.0);
-    report.status = Status::Failed(reason);
-    SceneOutput {
-        scalars: BTreeMap::new(),
-        curves: Vec::new(),
-        mesh: None,
-        snapshots: Vec::new(),
-        report,
-        plots: Vec::new(),
-    }
+    SceneOutput::failed(SolveReport { status: Status::Failed(reason), ..SolveReport::new(0.0) })
 }
 
 fn strip_plot() -> PlotSpec {

@@ -19,9 +19,7 @@ use crate::process::laser::Laser;
 use crate::process::light::LightSolver;
 use crate::process::vat::{CureField, ProcessParams};
 use crate::process::vat::{Vat, gel_depth};
-use crate::scene::photo::point::{
-    failed_output, integrator_from, integrator_specs, kinetics_from, report_from, resin_specs,
-};
+use crate::scene::photo::point::{integrator_from, integrator_specs, kinetics_from, report_from, resin_specs};
 use crate::scene::{Curve, Fidelity, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
@@ -247,7 +245,7 @@ impl Scene for PhotoCure {
             Ok(())
         });
         if let Err(e) = result {
-            return Ok(failed_output(report_from(&vat.stats, vat.time, Status::Failed(e))));
+            return Ok(SceneOutput::failed(report_from(&vat.stats, vat.time, Status::Failed(e))));
         }
         let rho: Vec<f64> = (0..vat.len()).map(|q| vat.rho(q)).collect();
         let field = CureField::from_rho(rho, &law, &values.jxw);

@@ -50,7 +50,7 @@ use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::gel_depth;
 use crate::process::vat::{CureField, ProcessParams, cure_part};
 use crate::scene::photo::cure::{cure_preset, process_from, process_specs, qp_column, vat_mesh};
-use crate::scene::photo::point::{failed_output, report_from};
+use crate::scene::photo::point::report_from;
 use crate::scene::{Curve, Fidelity, OutputDecl, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
@@ -732,7 +732,7 @@ fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
     let fc = part.load(&uniform_field(&part, 1.0, gamma), &stops)?;
     let field = match field_of(&part, &mesh, &values, &source, gamma) {
         Ok(f) => f,
-        Err(e) => return Ok(failed_output(report_from(&Default::default(), 0.0, Status::Failed(e)))),
+        Err(e) => return Ok(SceneOutput::failed(report_from(&Default::default(), 0.0, Status::Failed(e)))),
     };
     let loaded = part.load(&field, &stops)?;
     let mut report = loaded.report.clone();

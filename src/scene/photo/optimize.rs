@@ -545,7 +545,7 @@ impl Scene for PhotoOptimize {
             if let Status::Failed(why) = &r.status {
                 r.status = Status::Failed(format!("fully cured reference: {why}"));
             }
-            return Ok(crate::scene::photo::point::failed_output(r));
+            return Ok(SceneOutput::failed(r));
         }
 
         // Objective map.

@@ -120,17 +120,6 @@ pub fn report_from(stats: &Stats, reached: f64, status: Status) -> SolveReport {
     r
 }
 
-pub fn failed_output(report: SolveReport) -> SceneOutput {
-    SceneOutput {
-        scalars: BTreeMap::new(),
-        curves: Vec::new(),
-        mesh: None,
-        snapshots: Vec::new(),
-        report,
-        plots: Vec::new(),
-    }
-}
-
 fn label(i: f64) -> String {
     format!("rho_I{i}")
 }
@@ -221,7 +210,7 @@ impl Scene for PhotoPoint {
                     Ok(ys) => ys,
                     Err(e) => {
                         let reason = format!("I0 = {i0} W/m2, oxygen {}: {e}", if o { "on" } else { "off" });
-                        return Ok(failed_output(report_from(&stats, 0.0, Status::Failed(reason))));
+                        return Ok(SceneOutput::failed(report_from(&stats, 0.0, Status::Failed(reason))));
                     }
                 };
                 let rho: Vec<f64> = grid
