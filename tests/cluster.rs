@@ -15,67 +15,12 @@ fn scratch(name: &str) -> PathBuf {
     common::scratch("cluster", name)
 }
 
-/// 40 samples in 5 shard files of 8 rows.
-const STRIP: &str = r#"
-[campaign]
-scene = "lce_strip"
-samples = 40
-seed = 7
-design = "lhs"
-shard_rows = 8
-row_group_rows = 4
+const STRIP: &str = common::STRIP_CAMPAIGN;
 
-[sample."material.t_ni"]
-dist = "uniform"
-low = "60 degC"
-high = "100 degC"
-
-[sample."material.c"]
-dist = "log_uniform"
-low = "2 K"
-high = "20 K"
-
-[sample."material.director"]
-dist = "choice"
-values = ["x", "y"]
-
-[outputs]
-scalars = ["lambda_par_end"]
-curves = [{ name = "strip", columns = ["T", "lambda_par"], points = 12 }]
-"#;
-
-/// Slow enough (a few tens of ms per sample) to kill a task part-way.
-const BEAM: &str = r#"
-[campaign]
-scene = "lce_beam"
-samples = 24
-seed = 3
-design = "sobol"
-shard_rows = 2
-
-[fixed.heating]
-mode = "uniform"
-t_end = "80 degC"
-dt = "1 s"
-
-[fixed.mesh]
-order = "quadratic"
-cells_x = 4
-cells_y = 1
-
-[fixed.output]
-shape_ratios = [1.2]
-fields = false
-curve_step = "2 K"
-
-[sample."design.t_ni_y"]
-dist = "uniform"
-low = "40 degC"
-high = "70 degC"
-
-[outputs]
-scalars = ["corner_x_end", "corner_y_end"]
-"#;
+/// 24 samples in shards of 2 of the common beam campaign: a task can be killed part-way.
+fn beam() -> String {
+    common::BEAM_CAMPAIGN.replace("samples = 64", "samples = 24").replace("shard_rows = 4", "shard_rows = 2")
+}
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -393,7 +338,7 @@ fn a_damaged_or_repeated_task_is_finished_by_resume() {
 #[test]
 fn a_task_killed_mid_run_is_finished_by_resume_and_merges() {
     let d = scratch("kill");
-    let cfg = write(&d, "beam.toml", BEAM);
+    let cfg = write(&d, "beam.toml", &beam());
     let single = d.join("single");
     ok(&generate(&cfg, &single, &["--threads", "2"]));
     let s0 = d.join("shard-0");

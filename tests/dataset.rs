@@ -15,78 +15,9 @@ fn scratch(name: &str) -> PathBuf {
     common::scratch("ds", name)
 }
 
-const STRIP: &str = r#"
-[campaign]
-scene = "lce_strip"
-samples = 40
-seed = 7
-design = "lhs"
-shard_rows = 8
-row_group_rows = 4
+const STRIP: &str = common::STRIP_CAMPAIGN;
 
-[sample."material.t_ni"]
-dist = "uniform"
-low = "60 degC"
-high = "100 degC"
-
-[sample."material.c"]
-dist = "log_uniform"
-low = "2 K"
-high = "20 K"
-
-[sample."material.q0"]
-dist = "truncated_normal"
-mean = 0.4
-std = 0.1
-low = 0.1
-high = 0.7
-
-[sample."material.director"]
-dist = "choice"
-values = ["x", "y"]
-
-[outputs]
-scalars = ["lambda_par_end"]
-curves = [{ name = "strip", columns = ["T", "lambda_par"], points = 12 }]
-
-[split]
-train = 0.5
-val = 0.25
-test = 0.25
-"#;
-
-const BEAM: &str = r#"
-[campaign]
-scene = "lce_beam"
-samples = 64
-seed = 3
-design = "sobol"
-shard_rows = 4
-
-[fixed.heating]
-mode = "uniform"
-t_end = "80 degC"
-dt = "1 s"
-
-[fixed.mesh]
-order = "quadratic"
-cells_x = 4
-cells_y = 1
-
-[fixed.output]
-shape_ratios = [1.2]
-fields = false
-curve_step = "2 K"
-
-[sample."design.t_ni_y"]
-dist = "uniform"
-low = "40 degC"
-high = "70 degC"
-
-[outputs]
-scalars = ["corner_x_end", "corner_y_end"]
-curves = [{ name = "tip_path", columns = ["x_P", "y_P"], points = 8 }]
-"#;
+const BEAM: &str = common::BEAM_CAMPAIGN;
 
 fn generate(campaign: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     bin().arg("generate").arg(campaign).arg("--out").arg(out).arg("--quiet").args(extra).output().unwrap()

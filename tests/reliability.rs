@@ -7,49 +7,12 @@ use common::bin;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 
-const STRIP: &str = r#"
-[campaign]
-scene = "lce_strip"
-samples = 24
-seed = 7
-design = "lhs"
-shard_rows = 8
+const STRIP: &str = common::STRIP_CAMPAIGN;
 
-[sample."material.t_ni"]
-dist = "uniform"
-low = "60 degC"
-high = "100 degC"
-
-[outputs]
-scalars = ["lambda_par_end"]
-"#;
-
-/// A few tens of ms per sample, so a run lasts long enough to meet a second writer.
-const SLOW: &str = r#"
-[campaign]
-scene = "lce_beam"
-samples = 48
-seed = 3
-design = "sobol"
-shard_rows = 4
-
-[fixed.heating]
-mode = "uniform"
-t_end = "80 degC"
-dt = "1 s"
-
-[fixed.output]
-shape_ratios = [1.2]
-fields = false
-
-[sample."design.t_ni_y"]
-dist = "uniform"
-low = "40 degC"
-high = "70 degC"
-
-[outputs]
-scalars = ["corner_y_end"]
-"#;
+/// Long enough (256 beam samples on one thread, seconds) to meet a second writer.
+fn slow() -> String {
+    common::BEAM_CAMPAIGN.replace("samples = 64", "samples = 256")
+}
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -70,7 +33,7 @@ fn stderr(o: &std::process::Output) -> String {
 #[test]
 fn a_second_writer_is_refused() {
     let d = common::scratch("rel", "lock");
-    let cfg = write(&d, "slow.toml", SLOW);
+    let cfg = write(&d, "slow.toml", &slow());
     let out = d.join("ds");
     let mut first = bin()
         .arg("generate")
