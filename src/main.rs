@@ -1,6 +1,6 @@
 use clap::{Parser, Subcommand};
 use morphgen::error::Error;
-use morphgen::output::folder as run;
+use morphgen::output::folder;
 use morphgen::params;
 use morphgen::scene;
 use std::io::Write;
@@ -29,113 +29,147 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run one scene from a TOML config.
-    Run {
-        config: PathBuf,
-        /// Result folder (default out/<config name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Override a parameter: --set section.key=value (TOML value, e.g. 'material.c="8 K"').
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Accuracy preset (replaces the config's `fidelity`): draft, standard or reference.
-        #[arg(long)]
-        fidelity: Option<String>,
-    },
+    Run(RunArgs),
     /// Time per sample by scene and preset with its split, throughput, mesh scaling and hot paths.
-    Bench {
-        #[arg(long, default_value = "out/bench")]
-        out: PathBuf,
-        /// Repeats per measurement (the median is reported).
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
-        /// Also time the reference preset (slow).
-        #[arg(long)]
-        reference: bool,
-        /// Highest thread count of the throughput test (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Only these scenes (repeatable; default: every scene with a config).
-        #[arg(long = "scene")]
-        scenes: Vec<String>,
-        /// Folder of the scene configs and configs/quickstart.toml.
-        #[arg(long, default_value = "configs")]
-        configs: PathBuf,
-        /// A small run (20 generated samples, meshes refined up to ×2), e.g. for tests.
-        #[arg(long)]
-        quick: bool,
-    },
+    Bench(BenchArgs),
     /// Measure each preset's (and each swept knob's) error against `reference` and its cost.
-    Fidelity {
-        /// A campaign (samples drawn from its design) or a scene config (one sample).
-        config: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
-        /// Number of design points of a campaign.
-        #[arg(long, default_value_t = 4)]
-        samples: u64,
-        /// Also run the standard preset with one knob at each value: KEY=V1,V2,… (TOML values).
-        #[arg(long = "sweep", value_name = "KEY=V1,V2")]
-        sweep: Vec<String>,
-    },
+    Fidelity(FidelityArgs),
     /// List scenes with their parameters, units, defaults and ranges.
-    Scenes {
-        /// Only this scene.
-        name: Option<String>,
-    },
+    Scenes(ScenesArgs),
     /// Generate a dataset from a campaign config into Parquet shards.
-    Generate {
-        campaign: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Compute only cluster shard I of N (shard files k with k mod N = I).
-        #[arg(long, value_name = "I/N")]
-        shard: Option<String>,
-        /// Continue an interrupted generation of the same campaign.
-        #[arg(long, conflicts_with = "force")]
-        resume: bool,
-        /// Replace a dataset already in --out.
-        #[arg(long)]
-        force: bool,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Generate(GenerateArgs),
     /// Merge the folders of a cluster run (generate --shard I/N) into one dataset.
-    Merge {
-        /// The shard folders, one per task I of N.
-        #[arg(required = true, value_name = "SHARD_DIR")]
-        shards: Vec<PathBuf>,
-        /// New or empty folder for the merged dataset.
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Merge(MergeArgs),
     /// Re-run one stored sample, report bit-identity, write its pictures and VTU.
-    SpotCheck {
-        dataset: PathBuf,
-        #[arg(long, conflicts_with = "seed", required_unless_present = "seed")]
-        index: Option<u64>,
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Where the sample's results go (default DATASET/spot-check-<index>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    SpotCheck(SpotCheckArgs),
     /// Counts, failures by reason, parameter coverage and output statistics.
-    Inspect { dataset: PathBuf },
+    Inspect(InspectArgs),
     /// Check checksums, schema and completeness.
-    Validate { dataset: PathBuf },
+    Validate(ValidateArgs),
     /// Fit the order law to the measured ink data and compare blocked stress.
-    ValidateInks {
-        #[arg(long, default_value = "out/validate-inks")]
-        out: PathBuf,
-        /// Folder with the ink CSV files (default: MORPHGEN_INK_DATA, else the copy of
-        /// data/inks compiled into the binary).
-        #[arg(long)]
-        data: Option<PathBuf>,
-    },
+    ValidateInks(ValidateInksArgs),
+}
+
+#[derive(clap::Args)]
+struct RunArgs {
+    config: PathBuf,
+    /// Result folder (default out/<config name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override a parameter: --set section.key=value (TOML value, e.g. 'material.c="8 K"').
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Accuracy preset (replaces the config's `fidelity`): draft, standard or reference.
+    #[arg(long)]
+    fidelity: Option<String>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    #[arg(long, default_value = "out/bench")]
+    out: PathBuf,
+    /// Repeats per measurement (the median is reported).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Also time the reference preset (slow).
+    #[arg(long)]
+    reference: bool,
+    /// Highest thread count of the throughput test (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Only these scenes (repeatable; default: every scene with a config).
+    #[arg(long = "scene")]
+    scenes: Vec<String>,
+    /// Folder of the scene configs and configs/quickstart.toml.
+    #[arg(long, default_value = "configs")]
+    configs: PathBuf,
+    /// A small run (20 generated samples, meshes refined up to ×2), e.g. for tests.
+    #[arg(long)]
+    quick: bool,
+}
+
+#[derive(clap::Args)]
+struct FidelityArgs {
+    /// A campaign (samples drawn from its design) or a scene config (one sample).
+    config: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Number of design points of a campaign.
+    #[arg(long, default_value_t = 4)]
+    samples: u64,
+    /// Also run the standard preset with one knob at each value: KEY=V1,V2,… (TOML values).
+    #[arg(long = "sweep", value_name = "KEY=V1,V2")]
+    sweep: Vec<String>,
+}
+
+#[derive(clap::Args)]
+struct ScenesArgs {
+    /// Only this scene.
+    name: Option<String>,
+}
+
+#[derive(clap::Args)]
+struct GenerateArgs {
+    campaign: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Compute only cluster shard I of N (shard files k with k mod N = I).
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// Continue an interrupted generation of the same campaign.
+    #[arg(long, conflicts_with = "force")]
+    resume: bool,
+    /// Replace a dataset already in --out.
+    #[arg(long)]
+    force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The shard folders, one per task I of N.
+    #[arg(required = true, value_name = "SHARD_DIR")]
+    shards: Vec<PathBuf>,
+    /// New or empty folder for the merged dataset.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct SpotCheckArgs {
+    dataset: PathBuf,
+    #[arg(long, conflicts_with = "seed", required_unless_present = "seed")]
+    index: Option<u64>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Where the sample's results go (default DATASET/spot-check-<index>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct InspectArgs {
+    dataset: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct ValidateArgs {
+    dataset: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct ValidateInksArgs {
+    #[arg(long, default_value = "out/validate-inks")]
+    out: PathBuf,
+    /// Folder with the ink CSV files (default: MORPHGEN_INK_DATA, else the copy of
+    /// data/inks compiled into the binary).
+    #[arg(long)]
+    data: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -149,204 +183,236 @@ fn main() -> ExitCode {
     }
 }
 
+/// The default worker count: every core.
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 fn execute(cmd: Command) -> Result<(), Error> {
     match cmd {
-        Command::Run { config, out, set, fidelity } => {
-            let text = run::read_config(&config)?;
-            let level = fidelity
-                .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
-                .transpose()
-                .map_err(Error::Input)?;
-            let scene::Config { scene: sc, params: mut p, level, mut keys } = scene::parse_config_full(&text, level)
-                .map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
-            let specs = sc.specs();
-            for kv in &set {
-                let (k, v) = kv
-                    .split_once('=')
-                    .ok_or_else(|| Error::Input(format!("--set {kv}: expected section.key=value")))?;
-                let item = params::toml_literal(v).ok_or_else(|| {
-                    Error::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)"))
-                })?;
-                p.set(&specs, k.trim(), item).map_err(|e| Error::Input(format!("--set: {e}")))?;
-                keys.push(k.trim().to_string());
-            }
-            let fidelity = scene::FidelityUse::new(sc.as_ref(), level, &p, |k| keys.iter().any(|x| x == k));
-            if let Some(w) = fidelity.warning() {
-                eprintln!("warning: {}: {w}", config.display());
-            }
-            let out = out.unwrap_or_else(|| run::default_out(&config));
-            let (result, wall) = run::simulate(sc.as_ref(), &p)?;
-            run::write_results(&out, sc.as_ref(), &p, Some(&fidelity), &result, wall, &text)?;
-            let status = serde_json::to_string(&result.report.status).unwrap_or_default();
-            say!(
-                "{}: {} in {:.2} s, {} steps, {} Newton iterations -> {}",
-                sc.name(),
-                status,
-                wall,
-                result.report.steps,
-                result.report.newton_iterations,
-                out.display()
-            );
-            for (k, v) in &result.scalars {
-                say!("  {k} = {v}");
-            }
-            if result.report.ok() { Ok(()) } else { Err(Error::Failure(format!("simulation failed: {status}"))) }
-        }
-        Command::Scenes { name } => {
-            let all = scene::registry();
-            let mut shown = 0;
-            for s in all.iter().filter(|s| name.as_deref().is_none_or(|n| n == s.name())) {
-                say!("{}: {}\n{}{}", s.name(), s.about(), params::describe(&s.specs()), describe_presets(s.as_ref()));
-                shown += 1;
-            }
-            if shown == 0 {
-                let names: Vec<&str> = all.iter().map(|s| s.name()).collect();
-                return Err(Error::Input(format!(
-                    "unknown scene \"{}\"; scenes: {}",
-                    name.unwrap_or_default(),
-                    names.join(", ")
-                )));
-            }
-            Ok(())
-        }
-        Command::Bench { out, repeats, reference, threads, scenes, configs, quick } => {
-            use morphgen::studies::bench;
-            run::check_out(&out, "bench.md")?;
-            let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
-            if let Some(bad) = scenes.iter().find(|s| !names.contains(&s.as_str())) {
-                return Err(Error::Input(format!("--scene: unknown scene \"{bad}\"; scenes: {}", names.join(", "))));
-            }
-            if repeats == 0 {
-                return Err(Error::Input("--repeats: value 0 is out of range; allowed at least 1".into()));
-            }
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let opts = bench::Options { repeats, reference, threads, scenes, configs, quick };
-            let report = bench::run(&opts, &mut |m| eprintln!("{m}")).map_err(Error::Failure)?;
-            run::write_folder(&out, "bench.md", |dir| report.write(dir).map_err(Error::Failure))?;
-            say!("{}", report.markdown());
-            say!("-> {}", out.display());
-            Ok(())
-        }
-        Command::Fidelity { config, out, samples, sweep } => {
-            use morphgen::studies::fidelity;
-            if samples == 0 {
-                return Err(Error::Input("--samples: value 0 is out of range; allowed at least 1".into()));
-            }
-            let text = run::read_config(&config)?;
-            run::check_out(&out, "fidelity.md")?;
-            let sweeps =
-                sweep.iter().map(|s| fidelity::Sweep::parse(s)).collect::<Result<Vec<_>, _>>().map_err(Error::Input)?;
-            let (sc, set) = fidelity::samples_from(&text, samples)
-                .map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
-            // Check every variant's parameters before the first (long) run.
-            for v in fidelity::variants(&sweeps) {
-                fidelity::params_at(sc.as_ref(), &set[0], &v).map_err(Error::Input)?;
-            }
-            let study =
-                fidelity::run_study(sc.as_ref(), &set, &sweeps, &mut |m| eprintln!("{m}")).map_err(Error::Failure)?;
-            run::write_folder(&out, "fidelity.md", |dir| study.write(dir).map_err(Error::Failure))?;
-            say!("{}", study.markdown());
-            say!("-> {}", out.display());
-            Ok(())
-        }
-        Command::Generate { campaign, out, threads, shard, resume, force, quiet } => {
-            use morphgen::dataset::{campaign::Campaign, generate};
-            let text = run::read_config(&campaign)?;
-            let c = Campaign::parse(&text).map_err(|e| Error::Input(format!("{}: {e}", campaign.display())))?;
-            if let Some(w) = c.fidelity.warning() {
-                eprintln!("warning: {}: {w}", campaign.display());
-            }
-            let shard = match shard {
-                None => generate::Shard::WHOLE,
-                Some(s) => generate::Shard::parse(&s)
-                    .ok_or_else(|| Error::Input(format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4")))?,
-            };
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            // Samples are CPU-bound: more workers than a few per core only add load.
-            let max_threads = 4 * cores;
-            let threads = match threads {
-                Some(t) if t == 0 || t > max_threads => {
-                    return Err(Error::Input(format!(
-                        "--threads {t}: out of range; allowed 1 to {max_threads} (4 × the {cores} cores here)"
-                    )));
-                }
-                Some(t) => t,
-                None => cores,
-            };
-            let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
-            let s = generate::generate(&c, &out, &opts)?;
-            say!(
-                "{}: {} rows ({} computed in {} shards, {} shards reused), {} failed, {:.2} s, {:.1} samples/s, writing {:.1} % -> {}",
-                c.scene.name(),
-                s.rows_total,
-                s.rows_written,
-                s.shards_computed,
-                s.shards_reused,
-                s.failed,
-                s.wall_s,
-                s.rows_written as f64 / s.wall_s.max(1e-9),
-                100.0 * s.write_s / s.wall_s.max(1e-9),
-                out.display()
-            );
-            Ok(())
-        }
-        Command::Merge { shards, out } => {
-            use morphgen::dataset::merge;
-            let s = merge::merge(&shards, &out)?;
-            say!(
-                "merged {} shard folders (cluster run of {} tasks): {} rows in {} shard files ({} hard-linked, {} copied), {} failed -> {}",
-                s.folders,
-                s.tasks,
-                s.rows,
-                s.shard_files,
-                s.linked,
-                s.copied,
-                s.failed,
-                out.display()
-            );
-            Ok(())
-        }
-        Command::SpotCheck { dataset, index, seed, out } => {
-            use morphgen::dataset::query::{self, Selector};
-            let sel = match (index, seed) {
-                (Some(i), _) => Selector::Index(i),
-                (None, Some(s)) => Selector::Seed(s),
-                (None, None) => return Err(Error::Input("give --index K or --seed S".into())),
-            };
-            let label = match &sel {
-                Selector::Index(i) => format!("index-{i}"),
-                Selector::Seed(s) => format!("seed-{s}"),
-            };
-            let out = out.unwrap_or_else(|| dataset.join(format!("spot-check-{label}")));
-            let r = query::spot_check(&dataset, &sel, &out).map_err(Error::Input)?;
-            if r.identical {
-                say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display());
-                Ok(())
-            } else {
-                Err(Error::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))
-            }
-        }
-        Command::Inspect { dataset } => {
-            let s = morphgen::dataset::query::inspect(&dataset).map_err(Error::Input)?;
-            say!("{s}");
-            Ok(())
-        }
-        Command::Validate { dataset } => {
-            let problems = morphgen::dataset::query::validate(&dataset).map_err(Error::Input)?;
-            if problems.is_empty() {
-                say!("{}: valid (checksums, schema, completeness)", dataset.display());
-                Ok(())
-            } else {
-                Err(Error::Failure(format!("{} problem(s):\n  {}", problems.len(), problems.join("\n  "))))
-            }
-        }
-        Command::ValidateInks { out, data } => {
-            let source = morphgen::studies::inks::InkSource::resolve(data);
-            let rep = morphgen::studies::inks::write_report(&source, &out).map_err(Error::Input)?;
-            say!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
-            Ok(())
-        }
+        Command::Run(a) => cmd_run(a),
+        Command::Scenes(a) => cmd_scenes(a),
+        Command::Bench(a) => cmd_bench(a),
+        Command::Fidelity(a) => cmd_fidelity(a),
+        Command::Generate(a) => cmd_generate(a),
+        Command::Merge(a) => cmd_merge(a),
+        Command::SpotCheck(a) => cmd_spot_check(a),
+        Command::Inspect(a) => cmd_inspect(a),
+        Command::Validate(a) => cmd_validate(a),
+        Command::ValidateInks(a) => cmd_validate_inks(a),
     }
+}
+
+fn cmd_run(args: RunArgs) -> Result<(), Error> {
+    let RunArgs { config, out, set, fidelity } = args;
+    let text = folder::read_config(&config)?;
+    let level = fidelity
+        .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
+        .transpose()
+        .map_err(Error::Input)?;
+    let scene::Config { scene: sc, params: mut p, level, mut keys } =
+        scene::parse_config_full(&text, level).map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
+    let specs = sc.specs();
+    for kv in &set {
+        let (k, v) =
+            kv.split_once('=').ok_or_else(|| Error::Input(format!("--set {kv}: expected section.key=value")))?;
+        let item = params::toml_literal(v)
+            .ok_or_else(|| Error::Input(format!("--set {kv}: value `{v}` is not a TOML value (quote strings)")))?;
+        p.set(&specs, k.trim(), item).map_err(|e| Error::Input(format!("--set: {e}")))?;
+        keys.push(k.trim().to_string());
+    }
+    let fidelity = scene::FidelityUse::new(sc.as_ref(), level, &p, |k| keys.iter().any(|x| x == k));
+    if let Some(w) = fidelity.warning() {
+        eprintln!("warning: {}: {w}", config.display());
+    }
+    let out = out.unwrap_or_else(|| folder::default_out(&config));
+    let (result, wall) = folder::simulate(sc.as_ref(), &p)?;
+    folder::write_results(&out, sc.as_ref(), &p, Some(&fidelity), &result, wall, &text)?;
+    let status = serde_json::to_string(&result.report.status).unwrap_or_default();
+    say!(
+        "{}: {} in {:.2} s, {} steps, {} Newton iterations -> {}",
+        sc.name(),
+        status,
+        wall,
+        result.report.steps,
+        result.report.newton_iterations,
+        out.display()
+    );
+    for (k, v) in &result.scalars {
+        say!("  {k} = {v}");
+    }
+    if result.report.ok() { Ok(()) } else { Err(Error::Failure(format!("simulation failed: {status}"))) }
+}
+
+fn cmd_scenes(args: ScenesArgs) -> Result<(), Error> {
+    let ScenesArgs { name } = args;
+    let all = scene::registry();
+    let mut shown = 0;
+    for s in all.iter().filter(|s| name.as_deref().is_none_or(|n| n == s.name())) {
+        say!("{}: {}\n{}{}", s.name(), s.about(), params::describe(&s.specs()), describe_presets(s.as_ref()));
+        shown += 1;
+    }
+    if shown == 0 {
+        let names: Vec<&str> = all.iter().map(|s| s.name()).collect();
+        return Err(Error::Input(format!(
+            "unknown scene \"{}\"; scenes: {}",
+            name.unwrap_or_default(),
+            names.join(", ")
+        )));
+    }
+    Ok(())
+}
+
+fn cmd_bench(args: BenchArgs) -> Result<(), Error> {
+    let BenchArgs { out, repeats, reference, threads, scenes, configs, quick } = args;
+    use morphgen::studies::bench;
+    folder::check_out(&out, "bench.md")?;
+    let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
+    if let Some(bad) = scenes.iter().find(|s| !names.contains(&s.as_str())) {
+        return Err(Error::Input(format!("--scene: unknown scene \"{bad}\"; scenes: {}", names.join(", "))));
+    }
+    if repeats == 0 {
+        return Err(Error::Input("--repeats: value 0 is out of range; allowed at least 1".into()));
+    }
+    let threads = threads.unwrap_or_else(cores);
+    let opts = bench::Options { repeats, reference, threads, scenes, configs, quick };
+    let report = bench::run(&opts, &mut |m| eprintln!("{m}")).map_err(Error::Failure)?;
+    folder::write_folder(&out, "bench.md", |dir| report.write(dir).map_err(Error::Failure))?;
+    say!("{}", report.markdown());
+    say!("-> {}", out.display());
+    Ok(())
+}
+
+fn cmd_fidelity(args: FidelityArgs) -> Result<(), Error> {
+    let FidelityArgs { config, out, samples, sweep } = args;
+    use morphgen::studies::fidelity;
+    if samples == 0 {
+        return Err(Error::Input("--samples: value 0 is out of range; allowed at least 1".into()));
+    }
+    let text = folder::read_config(&config)?;
+    folder::check_out(&out, "fidelity.md")?;
+    let sweeps =
+        sweep.iter().map(|s| fidelity::Sweep::parse(s)).collect::<Result<Vec<_>, _>>().map_err(Error::Input)?;
+    let (sc, set) =
+        fidelity::samples_from(&text, samples).map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
+    // Check every variant's parameters before the first (long) run.
+    for v in fidelity::variants(&sweeps) {
+        fidelity::params_at(sc.as_ref(), &set[0], &v).map_err(Error::Input)?;
+    }
+    let study = fidelity::run_study(sc.as_ref(), &set, &sweeps, &mut |m| eprintln!("{m}")).map_err(Error::Failure)?;
+    folder::write_folder(&out, "fidelity.md", |dir| study.write(dir).map_err(Error::Failure))?;
+    say!("{}", study.markdown());
+    say!("-> {}", out.display());
+    Ok(())
+}
+
+fn cmd_generate(args: GenerateArgs) -> Result<(), Error> {
+    let GenerateArgs { campaign, out, threads, shard, resume, force, quiet } = args;
+    use morphgen::dataset::{campaign::Campaign, generate};
+    let text = folder::read_config(&campaign)?;
+    let c = Campaign::parse(&text).map_err(|e| Error::Input(format!("{}: {e}", campaign.display())))?;
+    if let Some(w) = c.fidelity.warning() {
+        eprintln!("warning: {}: {w}", campaign.display());
+    }
+    let shard = match shard {
+        None => generate::Shard::WHOLE,
+        Some(s) => generate::Shard::parse(&s)
+            .ok_or_else(|| Error::Input(format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4")))?,
+    };
+    let cores = cores();
+    // Samples are CPU-bound: more workers than a few per core only add load.
+    let max_threads = 4 * cores;
+    let threads = match threads {
+        Some(t) if t == 0 || t > max_threads => {
+            return Err(Error::Input(format!(
+                "--threads {t}: out of range; allowed 1 to {max_threads} (4 × the {cores} cores here)"
+            )));
+        }
+        Some(t) => t,
+        None => cores,
+    };
+    let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
+    let s = generate::generate(&c, &out, &opts)?;
+    say!(
+        "{}: {} rows ({} computed in {} shards, {} shards reused), {} failed, {:.2} s, {:.1} samples/s, writing {:.1} % -> {}",
+        c.scene.name(),
+        s.rows_total,
+        s.rows_written,
+        s.shards_computed,
+        s.shards_reused,
+        s.failed,
+        s.wall_s,
+        s.rows_written as f64 / s.wall_s.max(1e-9),
+        100.0 * s.write_s / s.wall_s.max(1e-9),
+        out.display()
+    );
+    Ok(())
+}
+
+fn cmd_merge(args: MergeArgs) -> Result<(), Error> {
+    let MergeArgs { shards, out } = args;
+    use morphgen::dataset::merge;
+    let s = merge::merge(&shards, &out)?;
+    say!(
+        "merged {} shard folders (cluster run of {} tasks): {} rows in {} shard files ({} hard-linked, {} copied), {} failed -> {}",
+        s.folders,
+        s.tasks,
+        s.rows,
+        s.shard_files,
+        s.linked,
+        s.copied,
+        s.failed,
+        out.display()
+    );
+    Ok(())
+}
+
+fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
+    let SpotCheckArgs { dataset, index, seed, out } = args;
+    use morphgen::dataset::query::{self, Selector};
+    let sel = match (index, seed) {
+        (Some(i), _) => Selector::Index(i),
+        (None, Some(s)) => Selector::Seed(s),
+        (None, None) => return Err(Error::Input("give --index K or --seed S".into())),
+    };
+    let label = match &sel {
+        Selector::Index(i) => format!("index-{i}"),
+        Selector::Seed(s) => format!("seed-{s}"),
+    };
+    let out = out.unwrap_or_else(|| dataset.join(format!("spot-check-{label}")));
+    let r = query::spot_check(&dataset, &sel, &out).map_err(Error::Input)?;
+    if r.identical {
+        say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display());
+        Ok(())
+    } else {
+        Err(Error::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))
+    }
+}
+
+fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
+    let InspectArgs { dataset } = args;
+    let s = morphgen::dataset::query::inspect(&dataset).map_err(Error::Input)?;
+    say!("{s}");
+    Ok(())
+}
+
+fn cmd_validate(args: ValidateArgs) -> Result<(), Error> {
+    let ValidateArgs { dataset } = args;
+    let problems = morphgen::dataset::query::validate(&dataset).map_err(Error::Input)?;
+    if problems.is_empty() {
+        say!("{}: valid (checksums, schema, completeness)", dataset.display());
+        Ok(())
+    } else {
+        Err(Error::Failure(format!("{} problem(s):\n  {}", problems.len(), problems.join("\n  "))))
+    }
+}
+
+fn cmd_validate_inks(args: ValidateInksArgs) -> Result<(), Error> {
+    let ValidateInksArgs { out, data } = args;
+    let source = morphgen::studies::inks::InkSource::resolve(data);
+    let rep = morphgen::studies::inks::write_report(&source, &out).map_err(Error::Input)?;
+    say!("{}", serde_json::to_string_pretty(&rep).unwrap_or_default());
+    Ok(())
 }
 
 /// The knobs each preset sets and the headline output, for `morphgen scenes`.
