@@ -17,6 +17,7 @@ pub mod dataset;
 pub mod error;
 pub mod fe;
 pub mod material;
+pub mod optimize;
 pub mod output;
 pub mod params;
 pub mod process;
