@@ -7,11 +7,11 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
 
 use crate::material::inks::{Ink, preset};
 use crate::material::lce::{OrderLaw, spontaneous_stretch, step_ratios};
+use crate::optimize::levenberg_marquardt::{Residuals, Settings, minimise};
 
 pub const ACTUATION_FILE: &str = "actuation_strain_vs_T.csv";
 pub const STRAINS_MODULI_FILE: &str = "strains_moduli.csv";
@@ -477,18 +477,10 @@ fn x_from_law(law: &OrderLaw) -> [f64; 3] {
     [(law.q0 / (1.0 - law.q0)).ln(), law.t_ni, law.c.ln()]
 }
 
-const LM_MAX_ITER: usize = 2000;
-const LM_GTOL: f64 = 1e-12;
+/// Iteration limit and stationarity tolerance of the fit.
+const LM: Settings = Settings { max_iterations: 2000, gradient_tolerance: 1e-12 };
 
-struct FitEval {
-    r: Vec<f64>,
-    /// Jacobian with respect to x.
-    jx: Vec<[f64; 3]>,
-    sse: f64,
-    gcos: f64,
-}
-
-fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<FitEval> {
+fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<Residuals> {
     let law = law_from_x(x);
     let (r, jp) = residuals_and_jacobian(&law, t_ref, temps, data);
     let sse: f64 = r.iter().map(|v| v * v).sum();
@@ -498,60 +490,12 @@ fn evaluate(x: &[f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<Fit
     let gcos = gradient_cosine(&jp, &r);
     let chain = [law.q0 * (1.0 - law.q0), 1.0, law.c];
     let jx = jp.iter().map(|row| std::array::from_fn(|k| row[k] * chain[k])).collect();
-    Some(FitEval { r, jx, sse, gcos })
+    Some(Residuals { r, jx, sse, gcos })
 }
 
-/// Levenberg–Marquardt with Marquardt's diagonal scaling, from one start.
+/// Levenberg–Marquardt (`optimize::levenberg_marquardt`) on the fit, from one start.
 fn levenberg_marquardt(x0: [f64; 3], t_ref: f64, temps: &[f64], data: &[f64]) -> Option<[f64; 3]> {
-    let mut x = x0;
-    let mut cur = evaluate(&x, t_ref, temps, data)?;
-    let mut mu = 1e-3;
-    for _ in 0..LM_MAX_ITER {
-        if cur.gcos < LM_GTOL {
-            break;
-        }
-        let mut a = Matrix3::<f64>::zeros();
-        let mut g = Vector3::<f64>::zeros();
-        for (j, &r) in cur.jx.iter().zip(&cur.r) {
-            for p in 0..3 {
-                g[p] += j[p] * r;
-                for q in 0..3 {
-                    a[(p, q)] += j[p] * j[q];
-                }
-            }
-        }
-        let mut accepted = false;
-        while mu < 1e16 {
-            let mut m = a;
-            for k in 0..3 {
-                m[(k, k)] += mu * a[(k, k)].max(1e-300);
-            }
-            let Some(chol) = m.cholesky() else {
-                mu *= 10.0;
-                continue;
-            };
-            let step = chol.solve(&(-g));
-            let xn: [f64; 3] = std::array::from_fn(|k| (x[k] + step[k]).clamp(X_MIN[k], X_MAX[k]));
-            if let Some(next) = evaluate(&xn, t_ref, temps, data) {
-                // Near the optimum the decrease of S drops below its rounding noise before the
-                // gradient is small, so a step that does not raise S beyond that noise is also
-                // taken when it clearly improves stationarity.
-                let noise = 1e-13 * cur.sse;
-                if next.sse < cur.sse || (next.sse <= cur.sse + noise && next.gcos < 0.5 * cur.gcos) {
-                    x = xn;
-                    cur = next;
-                    mu = (mu / 3.0).max(1e-12);
-                    accepted = true;
-                    break;
-                }
-            }
-            mu *= 4.0;
-        }
-        if !accepted {
-            break;
-        }
-    }
-    Some(x)
+    minimise(x0, (X_MIN, X_MAX), &LM, &|x| evaluate(x, t_ref, temps, data)).map(|(x, _)| x)
 }
 
 /// Result of fitting (Q0, T_NI, c) to one mean L/L0 curve.
