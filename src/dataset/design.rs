@@ -114,26 +114,10 @@ impl Distribution {
     }
 }
 
-/// Standard normal CDF via erfc (Cody-style rational approximation, |error| < 1.2e-7
-/// relative is enough for sampling: the draw is clamped to the box and reproducible).
+/// Standard normal CDF, Φ(x) = erfc(−x/√2)/2 with libm's erfc (accurate in the tails,
+/// where 1 − erf would cancel).
 pub fn normal_cdf(x: f64) -> f64 {
-    0.5 * erfc(-x / std::f64::consts::SQRT_2)
-}
-
-fn erfc(x: f64) -> f64 {
-    // Numerical Recipes erfcc: fractional error < 1.2e-7 everywhere.
-    let z = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * z);
-    let r = t
-        * (-z * z - 1.26551223
-            + t * (1.00002368
-                + t * (0.37409196
-                    + t * (0.09678418
-                        + t * (-0.18628806
-                            + t * (0.27886807
-                                + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-            .exp();
-    if x >= 0.0 { r } else { 2.0 - r }
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
 }
 
 /// Inverse standard normal CDF (Acklam's rational approximation, relative error

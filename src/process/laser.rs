@@ -97,7 +97,7 @@ impl Laser {
         let (w, c) = (self.width, self.c);
         let a = c.sqrt();
         // −c(1 − e^{−w²/c}) written with exp_m1 to keep digits when w ≪ √c.
-        self.i_max / self.speed * ((std::f64::consts::PI * c).sqrt() * w * erf(w / a) + c * (-(w * w) / c).exp_m1())
+        self.i_max / self.speed * ((std::f64::consts::PI * c).sqrt() * w * libm::erf(w / a) + c * (-(w * w) / c).exp_m1())
     }
 
     /// Γ ≈ I_m √(πc) w / v, the wide-domain limit.
@@ -135,56 +135,15 @@ impl Surface for Laser {
     }
 }
 
-/// Error function, relative accuracy ~1e-15.
-///
-/// |x| < 3: the everywhere-convergent series erf x = (2/√π) e^{−x²} Σ (2x²)ⁿ x / (2n+1)!!,
-/// whose terms are all positive (no cancellation, unlike the Maclaurin series).
-/// |x| ≥ 3: 1 − erfc x with erfc from its Laplace continued fraction, evaluated bottom-up;
-/// erfc(3) = 2.2e-5, so the subtraction costs nothing in absolute terms.
-pub fn erf(x: f64) -> f64 {
-    if x.is_nan() {
-        return f64::NAN;
-    }
-    let a = x.abs();
-    let v = if a < 3.0 { erf_series(a) } else { 1.0 - erfc_fraction(a) };
-    v.copysign(x)
-}
-
-/// Complementary error function; accurate in relative terms for x ≥ 3 (tails).
-pub fn erfc(x: f64) -> f64 {
-    if x >= 3.0 { erfc_fraction(x) } else { 1.0 - erf(x) }
-}
-
-fn erf_series(a: f64) -> f64 {
-    let two_x2 = 2.0 * a * a;
-    let mut term = a;
-    let mut sum = a;
-    let mut n = 0.0;
-    while term > 1e-17 * sum {
-        n += 1.0;
-        term *= two_x2 / (2.0 * n + 1.0);
-        sum += term;
-    }
-    2.0 / std::f64::consts::PI.sqrt() * (-a * a).exp() * sum
-}
-
-/// erfc x = e^{−x²}/√π · 1/(x + (1/2)/(x + 1/(x + (3/2)/(x + …)))), for x ≥ 3; 120 levels
-/// converge to round-off there.
-fn erfc_fraction(a: f64) -> f64 {
-    let mut f = a;
-    for n in (1..=120).rev() {
-        f = a + 0.5 * n as f64 / f;
-    }
-    (-a * a).exp() / (std::f64::consts::PI.sqrt() * f)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// The error function of the closed-form energy (libm's) meets the accuracy the energy
+    /// tests assume. Reference values: CPython math.erf / math.erfc.
     #[test]
     fn erf_matches_reference_values() {
-        // Reference values: CPython math.erf / math.erfc (C library, independent of this code).
+        use libm::{erf, erfc};
         let table = [
             (1e-4, 0.00011283791633342487),
             (0.1, 0.1124629160182849),
