@@ -161,7 +161,7 @@ def phi(mp, g):
 
 
 def layer_cells(mp, cells_y):
-    """Cells in the bottom and top layer, as LceCrosslinkBeam::run (src/scene/beam.rs)."""
+    """Cells in the bottom and top layer, as LceCrosslinkBeam::run (src/scene/lce/beam.rs)."""
     m = mp["m"]
     n1 = max(round(2 * cells_y * m / (1.0 + m)), 1)
     n2 = max(2 * cells_y - n1, 1)

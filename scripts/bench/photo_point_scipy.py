@@ -4,7 +4,7 @@
 What it compares
 ----------------
 The point photopolymerization kinetics of morphgen's `photo_point` scene
-(src/scene/photo_point.rs, src/process/kinetics.rs): PEGDA-250 with diffusion-controlled
+(src/scene/photo/point.rs, src/process/kinetics.rs): PEGDA-250 with diffusion-controlled
 propagation/termination and (optionally) oxygen inhibition, state y = (C_I, C_R, C_M, C_O),
 
     dC_I/dt = -k_pr I C_I

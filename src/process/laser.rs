@@ -97,7 +97,8 @@ impl Laser {
         let (w, c) = (self.width, self.c);
         let a = c.sqrt();
         // −c(1 − e^{−w²/c}) written with exp_m1 to keep digits when w ≪ √c.
-        self.i_max / self.speed * ((std::f64::consts::PI * c).sqrt() * w * libm::erf(w / a) + c * (-(w * w) / c).exp_m1())
+        self.i_max / self.speed
+            * ((std::f64::consts::PI * c).sqrt() * w * libm::erf(w / a) + c * (-(w * w) / c).exp_m1())
     }
 
     /// Γ ≈ I_m √(πc) w / v, the wide-domain limit.

@@ -193,7 +193,7 @@ fn beam_output(
     }
 }
 
-/// The beam-theory fidelity level (src/reissner.rs): the same stops, curves and scalars
+/// The beam-theory fidelity level (src/fe/reissner.rs): the same stops, curves and scalars
 /// as the FE run. `material_at(block, y)` gives the material of block `block` (a stretch
 /// of uniform cross-section) at height y; `interfaces` are the material jumps in y.
 fn run_reissner(
