@@ -3,11 +3,10 @@
 //! G/Ḡ and ρ cell fields, the light map, the centre-column depth profiles, the
 //! uncured-zone depth and the process energy Γ.
 //!
-//! [`process_specs`], [`process_from`] and [`cure_part`] are the reusable pieces for the
-//! mechanics scenes built on the cured field.
-//!
-//! params.rs has no units for speed, intensity, absorbance, concentrations or rate
-//! constants: those are plain numbers in SI, the unit named in each description.
+//! [`process_specs`], [`process_from`] and [`cure_preset`] (with `process::vat::cure_part`)
+//! are the reusable pieces for the mechanics scenes built on the cured field. Speeds,
+//! intensities, absorbances, concentrations and rate constants carry their units in
+//! configs like every dimensional parameter (`"1 mm/s"`, `"150 W/m2"`).
 
 use crate::fe::element::{ElementValues, Quadrature};
 use crate::fe::mesh::{Axis, Mesh, Order};

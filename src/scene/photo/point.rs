@@ -3,10 +3,8 @@
 //!
 //! The point sits on the surface, so it sees the surface intensity itself and no light
 //! solve is needed. Also home of the resin/kinetics parameter declarations shared by the
-//! other photopolymerization scenes.
-//!
-//! params.rs has no units for intensity, concentration or rate constants, so those
-//! parameters are plain numbers in SI (the unit is in each description).
+//! other photopolymerization scenes (intensities, concentrations and rate constants carry
+//! their units in configs, e.g. `"20 mol/m3"`, `"0.21 m3/(mol s)"`).
 
 use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
