@@ -4,7 +4,7 @@
 
 use morphgen::fe::stepping::Status;
 use morphgen::params::Params;
-use morphgen::scene::photo::mech::{LoadCase, part_from};
+use morphgen::scene::photo::part::{LoadCase, part_from};
 use morphgen::scene::{self, Scene, SceneOutput};
 
 const G_BAR: f64 = 267e6;

@@ -12,96 +12,12 @@ use crate::fe::element::{ElementValues, Quadrature};
 use crate::fe::mesh::{Axis, Mesh, Order};
 use crate::fe::stepping::Status;
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::process::cure::CureLaw;
-use crate::process::kinetics::Absorbance;
-use crate::process::laser::Laser;
-use crate::process::light::LightSolver;
-use crate::process::vat::{CureField, ProcessParams};
+use crate::process::vat::CureField;
 use crate::process::vat::{Vat, gel_depth};
-use crate::scene::photo::point::{integrator_from, integrator_specs, kinetics_from, report_from, resin_specs};
-use crate::scene::{Curve, Fidelity, PlotSpec, Preset, Scene, SceneOutput, Snapshot};
+use crate::scene::photo::params::{cure_preset, process_from, process_specs};
+use crate::scene::photo::point::report_from;
+use crate::scene::{Curve, PlotSpec, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
-
-/// Laser, light, absorbance, resin, kinetics, time resolution and cure-law parameters.
-pub fn process_specs() -> Vec<Spec> {
-    let mut s = vec![
-        Spec::positive("laser.speed", Unit::Speed, 1e-3, 1.0, "scan speed v, m/s (thesis: 1e-4 or 1e-3)"),
-        Spec::positive("laser.intensity", Unit::Intensity, 150.0, 1e6, "peak surface intensity I_m, W/m2"),
-        Spec::positive("laser.c", Unit::Area, 1e-6, 1e-2, "Gaussian spot parameter c, m2 (Ī = I_m/e at √c)"),
-        Spec::real("laser.dark_time", Unit::Time, 0.0, 0.0, 1e5, "time without light after the scan"),
-        Spec::choice("light.solver", &["exact", "fe"], "exact", "exact ray integral or the stabilised FE form"),
-        Spec::real("light.q", Unit::None, 0.1, 0.0, 100.0, "FE artificial diffusion coefficient Q (Q h_e)").assumed(),
-        Spec::choice(
-            "absorbance.case",
-            &["constant", "variable"],
-            "constant",
-            "A = absorbance.a, or A = A_I C_I + A_pol ρ + A_mon (1 − ρ)",
-        ),
-        Spec::real("absorbance.a", Unit::Absorbance, 600.0, 0.0, 1e7, "constant absorbance A, 1/m"),
-        Spec::real(
-            "absorbance.a_i",
-            Unit::MolarAbsorbance,
-            30.0,
-            0.0,
-            1e6,
-            "variable: initiator molar absorbance A_I, m2/mol",
-        ),
-        Spec::real("absorbance.a_pol", Unit::Absorbance, 2400.0, 0.0, 1e7, "variable: cured absorbance A_pol, 1/m"),
-        Spec::real("absorbance.a_mon", Unit::Absorbance, 0.0, 0.0, 1e7, "variable: monomer absorbance A_mon, 1/m"),
-        Spec::flag("kinetics.oxygen", false, "oxygen inhibition (Eq. 5.35)"),
-    ];
-    s.extend(resin_specs("constant", 8e-4));
-    s.extend(integrator_specs(1e-3, 0.02));
-    s.extend([
-        Spec::integer("time.steps_per_spot", 4, 1, 10_000, "macro steps while the spot moves by √c (light updates)"),
-        Spec::positive("cure.g_bar", Unit::Pressure, 267e6, 1e12, "modulus of the fully cured polymer Ḡ"),
-        Spec::real("cure.gamma", Unit::None, 3.0, 0.0, 100.0, "stiffening exponent γ"),
-        Spec::positive("cure.rho_gel", Unit::None, 0.1, 1.0, "gel point ρ_gel").assumed(),
-        Spec::positive("cure.g_min_ratio", Unit::None, 1e-6, 1.0, "ersatz modulus of uncured material, G_min/Ḡ"),
-        Spec::real("cure.temperature", Unit::Temperature, 25.0, -273.0, 1000.0, "temperature for c_a = G/(k_B T)")
-            .assumed(),
-    ]);
-    s
-}
-
-/// Reads the process of a part whose scanned length is `width` (m).
-pub fn process_from(p: &Params, width: f64) -> Result<ProcessParams, String> {
-    let laser = Laser::new(
-        p.real("laser.intensity"),
-        p.real("laser.speed"),
-        p.real("laser.c"),
-        width,
-        p.real("laser.dark_time"),
-    )?;
-    let absorbance = if p.text("absorbance.case") == "variable" {
-        Absorbance {
-            a_i: p.real("absorbance.a_i"),
-            a_pol: p.real("absorbance.a_pol"),
-            a_mon: p.real("absorbance.a_mon"),
-        }
-    } else {
-        Absorbance::constant(p.real("absorbance.a"))
-    };
-    let light =
-        if p.text("light.solver") == "fe" { LightSolver::Fe { q: p.real("light.q") } } else { LightSolver::Exact };
-    let process = ProcessParams {
-        laser,
-        kinetics: kinetics_from(p, p.flag("kinetics.oxygen"))?,
-        absorbance,
-        light,
-        integrator: integrator_from(p),
-        steps_per_spot: p.integer("time.steps_per_spot").max(1) as usize,
-        cure: CureLaw {
-            g_bar: p.real("cure.g_bar"),
-            gamma: p.real("cure.gamma"),
-            rho_gel: p.real("cure.rho_gel"),
-            g_min_ratio: p.real("cure.g_min_ratio"),
-            temperature: p.real("cure.temperature") + 273.15,
-        },
-    };
-    process.validate()?;
-    Ok(process)
-}
 
 fn vat_specs() -> Vec<Spec> {
     vec![
@@ -138,17 +54,7 @@ pub fn qp_column(values: &ElementValues, x: f64) -> (f64, Vec<usize>) {
 
 fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
     let nq = values.n_qp;
-    (0..values.jxw.len() / nq)
-        .map(|e| {
-            let (mut s, mut w) = (0.0, 0.0);
-            for q in 0..nq {
-                let k = e * nq + q;
-                s += values.jxw[k] * f(k);
-                w += values.jxw[k];
-            }
-            s / w
-        })
-        .collect()
+    (0..values.jxw.len() / nq).map(|e| values.cell_mean(e, |q| f(e * nq + q))).collect()
 }
 
 pub struct PhotoCure;
@@ -306,22 +212,6 @@ impl Scene for PhotoCure {
             plots,
         })
     }
-}
-
-/// Presets of the cure: mesh (draft, reference), light updates per spot and the kinetics
-/// tolerance. Standard is the spec defaults.
-pub fn cure_preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
-    let (c, steps, tol) = match level {
-        Fidelity::Standard => return Vec::new(),
-        Fidelity::Draft => (cells[0], 2, 1e-2),
-        Fidelity::Reference => (cells[1], 12, 1e-5),
-    };
-    vec![
-        ("mesh.cells_x", c.0.into()),
-        ("mesh.cells_y", c.1.into()),
-        ("time.steps_per_spot", steps.into()),
-        ("kinetics.tolerance", tol.into()),
-    ]
 }
 
 #[cfg(test)]

@@ -29,9 +29,9 @@ use crate::fe::stepping::{SolveReport, Status};
 use crate::optimize::box_newton::{Search, SearchResult, clamp01, minimise, stencil};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::cure_part;
-use crate::scene::photo::mech::{
-    LoadCase, Part, PartField, mechanics_process_specs, part_from, part_specs, process_at, relaxation_ratio,
-    uniform_field,
+use crate::scene::photo::params::mechanics_process_specs;
+use crate::scene::photo::part::{
+    LoadCase, Part, PartField, part_from, part_specs, process_at, relaxation_ratio, uniform_field,
 };
 use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
 use rayon::prelude::*;
@@ -105,7 +105,7 @@ impl<'a> Forward<'a> {
     }
 
     /// Cured field and loaded part at x (for snapshots); `None` when the cure fails.
-    pub fn solve(&self, x: [f64; 2]) -> Result<Option<(PartField, crate::scene::photo::mech::Loaded)>, String> {
+    pub fn solve(&self, x: [f64; 2]) -> Result<Option<(PartField, crate::scene::photo::part::Loaded)>, String> {
         let (v, i) = self.design.physical(x);
         let pr = process_at(self.params, self.part.width, v, i)?;
         let Ok(field) = cure_part(&self.mesh, &self.values, &pr).map(PartField::from) else { return Ok(None) };
@@ -254,7 +254,7 @@ impl Scene for PhotoOptimize {
         }
     }
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
-        crate::scene::photo::mech::mech_preset(level, [(6, 2), (15, 5)])
+        crate::scene::photo::params::mech_preset(level, [(6, 2), (15, 5)])
     }
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("h_opt")

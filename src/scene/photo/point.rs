@@ -8,104 +8,10 @@
 
 use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::process::kinetics::{
-    self, DiffusionRates, ImplicitSettings, Integrator, Kinetics, Rates, Stats, integrate_point,
-};
+use crate::process::kinetics::{self, ImplicitSettings, Integrator, Kinetics, Stats, integrate_point};
+use crate::scene::photo::params::{integrator_from, integrator_specs, kinetics_from, resin_specs};
 use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
-
-const BIG: f64 = 1e12;
-
-/// Resin composition and rate constants: `[resin]` and `[kinetics]` (without the oxygen
-/// switch, which differs per scene). Defaults: the given rate law and k_pr.
-pub fn resin_specs(rates: &str, k_pr: f64) -> Vec<Spec> {
-    let pg = DiffusionRates::pegda250();
-    vec![
-        Spec::real(
-            "resin.c_i0",
-            Unit::Concentration,
-            20.0,
-            0.0,
-            1e6,
-            "initial photo-initiator concentration C_I0, mol/m3",
-        ),
-        Spec::positive("resin.c_m0", Unit::Concentration, 3000.0, 1e6, "initial monomer concentration C_M0, mol/m3"),
-        Spec::real("resin.c_o0", Unit::Concentration, 1.0, 0.0, 1e6, "initial oxygen concentration C_O0, mol/m3")
-            .assumed(),
-        Spec::real("resin.k_pr", Unit::DoseConstant, k_pr, 0.0, 1e3, "photo-decomposition constant k_pr, m2/J"),
-        Spec::choice(
-            "kinetics.rates",
-            &["constant", "diffusion"],
-            rates,
-            "propagation/termination: constant k_p, k_t or diffusion-controlled (PEGDA-250 law)",
-        ),
-        Spec::real("kinetics.k_p", Unit::RateConstant, 0.21, 0.0, BIG, "constant propagation rate k_p, m3/(mol s)"),
-        Spec::real("kinetics.k_t", Unit::RateConstant, 0.21, 0.0, BIG, "constant termination rate k_t, m3/(mol s)"),
-        Spec::positive("kinetics.k_p0", Unit::RateConstant, pg.k_p0, BIG, "diffusion law: k_p0, m3/(mol s)"),
-        Spec::positive("kinetics.k_pd0", Unit::RateConstant, pg.k_pd0, BIG, "diffusion law: k_pD0, m3/(mol s)"),
-        Spec::positive("kinetics.k_tsd", Unit::RateConstant, pg.k_tsd, BIG, "diffusion law: k_tSD, m3/(mol s)"),
-        Spec::positive("kinetics.k_ttd0", Unit::RateConstant, pg.k_ttd0, BIG, "diffusion law: k_tTD0, m3/(mol s)"),
-        Spec::real("kinetics.d", Unit::None, pg.d, 0.0, 200.0, "diffusion law: exponent d"),
-        Spec::real("kinetics.c_rd", Unit::None, pg.c_rd, 0.0, 1e3, "diffusion law: reaction-diffusion constant C_RD"),
-        Spec::real("kinetics.k_o", Unit::RateConstant, 3.5e3, 0.0, BIG, "oxygen inhibition rate k_O, m3/(mol s)")
-            .assumed(),
-    ]
-}
-
-/// `[kinetics]` integrator choice and settings.
-pub fn integrator_specs(tolerance: f64, dt_explicit: f64) -> Vec<Spec> {
-    vec![
-        Spec::choice(
-            "kinetics.integrator",
-            &["rosenbrock", "implicit", "explicit"],
-            "rosenbrock",
-            "implicit (backward Euler, step doubling, error control), rosenbrock (ROS3P, third order, error control) or the thesis' explicit Euler",
-        ),
-        Spec::positive(
-            "kinetics.tolerance",
-            Unit::None,
-            tolerance,
-            1.0,
-            "implicit, rosenbrock: local error tolerance (ρ per step)",
-        ),
-        Spec::positive("kinetics.dt_explicit", Unit::Time, dt_explicit, 1e4, "explicit: time step Δt"),
-    ]
-}
-
-pub fn kinetics_from(p: &Params, oxygen: bool) -> Result<Kinetics, String> {
-    let rates = if p.text("kinetics.rates") == "diffusion" {
-        Rates::Diffusion(DiffusionRates {
-            k_p0: p.real("kinetics.k_p0"),
-            k_pd0: p.real("kinetics.k_pd0"),
-            k_tsd: p.real("kinetics.k_tsd"),
-            k_ttd0: p.real("kinetics.k_ttd0"),
-            d: p.real("kinetics.d"),
-            c_rd: p.real("kinetics.c_rd"),
-        })
-    } else {
-        Rates::Constant { k_p: p.real("kinetics.k_p"), k_t: p.real("kinetics.k_t") }
-    };
-    let k = Kinetics {
-        c_i0: p.real("resin.c_i0"),
-        c_m0: p.real("resin.c_m0"),
-        c_o0: p.real("resin.c_o0"),
-        m: 2.0,
-        k_pr: p.real("resin.k_pr"),
-        rates,
-        k_o: if oxygen { Some(p.real("kinetics.k_o")) } else { None },
-    };
-    k.validate()?;
-    Ok(k)
-}
-
-pub fn integrator_from(p: &Params) -> Integrator {
-    let settings = ImplicitSettings::new(p.real("kinetics.tolerance"), f64::INFINITY);
-    match p.text("kinetics.integrator") {
-        "explicit" => Integrator::Explicit { dt: p.real("kinetics.dt_explicit") },
-        "rosenbrock" => Integrator::Rosenbrock(settings),
-        _ => Integrator::Implicit(settings),
-    }
-}
 
 /// SolveReport summing the kinetics work counters.
 pub fn report_from(stats: &Stats, reached: f64, status: Status) -> SolveReport {

@@ -1,0 +1,529 @@
+//! The cured part as a finite-element body, shared by the cantilever and tension scenes
+//! and the process optimisation: geometry, mesh (with the rigid bar's cells), network law
+//! from the local modulus G(X), supports and load, the stiffness field from the cure (or
+//! uniform, for verification), and the load stepping that gives the F–δ points.
+
+use crate::fe::assembly::DofMapBuilder;
+use crate::fe::element::{ElementValues, Quadrature};
+use crate::fe::mesh::{Axis, Mesh, Order};
+use crate::fe::newton::NewtonSettings;
+use crate::fe::solid::{PointLoad, Solid};
+use crate::fe::stepping::{SolveReport, StepControl, march};
+use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
+use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::process::vat::{CureField, ProcessParams, cure_part};
+use crate::scene::photo::cure::vat_mesh;
+use crate::scene::photo::params::process_from;
+
+/// Constitutive law of the cured network, built from the local modulus G(X).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Network {
+    /// Gaussian network: incompressible neo-Hookean.
+    Gaussian,
+    /// 8-chain (Arruda–Boyce) network, N Kuhn segments per chain, prefactor G.
+    EightChain { n: f64 },
+    /// Mooney–Rivlin with C2/C1 = `ratio` and small-strain modulus 2(C1 + C2) = G.
+    MooneyRivlin { ratio: f64 },
+}
+
+impl Network {
+    pub fn law(&self, g: f64) -> Result<Law, String> {
+        match *self {
+            Network::Gaussian => Ok(Law::neo_hookean(g)),
+            Network::EightChain { n } => Ok(ArrudaBoyce::new(g, n)?.into()),
+            Network::MooneyRivlin { ratio } => {
+                let c1 = g / (2.0 * (1.0 + ratio));
+                Ok(MooneyRivlin::new(c1, ratio * c1)?.into())
+            }
+        }
+    }
+}
+
+/// How the right edge of the tension part is loaded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bar {
+    /// A column of stiff cells (G = g_ratio Ḡ) of the given width: translates and rotates.
+    Rigid { width: f64, g_ratio: f64 },
+    /// All right-edge nodes share u_x; u_y free (a frictionless vertical guide).
+    TieX,
+    /// All right-edge nodes share u_x and u_y (a guided bar that cannot rotate).
+    TieXY,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Loading {
+    /// Clamped at x = 0, downward force at `point` (nearest node).
+    Cantilever { point: [f64; 2] },
+    /// Horizontal force on the bar at height `y`; x = 0 clamped, or a roller (u_x = 0,
+    /// u_y = 0 at the bottom-left node only) when `roller`.
+    Tension { y: f64, bar: Bar, roller: bool },
+}
+
+/// The part, its law, supports, load and solver settings: everything but the stiffness.
+#[derive(Clone, Debug)]
+pub struct Part {
+    pub width: f64,
+    pub height: f64,
+    /// Out-of-plane thickness t.
+    pub depth: f64,
+    pub order: Order,
+    pub cells: (usize, usize),
+    pub network: Network,
+    pub g_bar: f64,
+    pub loading: Loading,
+    /// Largest force, N (load factor 1).
+    pub force: f64,
+    pub newton: NewtonSettings,
+    pub control: StepControl,
+}
+
+/// The stiffness of the part at its quadrature points (`[e][q]` of [`Part::mesh`]).
+#[derive(Clone, Debug)]
+pub struct PartField {
+    pub rho: Vec<f64>,
+    pub g: Vec<f64>,
+    pub uncured: Vec<bool>,
+    pub uncured_fraction: f64,
+}
+
+impl From<CureField> for PartField {
+    fn from(f: CureField) -> Self {
+        Self { rho: f.rho, g: f.g, uncured: f.uncured, uncured_fraction: f.uncured_fraction }
+    }
+}
+
+/// One load level of a loaded part.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadPoint {
+    pub force: f64,
+    /// Displacement of the monitored node.
+    pub u: [f64; 2],
+    /// Rotation of the right edge (chord of its end nodes), degrees, counter-clockwise.
+    pub rotation_deg: f64,
+}
+
+pub struct Loaded {
+    /// The unloaded state, then one entry per converged stop.
+    pub points: Vec<LoadPoint>,
+    pub report: SolveReport,
+    pub solid: Solid,
+    pub monitor: usize,
+}
+
+const PART: u32 = 0;
+const BAR: u32 = 1;
+
+impl Part {
+    /// The cured part alone (the vat mesh), on which the cure field lives.
+    pub fn mesh(&self) -> Mesh {
+        vat_mesh(self.width, self.height, self.cells.0, self.cells.1, self.order)
+    }
+
+    pub fn values(&self, mesh: &Mesh) -> Result<ElementValues, String> {
+        ElementValues::new(mesh, &Quadrature::for_order(self.order))
+    }
+
+    fn bar(&self) -> Option<(f64, f64)> {
+        match self.loading {
+            Loading::Tension { bar: Bar::Rigid { width, g_ratio }, .. } => Some((width, g_ratio)),
+            _ => None,
+        }
+    }
+
+    /// The loaded body: the part plus, for the rigid bar, one column of bar cells.
+    pub fn body_mesh(&self) -> Mesh {
+        let (nx, ny) = self.cells;
+        let y = Axis::uniform(-self.height, 0.0, ny);
+        match self.bar() {
+            Some((bw, _)) => {
+                Mesh::structured(&Axis::from_widths(0.0, &[self.width, bw], &[nx, 1]), &y, self.order, |ix, _| {
+                    if ix == 0 { PART } else { BAR }
+                })
+            }
+            None => self.mesh(),
+        }
+    }
+
+    /// Index of body element `e` in the part mesh, `None` for bar cells.
+    fn part_element(&self, body: &Mesh, e: usize) -> Option<usize> {
+        let ncx = body.cells.0;
+        let (cx, cy) = (e % ncx, e / ncx);
+        (cx < self.cells.0).then_some(cy * self.cells.0 + cx)
+    }
+
+    /// Grid column (in the body mesh) of the part's right edge x = w.
+    fn right_column(&self) -> usize {
+        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        self.cells.0 * st
+    }
+
+    fn load_target(&self) -> [f64; 2] {
+        match self.loading {
+            Loading::Cantilever { point } => point,
+            Loading::Tension { y, .. } => [self.width, y],
+        }
+    }
+
+    /// Closed boundary of the part (nodes, counter-clockwise from the bottom-left corner).
+    pub fn outline(&self, body: &Mesh) -> Vec<usize> {
+        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let (ix, jy) = (self.cells.0 * st, self.cells.1 * st);
+        let mut v: Vec<usize> = (0..ix).map(|i| body.grid_node(i, 0)).collect();
+        v.extend((0..jy).map(|j| body.grid_node(ix, j)));
+        v.extend((1..=ix).rev().map(|i| body.grid_node(i, jy)));
+        v.extend((1..=jy).rev().map(|j| body.grid_node(0, j)));
+        v.push(body.grid_node(0, 0));
+        v
+    }
+
+    /// Loads the part with stiffness `field` (per part quadrature point) through the load
+    /// factors `stops` (increasing, last 1). Solver failures are in the report.
+    pub fn load(&self, field: &PartField, stops: &[f64]) -> Result<Loaded, String> {
+        let body = self.body_mesh();
+        let nq = Quadrature::for_order(self.order).points.len();
+        if field.g.len() != self.cells.0 * self.cells.1 * nq {
+            return Err(format!(
+                "stiffness field has {} values for {} points",
+                field.g.len(),
+                self.cells.0 * self.cells.1 * nq
+            ));
+        }
+        let mut laws = Vec::with_capacity(body.n_elements() * nq);
+        for e in 0..body.n_elements() {
+            for q in 0..nq {
+                let law = match self.part_element(&body, e) {
+                    Some(pe) => self.network.law(field.g[pe * nq + q])?,
+                    None => Law::neo_hookean(self.bar().map_or(1.0, |b| b.1) * self.g_bar),
+                };
+                laws.push(law);
+            }
+        }
+        let mut b = DofMapBuilder::new(body.n_nodes(), 2);
+        let left = body.side_nodes(crate::fe::mesh::Side::Left);
+        let rc = self.right_column();
+        let right: Vec<usize> = (0..body.grid.1).map(|j| body.grid_node(rc, j)).collect();
+        let (component, sign) = match self.loading {
+            Loading::Cantilever { .. } => {
+                b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+                (1, -1.0)
+            }
+            Loading::Tension { bar, roller, .. } => {
+                b.fix_nodes(&left, 0);
+                if roller {
+                    b.fix(left[0], 1);
+                } else {
+                    b.fix_nodes(&left, 1);
+                }
+                match bar {
+                    Bar::TieX => {
+                        b.tie(&right, 0);
+                    }
+                    Bar::TieXY => {
+                        b.tie(&right, 0).tie(&right, 1);
+                    }
+                    Bar::Rigid { .. } => {}
+                }
+                (0, 1.0)
+            }
+        };
+        let target = self.load_target();
+        let monitor = match self.loading {
+            // The load acts on the right edge of the part (the bar's inner face).
+            Loading::Tension { .. } => *right
+                .iter()
+                .min_by(|&&a, &&c| {
+                    (body.nodes[a][1] - target[1]).abs().total_cmp(&(body.nodes[c][1] - target[1]).abs())
+                })
+                .unwrap_or(&right[0]),
+            Loading::Cantilever { .. } => body.nearest_node(target),
+        };
+        let (top, bottom) = (right[right.len() - 1], right[0]);
+        let mut solid = Solid::new(body, b.build(), self.depth, laws)?;
+        solid.loads.push(PointLoad { node: monitor, component, value: sign * self.force });
+        let mut points = vec![LoadPoint { force: 0.0, u: [0.0, 0.0], rotation_deg: 0.0 }];
+        let force = self.force;
+        let report = march(
+            &mut solid,
+            0.0,
+            stops,
+            &self.control,
+            &self.newton,
+            &mut |s, lf| s.load_factor = lf,
+            &mut |s, _, lf| {
+                let (pt, pb) = (s.position(top), s.position(bottom));
+                let rotation_deg = (-(pt[0] - pb[0])).atan2(pt[1] - pb[1]).to_degrees();
+                points.push(LoadPoint { force: lf * force, u: [s.u[2 * monitor], s.u[2 * monitor + 1]], rotation_deg });
+            },
+        );
+        Ok(Loaded { points, report, solid, monitor })
+    }
+
+    /// Cell-average of a per-part-point quantity over every body cell (`bar` for bar cells).
+    pub fn cell_field(&self, body: &Mesh, values: &ElementValues, f: impl Fn(usize) -> f64, bar: f64) -> Vec<f64> {
+        let nq = values.n_qp;
+        (0..body.n_elements())
+            .map(|e| match self.part_element(body, e) {
+                Some(pe) => values.cell_mean(pe, |q| f(pe * nq + q)),
+                None => bar,
+            })
+            .collect()
+    }
+
+    /// Whether an edge-connected chain of cured part cells (cured volume fraction ≥ ½)
+    /// joins the loaded cells to the cells on the clamped edge x = 0, and whether every
+    /// loaded cell is uncured.
+    pub fn load_path(&self, values: &ElementValues, uncured: &[bool]) -> (bool, bool) {
+        let (nx, ny) = self.cells;
+        let nq = values.n_qp;
+        let cured: Vec<bool> = (0..nx * ny)
+            .map(|e| {
+                let (mut c, mut w) = (0.0, 0.0);
+                for q in 0..nq {
+                    let k = e * nq + q;
+                    w += values.jxw[k];
+                    if !uncured[k] {
+                        c += values.jxw[k];
+                    }
+                }
+                c >= 0.5 * w
+            })
+            .collect();
+        let loaded: Vec<usize> = match self.loading {
+            Loading::Cantilever { point } => {
+                // Cells whose closure contains the loaded node.
+                let mesh = self.mesh();
+                let node = mesh.nearest_node(point);
+                (0..nx * ny).filter(|&e| mesh.element(e).contains(&node)).collect()
+            }
+            Loading::Tension { .. } => (0..ny).map(|cy| cy * nx + nx - 1).collect(),
+        };
+        let load_uncured = loaded.iter().all(|&e| !cured[e]);
+        let mut seen = vec![false; nx * ny];
+        let mut stack: Vec<usize> = loaded.iter().copied().filter(|&e| cured[e]).collect();
+        for &e in &stack {
+            seen[e] = true;
+        }
+        while let Some(e) = stack.pop() {
+            let (cx, cy) = (e % nx, e / nx);
+            if cx == 0 {
+                return (true, load_uncured);
+            }
+            let mut nb = Vec::with_capacity(4);
+            if cx > 0 {
+                nb.push(e - 1);
+            }
+            if cx + 1 < nx {
+                nb.push(e + 1);
+            }
+            if cy > 0 {
+                nb.push(e - nx);
+            }
+            if cy + 1 < ny {
+                nb.push(e + nx);
+            }
+            for n in nb {
+                if cured[n] && !seen[n] {
+                    seen[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+        (false, load_uncured)
+    }
+}
+
+/// The fully cured part: G = Ḡ at every point.
+pub fn uniform_field(part: &Part, ratio: f64, gamma: f64) -> PartField {
+    let nq = Quadrature::for_order(part.order).points.len();
+    let n = part.cells.0 * part.cells.1 * nq;
+    // ρ that gives this modulus through G = Ḡ exp(γ(ρ − 1)), for the reported fields.
+    let rho = if gamma > 0.0 { (1.0 + ratio.ln() / gamma).clamp(0.0, 1.0) } else { 1.0 };
+    PartField { rho: vec![rho; n], g: vec![ratio * part.g_bar; n], uncured: vec![false; n], uncured_fraction: 0.0 }
+}
+
+/// The process of `p` with the scan speed and intensity replaced.
+pub fn process_at(p: &Params, width: f64, speed: f64, intensity: f64) -> Result<ProcessParams, String> {
+    let mut q = p.clone();
+    q.values.insert("laser.speed".into(), Value::Real(speed));
+    q.values.insert("laser.intensity".into(), Value::Real(intensity));
+    process_from(&q, width)
+}
+
+/// Which scene a spec list / run is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoadCase {
+    Cantilever,
+    Tension,
+}
+
+/// A list of positive reals with a unit, empty by default.
+pub fn positive_list(key: &'static str, unit: Unit, max: f64, doc: &'static str) -> Spec {
+    Spec {
+        key,
+        kind: Kind::RealList { unit, min: 0.0, max, open: true },
+        default: Value::RealList(Vec::new()),
+        doc,
+        assumed: false,
+    }
+}
+
+/// Geometry, mesh, law, supports, load and solver parameters of a loaded part.
+pub fn part_specs(test: LoadCase) -> Vec<Spec> {
+    let mut s = vec![
+        Spec::positive("geometry.width", Unit::Length, 0.03, 10.0, "part width w (scanned length)"),
+        Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "part height h (layer thickness)"),
+        Spec::positive("geometry.depth", Unit::Length, 1e-3, 10.0, "out-of-plane thickness t").assumed(),
+        Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
+        Spec::integer("mesh.cells_x", 15, 1, 4096, "cells along x (cure and mechanics)"),
+        Spec::integer("mesh.cells_y", 5, 1, 4096, "cells through the height"),
+        Spec::choice(
+            "material.network",
+            &["gaussian", "eight_chain", "mooney_rivlin"],
+            "gaussian",
+            "law from the local G: Gaussian (neo-Hookean), 8-chain Arruda–Boyce, Mooney–Rivlin",
+        ),
+        Spec::real("material.n", Unit::None, 10.0, 1.03, 1e6, "8-chain: Kuhn segments per chain N").assumed(),
+        Spec::real("material.c2_c1", Unit::None, 0.1, 0.0, 100.0, "Mooney–Rivlin: C2/C1 (2(C1 + C2) = G)").assumed(),
+        Spec::choice(
+            "cure.source",
+            &["process", "uniform"],
+            "process",
+            "stiffness from the simulated process, or uniform G = cure.uniform_ratio Ḡ (verification)",
+        ),
+        Spec::positive("cure.uniform_ratio", Unit::None, 1.0, 1.0 + 1e-12, "uniform source: G/Ḡ"),
+    ];
+    match test {
+        LoadCase::Cantilever => s.extend([
+            Spec::positive("load.force", Unit::Force, 20.0, 1e6, "largest vertical (downward) force F"),
+            Spec::real("load.x", Unit::Length, 0.03, 0.0, 10.0, "load point x (0 < x ≤ w; thesis: w)"),
+            Spec::real("load.y", Unit::Length, 0.0, -10.0, 0.0, "load point y (−h ≤ y ≤ 0; thesis: 0, the top)"),
+        ]),
+        LoadCase::Tension => s.extend([
+            Spec::positive("load.force", Unit::Force, 500.0, 1e6, "largest horizontal force F on the bar"),
+            Spec::real("load.y", Unit::Length, -0.005, -10.0, 0.0, "height of the load on the bar (thesis: −h/2)"),
+            Spec::choice(
+                "support.left",
+                &["clamped", "roller"],
+                "clamped",
+                "x = 0 clamped, or u_x = 0 with one pinned node",
+            )
+            .assumed(),
+            Spec::choice(
+                "bar.kind",
+                &["rigid", "tie_x", "tie_xy"],
+                "rigid",
+                "right edge: rotating rigid bar (stiff cells), shared u_x, or shared u_x and u_y",
+            ),
+            Spec::positive("bar.width", Unit::Length, 1e-3, 10.0, "rigid bar width").assumed(),
+            Spec::real("bar.g_ratio", Unit::None, 1e3, 10.0, 1e8, "rigid bar modulus / Ḡ").assumed(),
+        ]),
+    }
+    s.extend([
+        Spec::real("solver.rel_tol", Unit::None, 1e-9, 1e-14, 1e-3, "Newton relative residual tolerance"),
+        Spec::integer("solver.max_iterations", 25, 1, 200, "Newton iterations per step"),
+        Spec::real("solver.initial_step", Unit::None, 0.05, 1e-6, 1.0, "first load-factor increment"),
+        Spec::real("solver.max_step", Unit::None, 0.25, 1e-6, 1.0, "largest load-factor increment"),
+        Spec::real("solver.min_step", Unit::None, 1e-5, 1e-12, 1.0, "smallest increment before the solve fails"),
+    ]);
+    s
+}
+
+/// Reads the part of `p`, checking the load point against the geometry.
+pub fn part_from(p: &Params, test: LoadCase) -> Result<Part, String> {
+    let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
+    let network = match p.text("material.network") {
+        "eight_chain" => Network::EightChain { n: p.real("material.n") },
+        "mooney_rivlin" => Network::MooneyRivlin { ratio: p.real("material.c2_c1") },
+        _ => Network::Gaussian,
+    };
+    let within_y = |y: f64| {
+        if (-h..=0.0).contains(&y) {
+            Ok(y)
+        } else {
+            Err(format!("key `load.y`: value {y} m is outside the part; allowed [{}, 0] m (y = 0 is the top)", -h))
+        }
+    };
+    let loading = match test {
+        LoadCase::Cantilever => {
+            let x = p.real("load.x");
+            if !(x > 0.0 && x <= w) {
+                return Err(format!(
+                    "key `load.x`: value {x} m is outside the loadable part; allowed (0, {w}] m (x = 0 is clamped)"
+                ));
+            }
+            Loading::Cantilever { point: [x, within_y(p.real("load.y"))?] }
+        }
+        LoadCase::Tension => {
+            let bar = match p.text("bar.kind") {
+                "tie_x" => Bar::TieX,
+                "tie_xy" => Bar::TieXY,
+                _ => Bar::Rigid { width: p.real("bar.width"), g_ratio: p.real("bar.g_ratio") },
+            };
+            Loading::Tension { y: within_y(p.real("load.y"))?, bar, roller: p.text("support.left") == "roller" }
+        }
+    };
+    let (initial, min, max) = (p.real("solver.initial_step"), p.real("solver.min_step"), p.real("solver.max_step"));
+    if min > initial || initial > max {
+        return Err(format!(
+            "keys `solver.min_step` ≤ `solver.initial_step` ≤ `solver.max_step` required; found {min}, {initial}, {max}"
+        ));
+    }
+    let part = Part {
+        width: w,
+        height: h,
+        depth: p.real("geometry.depth"),
+        order: if p.text("mesh.order") == "linear" { Order::Linear } else { Order::Quadratic },
+        cells: (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize),
+        network,
+        g_bar: p.real("cure.g_bar"),
+        loading,
+        force: p.real("load.force"),
+        newton: NewtonSettings {
+            rel_tol: p.real("solver.rel_tol"),
+            max_iterations: p.integer("solver.max_iterations") as usize,
+            max_backtracks: 10,
+        },
+        control: StepControl::new(initial, min, max),
+    };
+    // The law must exist at the extreme moduli of the part (input errors, not solve failures).
+    part.network.law(part.g_bar)?;
+    part.network.law(p.real("cure.g_min_ratio") * part.g_bar)?;
+    Ok(part)
+}
+
+/// Stiffness of the part: the cured field of `process`, or the uniform one.
+pub enum Source {
+    Process(Box<ProcessParams>),
+    Uniform(f64),
+}
+
+pub fn source_from(p: &Params, width: f64) -> Result<Source, String> {
+    if p.text("cure.source") == "uniform" {
+        Ok(Source::Uniform(p.real("cure.uniform_ratio")))
+    } else {
+        Ok(Source::Process(Box::new(process_from(p, width)?)))
+    }
+}
+
+/// The stiffness field; `Err` when the cure cannot be simulated (a status, not an input error).
+pub fn field_of(
+    part: &Part,
+    mesh: &Mesh,
+    values: &ElementValues,
+    source: &Source,
+    gamma: f64,
+) -> Result<PartField, String> {
+    match source {
+        Source::Uniform(r) => Ok(uniform_field(part, *r, gamma)),
+        Source::Process(pr) => cure_part(mesh, values, pr).map(PartField::from).map_err(|e| format!("cure: {e}")),
+    }
+}
+
+/// Mean of (c_a/c̄_a)^(1/3) over the part: the relaxation-time ratio τ̃_r/τ̄_r of Eq. 5.24.
+pub fn relaxation_ratio(field: &PartField, values: &ElementValues, g_bar: f64) -> f64 {
+    let vol: f64 = values.jxw.iter().sum();
+    let s: f64 = (0..field.g.len())
+        .map(|k| if field.uncured[k] { 0.0 } else { values.jxw[k] * (field.g[k] / g_bar).cbrt() })
+        .sum();
+    s / vol
+}
