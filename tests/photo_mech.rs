@@ -4,7 +4,7 @@
 
 use morphgen::fe::stepping::Status;
 use morphgen::params::Params;
-use morphgen::scene::photo::part::{LoadCase, part_from};
+use morphgen::scene::photo::part::{LoadCase, Part};
 use morphgen::scene::{self, Scene, SceneOutput};
 
 const G_BAR: f64 = 267e6;
@@ -216,7 +216,7 @@ fn uncured_load_path_is_flagged() {
     // A synthetic field: a column of uncured cells cuts every path; one cured cell in it
     // restores a path.
     let sc = scene("photo_tension");
-    let part = part_from(&params(sc.as_ref(), &[]), LoadCase::Tension).unwrap();
+    let part = Part::from_params(&params(sc.as_ref(), &[]), LoadCase::Tension).unwrap();
     let mesh = part.mesh();
     let values = part.values(&mesh).unwrap();
     let (nx, ny, nq) = (part.cells.0, part.cells.1, values.n_qp);

@@ -10,9 +10,8 @@ use crate::fe::element::Quadrature;
 use crate::fe::mesh::{Axis, Mesh, Side};
 use crate::fe::solid::{Contact, Solid};
 use crate::material::lce::Material;
-use crate::material::lce::{Director, Lce, OrderLaw};
+use crate::material::lce::{Director, Effectiveness, Lce, OrderLaw};
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::scene::lce::strip::effectiveness_from;
 use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
 use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
@@ -497,11 +496,8 @@ impl Scene for LceCrosslinkBeam {
             ),
             Spec::positive("design.ratio", Unit::None, 1.25, 1e6, "c_a(1)/c_a(2) = G_bottom/G_top"),
             Spec::positive("design.thickness_ratio", Unit::None, 1.0, 1e3, "h1/h2, bottom to top layer (layers only)"),
-            Spec::positive("material.g_opt", Unit::Pressure, 0.4e6, 1e12, "optimal shear modulus Ḡ"),
-            Spec::positive("material.g_t", Unit::Pressure, 6e6, 1e12, "modulus G_t above which there is no actuation"),
-            Spec::positive("material.alpha_1", Unit::None, 1.0, 100.0, "exponent α_I of φ below Ḡ").assumed(),
-            Spec::positive("material.alpha_2", Unit::None, 2.0, 100.0, "exponent α_II of φ above Ḡ"),
         ]);
+        s.extend(Effectiveness::specs(0.4e6, 6e6, 2.0));
         s.extend(order_specs());
         s.push(Spec::real("material.t_ni", Unit::Temperature, 50.0, -100.0, 400.0, "transition temperature T_NI"));
         s.extend(Heating::specs(100.0, 2.083, 0.8, true));
@@ -524,7 +520,7 @@ impl Scene for LceCrosslinkBeam {
         crate::scene::Headline::Scalar("corner_y_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        let eff = effectiveness_from(p)?;
+        let eff = Effectiveness::from_params(p)?;
         let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
         let (nx, ny) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize);
         let graded = p.text("design.kind") == "graded";

@@ -11,24 +11,30 @@ use std::collections::BTreeMap;
 
 const Q0_MAX: f64 = 0.999;
 
-fn order_specs(q0: f64, t_ni: f64, c: f64, director: &str) -> Vec<Spec> {
-    vec![
-        Spec::real("material.q0", Unit::None, q0, 0.0, Q0_MAX, "initial order parameter Q0"),
-        Spec::real("material.t_ni", Unit::Temperature, t_ni, -100.0, 400.0, "nematic–isotropic transition T_NI"),
-        Spec::positive("material.c", Unit::TemperatureDifference, c, 1e3, "transition width c"),
-        Spec::choice("material.director", &["x", "y"], director, "in-plane director of the strip"),
-    ]
+/// The strips' section of `[material]`: the order law and the in-plane director.
+struct StripMaterial {
+    order: OrderLaw,
+    director: Director,
 }
 
-fn order_from(p: &Params) -> OrderLaw {
-    OrderLaw { q0: p.real("material.q0"), t_ni: p.real("material.t_ni"), c: p.real("material.c") }
-}
+impl StripMaterial {
+    fn specs(q0: f64, t_ni: f64, c: f64, director: &str) -> Vec<Spec> {
+        vec![
+            Spec::real("material.q0", Unit::None, q0, 0.0, Q0_MAX, "initial order parameter Q0"),
+            Spec::real("material.t_ni", Unit::Temperature, t_ni, -100.0, 400.0, "nematic–isotropic transition T_NI"),
+            Spec::positive("material.c", Unit::TemperatureDifference, c, 1e3, "transition width c"),
+            Spec::choice("material.director", &["x", "y"], director, "in-plane director of the strip"),
+        ]
+    }
 
-fn director_from(p: &Params) -> Director {
-    if p.text("material.director") == "y" {
-        Director::InPlane(std::f64::consts::FRAC_PI_2)
-    } else {
-        Director::InPlane(0.0)
+    fn from_params(p: &Params) -> Self {
+        let order = OrderLaw { q0: p.real("material.q0"), t_ni: p.real("material.t_ni"), c: p.real("material.c") };
+        let director = if p.text("material.director") == "y" {
+            Director::InPlane(std::f64::consts::FRAC_PI_2)
+        } else {
+            Director::InPlane(0.0)
+        };
+        Self { order, director }
     }
 }
 
@@ -101,7 +107,7 @@ impl Scene for LceStrip {
         "homogeneous LCE strip cooled through the transition (material point): Q(T), λ∥(T), λ⊥(T)"
     }
     fn specs(&self) -> Vec<Spec> {
-        let mut s = order_specs(0.46, 86.0, 10.0, "y");
+        let mut s = StripMaterial::specs(0.46, 86.0, 10.0, "y");
         s.extend(temperature_specs(120.0, 25.0));
         s
     }
@@ -116,7 +122,8 @@ impl Scene for LceStrip {
         crate::scene::Headline::Scalar("lambda_par_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        let m = Lce { order: order_from(p), g: 1.0, effectiveness: None, director: director_from(p) };
+        let StripMaterial { order, director } = StripMaterial::from_params(p);
+        let m = Lce { order, g: 1.0, effectiveness: None, director };
         let (t0, t1) = (p.real("heating.t_start"), p.real("heating.t_end"));
         let c = match sweep(&m, t0, t1, p.real("output.step")) {
             Ok(c) => c,
@@ -142,14 +149,9 @@ impl Scene for LceStripCrosslink {
         "homogeneous LCE strip heated well above T_NI: contraction vs cross-link density through φ(G) (material point)"
     }
     fn specs(&self) -> Vec<Spec> {
-        let mut s = order_specs(0.5, 65.0, 8.0, "x");
-        s.extend([
-            Spec::positive("material.g", Unit::Pressure, 8.5e6 / 3.0, 1e12, "shear modulus G of the strip (E/3)"),
-            Spec::positive("material.g_opt", Unit::Pressure, 1e6, 1e12, "optimal shear modulus Ḡ"),
-            Spec::positive("material.g_t", Unit::Pressure, 5e6, 1e12, "modulus G_t above which there is no actuation"),
-            Spec::positive("material.alpha_1", Unit::None, 1.0, 100.0, "exponent α_I of φ below Ḡ").assumed(),
-            Spec::positive("material.alpha_2", Unit::None, 0.65, 100.0, "exponent α_II of φ above Ḡ"),
-        ]);
+        let mut s = StripMaterial::specs(0.5, 65.0, 8.0, "x");
+        s.push(Spec::positive("material.g", Unit::Pressure, 8.5e6 / 3.0, 1e12, "shear modulus G of the strip (E/3)"));
+        s.extend(Effectiveness::specs(1e6, 5e6, 0.65));
         s.extend(temperature_specs(25.0, 150.0));
         s
     }
@@ -166,9 +168,9 @@ impl Scene for LceStripCrosslink {
         crate::scene::Headline::Scalar("contraction_end")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        let eff = effectiveness_from(p)?;
-        let m =
-            Lce { order: order_from(p), g: p.real("material.g"), effectiveness: Some(eff), director: director_from(p) };
+        let eff = Effectiveness::from_params(p)?;
+        let sm = StripMaterial::from_params(p);
+        let m = Lce { order: sm.order, g: p.real("material.g"), effectiveness: Some(eff), director: sm.director };
         let (t0, t1) = (p.real("heating.t_start"), p.real("heating.t_end"));
         let c = match sweep(&m, t0, t1, p.real("output.step")) {
             Ok(c) => c,
@@ -209,19 +211,31 @@ impl Scene for LceStripCrosslink {
     }
 }
 
-/// Reads φ(G)'s parameters, checking Ḡ < G_t.
-pub fn effectiveness_from(p: &Params) -> Result<Effectiveness, String> {
-    let e = Effectiveness {
-        g_opt: p.real("material.g_opt"),
-        g_t: p.real("material.g_t"),
-        alpha_1: p.real("material.alpha_1"),
-        alpha_2: p.real("material.alpha_2"),
-    };
-    if e.g_t <= e.g_opt {
-        return Err(format!(
-            "key `material.g_t`: value {} Pa must exceed material.g_opt = {} Pa; allowed ({} Pa, inf)",
-            e.g_t, e.g_opt, e.g_opt
-        ));
+/// φ(G)'s section of `[material]`: declared (the defaults differ per scene), and read.
+impl Effectiveness {
+    pub fn specs(g_opt: f64, g_t: f64, alpha_2: f64) -> Vec<Spec> {
+        vec![
+            Spec::positive("material.g_opt", Unit::Pressure, g_opt, 1e12, "optimal shear modulus Ḡ"),
+            Spec::positive("material.g_t", Unit::Pressure, g_t, 1e12, "modulus G_t above which there is no actuation"),
+            Spec::positive("material.alpha_1", Unit::None, 1.0, 100.0, "exponent α_I of φ below Ḡ").assumed(),
+            Spec::positive("material.alpha_2", Unit::None, alpha_2, 100.0, "exponent α_II of φ above Ḡ"),
+        ]
     }
-    Ok(e)
+
+    /// Reads φ(G)'s parameters, checking Ḡ < G_t.
+    pub fn from_params(p: &Params) -> Result<Effectiveness, String> {
+        let e = Effectiveness {
+            g_opt: p.real("material.g_opt"),
+            g_t: p.real("material.g_t"),
+            alpha_1: p.real("material.alpha_1"),
+            alpha_2: p.real("material.alpha_2"),
+        };
+        if e.g_t <= e.g_opt {
+            return Err(format!(
+                "key `material.g_t`: value {} Pa must exceed material.g_opt = {} Pa; allowed ({} Pa, inf)",
+                e.g_t, e.g_opt, e.g_opt
+            ));
+        }
+        Ok(e)
+    }
 }

@@ -13,8 +13,9 @@ use crate::fe::mesh::{Axis, Mesh, Order};
 use crate::fe::stepping::Status;
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::CureField;
+use crate::process::vat::ProcessParams;
 use crate::process::vat::{Vat, gel_depth};
-use crate::scene::photo::params::{cure_preset, process_from, process_specs};
+use crate::scene::photo::params::cure_preset;
 use crate::scene::photo::point::report_from;
 use crate::scene::{Curve, PlotSpec, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
@@ -68,7 +69,7 @@ impl Scene for PhotoCure {
     }
     fn specs(&self) -> Vec<Spec> {
         let mut s = vat_specs();
-        s.extend(process_specs());
+        s.extend(ProcessParams::specs());
         s
     }
     fn outputs(&self) -> crate::scene::OutputDecl {
@@ -97,7 +98,7 @@ impl Scene for PhotoCure {
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
-        let process = process_from(p, w)?;
+        let process = ProcessParams::from_params(p, w)?;
         let order = if p.text("mesh.order") == "quadratic" { Order::Quadratic } else { Order::Linear };
         let mesh = vat_mesh(w, h, p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize, order);
         let values = ElementValues::new(&mesh, &Quadrature::for_order(order))?;
@@ -242,7 +243,7 @@ mod tests {
         let h = 0.01;
         assert!(d_scene > 0.5 * h && d_scene < h, "the thesis setup leaves an uncured bottom layer: {d_scene}");
         assert!((out.scalars["uncured_depth"] - (h - d_scene)).abs() < 1e-15);
-        let process = process_from(&p, 0.03).unwrap();
+        let process = ProcessParams::from_params(&p, 0.03).unwrap();
         let laser = process.laser;
         let tight = Integrator::Implicit(ImplicitSettings::new(1e-9, laser.transit_time() / 8.0));
         let rho_end = |d: f64| {
@@ -326,7 +327,7 @@ mod tests {
     #[test]
     fn cure_part_reproduces_the_scene_field() {
         let p = params(&[]);
-        let process = process_from(&p, 0.03).unwrap();
+        let process = ProcessParams::from_params(&p, 0.03).unwrap();
         let mesh = vat_mesh(0.03, 0.01, 30, 10, Order::Linear);
         let values = ElementValues::new(&mesh, &Quadrature::for_order(Order::Linear)).unwrap();
         let f = cure_part(&mesh, &values, &process).unwrap();

@@ -42,12 +42,14 @@
 use crate::fe::solid::Solid;
 use crate::fe::stepping::Status;
 use crate::params::{Params, Spec, Unit, Value};
+use crate::process::vat::ProcessParams;
 use crate::process::vat::{cure_part, gel_depth};
 use crate::scene::photo::cure::qp_column;
-use crate::scene::photo::params::{mech_preset, mechanics_process_specs};
+use crate::scene::photo::params::mech_preset;
+use crate::scene::photo::part::Part;
 use crate::scene::photo::part::{
-    LoadCase, LoadPoint, Loaded, PartField, Source, field_of, part_from, part_specs, positive_list, process_at,
-    relaxation_ratio, source_from, uniform_field,
+    LoadCase, LoadPoint, Loaded, PartField, Source, field_of, positive_list, process_at, relaxation_ratio, source_from,
+    uniform_field,
 };
 use crate::scene::photo::point::report_from;
 use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
@@ -95,9 +97,9 @@ pub struct PhotoCantilever;
 pub struct PhotoTension;
 
 fn specs_for(test: LoadCase) -> Vec<Spec> {
-    let mut s = part_specs(test);
+    let mut s = Part::specs(test);
     s.extend(output_specs());
-    s.extend(mechanics_process_specs());
+    s.extend(ProcessParams::mechanics_specs());
     s
 }
 
@@ -150,7 +152,7 @@ fn non_negative_zero(x: f64) -> f64 {
 }
 
 fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
-    let part = part_from(p, test)?;
+    let part = Part::from_params(p, test)?;
     let (w, h) = (part.width, part.height);
     let gamma = p.real("cure.gamma");
     let source = source_from(p, w)?;

@@ -28,11 +28,9 @@ use crate::fe::mesh::Mesh;
 use crate::fe::stepping::{SolveReport, Status};
 use crate::optimize::box_newton::{Search, SearchResult, clamp01, minimise, stencil};
 use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::process::vat::ProcessParams;
 use crate::process::vat::cure_part;
-use crate::scene::photo::params::mechanics_process_specs;
-use crate::scene::photo::part::{
-    LoadCase, Part, PartField, part_from, part_specs, process_at, relaxation_ratio, uniform_field,
-};
+use crate::scene::photo::part::{LoadCase, Part, PartField, process_at, relaxation_ratio, uniform_field};
 use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -191,7 +189,7 @@ impl Scene for PhotoOptimize {
     }
     fn specs(&self) -> Vec<Spec> {
         let mut s: Vec<Spec> =
-            part_specs(LoadCase::Tension).into_iter().filter(|s| !s.key.starts_with("cure.")).collect();
+            Part::specs(LoadCase::Tension).into_iter().filter(|s| !s.key.starts_with("cure.")).collect();
         s.extend([
             Spec::positive("design.v_min", Unit::Speed, 3.75e-5, 1.0, "smallest scan speed v_min"),
             Spec::positive("design.v_max", Unit::Speed, 1e-3, 1.0, "largest scan speed v_max"),
@@ -213,7 +211,9 @@ impl Scene for PhotoOptimize {
         ]);
         // The cure keys except the process design variables, which the search sets.
         s.extend(
-            mechanics_process_specs().into_iter().filter(|s| s.key != "laser.speed" && s.key != "laser.intensity"),
+            ProcessParams::mechanics_specs()
+                .into_iter()
+                .filter(|s| s.key != "laser.speed" && s.key != "laser.intensity"),
         );
         // A coarser default than the single-part scenes: the search runs ~10² parts.
         for sp in s.iter_mut() {
@@ -260,7 +260,7 @@ impl Scene for PhotoOptimize {
         crate::scene::Headline::Scalar("h_opt")
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
-        let part = part_from(p, LoadCase::Tension)?;
+        let part = Part::from_params(p, LoadCase::Tension)?;
         let design = ProcessBox {
             v_min: p.real("design.v_min"),
             v_max: p.real("design.v_max"),

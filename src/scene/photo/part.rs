@@ -13,7 +13,6 @@ use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::{CureField, ProcessParams, cure_part};
 use crate::scene::photo::cure::vat_mesh;
-use crate::scene::photo::params::process_from;
 
 /// Constitutive law of the cured network, built from the local modulus G(X).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -346,7 +345,7 @@ pub fn process_at(p: &Params, width: f64, speed: f64, intensity: f64) -> Result<
     let mut q = p.clone();
     q.values.insert("laser.speed".into(), Value::Real(speed));
     q.values.insert("laser.intensity".into(), Value::Real(intensity));
-    process_from(&q, width)
+    ProcessParams::from_params(&q, width)
 }
 
 /// Which scene a spec list / run is for.
@@ -367,128 +366,132 @@ pub fn positive_list(key: &'static str, unit: Unit, max: f64, doc: &'static str)
     }
 }
 
-/// Geometry, mesh, law, supports, load and solver parameters of a loaded part.
-pub fn part_specs(test: LoadCase) -> Vec<Spec> {
-    let mut s = vec![
-        Spec::positive("geometry.width", Unit::Length, 0.03, 10.0, "part width w (scanned length)"),
-        Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "part height h (layer thickness)"),
-        Spec::positive("geometry.depth", Unit::Length, 1e-3, 10.0, "out-of-plane thickness t").assumed(),
-        Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
-        Spec::integer("mesh.cells_x", 15, 1, 4096, "cells along x (cure and mechanics)"),
-        Spec::integer("mesh.cells_y", 5, 1, 4096, "cells through the height"),
-        Spec::choice(
-            "material.network",
-            &["gaussian", "eight_chain", "mooney_rivlin"],
-            "gaussian",
-            "law from the local G: Gaussian (neo-Hookean), 8-chain Arruda–Boyce, Mooney–Rivlin",
-        ),
-        Spec::real("material.n", Unit::None, 10.0, 1.03, 1e6, "8-chain: Kuhn segments per chain N").assumed(),
-        Spec::real("material.c2_c1", Unit::None, 0.1, 0.0, 100.0, "Mooney–Rivlin: C2/C1 (2(C1 + C2) = G)").assumed(),
-        Spec::choice(
-            "cure.source",
-            &["process", "uniform"],
-            "process",
-            "stiffness from the simulated process, or uniform G = cure.uniform_ratio Ḡ (verification)",
-        ),
-        Spec::positive("cure.uniform_ratio", Unit::None, 1.0, 1.0 + 1e-12, "uniform source: G/Ḡ"),
-    ];
-    match test {
-        LoadCase::Cantilever => s.extend([
-            Spec::positive("load.force", Unit::Force, 20.0, 1e6, "largest vertical (downward) force F"),
-            Spec::real("load.x", Unit::Length, 0.03, 0.0, 10.0, "load point x (0 < x ≤ w; thesis: w)"),
-            Spec::real("load.y", Unit::Length, 0.0, -10.0, 0.0, "load point y (−h ≤ y ≤ 0; thesis: 0, the top)"),
-        ]),
-        LoadCase::Tension => s.extend([
-            Spec::positive("load.force", Unit::Force, 500.0, 1e6, "largest horizontal force F on the bar"),
-            Spec::real("load.y", Unit::Length, -0.005, -10.0, 0.0, "height of the load on the bar (thesis: −h/2)"),
+/// The part's sections (geometry, mesh, law, supports, load, solver): declared, and read.
+impl Part {
+    /// Geometry, mesh, law, supports, load and solver parameters of a loaded part.
+    pub fn specs(test: LoadCase) -> Vec<Spec> {
+        let mut s = vec![
+            Spec::positive("geometry.width", Unit::Length, 0.03, 10.0, "part width w (scanned length)"),
+            Spec::positive("geometry.height", Unit::Length, 0.01, 10.0, "part height h (layer thickness)"),
+            Spec::positive("geometry.depth", Unit::Length, 1e-3, 10.0, "out-of-plane thickness t").assumed(),
+            Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
+            Spec::integer("mesh.cells_x", 15, 1, 4096, "cells along x (cure and mechanics)"),
+            Spec::integer("mesh.cells_y", 5, 1, 4096, "cells through the height"),
             Spec::choice(
-                "support.left",
-                &["clamped", "roller"],
-                "clamped",
-                "x = 0 clamped, or u_x = 0 with one pinned node",
-            )
-            .assumed(),
-            Spec::choice(
-                "bar.kind",
-                &["rigid", "tie_x", "tie_xy"],
-                "rigid",
-                "right edge: rotating rigid bar (stiff cells), shared u_x, or shared u_x and u_y",
+                "material.network",
+                &["gaussian", "eight_chain", "mooney_rivlin"],
+                "gaussian",
+                "law from the local G: Gaussian (neo-Hookean), 8-chain Arruda–Boyce, Mooney–Rivlin",
             ),
-            Spec::positive("bar.width", Unit::Length, 1e-3, 10.0, "rigid bar width").assumed(),
-            Spec::real("bar.g_ratio", Unit::None, 1e3, 10.0, 1e8, "rigid bar modulus / Ḡ").assumed(),
-        ]),
+            Spec::real("material.n", Unit::None, 10.0, 1.03, 1e6, "8-chain: Kuhn segments per chain N").assumed(),
+            Spec::real("material.c2_c1", Unit::None, 0.1, 0.0, 100.0, "Mooney–Rivlin: C2/C1 (2(C1 + C2) = G)")
+                .assumed(),
+            Spec::choice(
+                "cure.source",
+                &["process", "uniform"],
+                "process",
+                "stiffness from the simulated process, or uniform G = cure.uniform_ratio Ḡ (verification)",
+            ),
+            Spec::positive("cure.uniform_ratio", Unit::None, 1.0, 1.0 + 1e-12, "uniform source: G/Ḡ"),
+        ];
+        match test {
+            LoadCase::Cantilever => s.extend([
+                Spec::positive("load.force", Unit::Force, 20.0, 1e6, "largest vertical (downward) force F"),
+                Spec::real("load.x", Unit::Length, 0.03, 0.0, 10.0, "load point x (0 < x ≤ w; thesis: w)"),
+                Spec::real("load.y", Unit::Length, 0.0, -10.0, 0.0, "load point y (−h ≤ y ≤ 0; thesis: 0, the top)"),
+            ]),
+            LoadCase::Tension => s.extend([
+                Spec::positive("load.force", Unit::Force, 500.0, 1e6, "largest horizontal force F on the bar"),
+                Spec::real("load.y", Unit::Length, -0.005, -10.0, 0.0, "height of the load on the bar (thesis: −h/2)"),
+                Spec::choice(
+                    "support.left",
+                    &["clamped", "roller"],
+                    "clamped",
+                    "x = 0 clamped, or u_x = 0 with one pinned node",
+                )
+                .assumed(),
+                Spec::choice(
+                    "bar.kind",
+                    &["rigid", "tie_x", "tie_xy"],
+                    "rigid",
+                    "right edge: rotating rigid bar (stiff cells), shared u_x, or shared u_x and u_y",
+                ),
+                Spec::positive("bar.width", Unit::Length, 1e-3, 10.0, "rigid bar width").assumed(),
+                Spec::real("bar.g_ratio", Unit::None, 1e3, 10.0, 1e8, "rigid bar modulus / Ḡ").assumed(),
+            ]),
+        }
+        s.extend([
+            Spec::real("solver.rel_tol", Unit::None, 1e-9, 1e-14, 1e-3, "Newton relative residual tolerance"),
+            Spec::integer("solver.max_iterations", 25, 1, 200, "Newton iterations per step"),
+            Spec::real("solver.initial_step", Unit::None, 0.05, 1e-6, 1.0, "first load-factor increment"),
+            Spec::real("solver.max_step", Unit::None, 0.25, 1e-6, 1.0, "largest load-factor increment"),
+            Spec::real("solver.min_step", Unit::None, 1e-5, 1e-12, 1.0, "smallest increment before the solve fails"),
+        ]);
+        s
     }
-    s.extend([
-        Spec::real("solver.rel_tol", Unit::None, 1e-9, 1e-14, 1e-3, "Newton relative residual tolerance"),
-        Spec::integer("solver.max_iterations", 25, 1, 200, "Newton iterations per step"),
-        Spec::real("solver.initial_step", Unit::None, 0.05, 1e-6, 1.0, "first load-factor increment"),
-        Spec::real("solver.max_step", Unit::None, 0.25, 1e-6, 1.0, "largest load-factor increment"),
-        Spec::real("solver.min_step", Unit::None, 1e-5, 1e-12, 1.0, "smallest increment before the solve fails"),
-    ]);
-    s
-}
 
-/// Reads the part of `p`, checking the load point against the geometry.
-pub fn part_from(p: &Params, test: LoadCase) -> Result<Part, String> {
-    let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
-    let network = match p.text("material.network") {
-        "eight_chain" => Network::EightChain { n: p.real("material.n") },
-        "mooney_rivlin" => Network::MooneyRivlin { ratio: p.real("material.c2_c1") },
-        _ => Network::Gaussian,
-    };
-    let within_y = |y: f64| {
-        if (-h..=0.0).contains(&y) {
-            Ok(y)
-        } else {
-            Err(format!("key `load.y`: value {y} m is outside the part; allowed [{}, 0] m (y = 0 is the top)", -h))
-        }
-    };
-    let loading = match test {
-        LoadCase::Cantilever => {
-            let x = p.real("load.x");
-            if !(x > 0.0 && x <= w) {
-                return Err(format!(
-                    "key `load.x`: value {x} m is outside the loadable part; allowed (0, {w}] m (x = 0 is clamped)"
-                ));
+    /// Reads the part of `p`, checking the load point against the geometry.
+    pub fn from_params(p: &Params, test: LoadCase) -> Result<Part, String> {
+        let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
+        let network = match p.text("material.network") {
+            "eight_chain" => Network::EightChain { n: p.real("material.n") },
+            "mooney_rivlin" => Network::MooneyRivlin { ratio: p.real("material.c2_c1") },
+            _ => Network::Gaussian,
+        };
+        let within_y = |y: f64| {
+            if (-h..=0.0).contains(&y) {
+                Ok(y)
+            } else {
+                Err(format!("key `load.y`: value {y} m is outside the part; allowed [{}, 0] m (y = 0 is the top)", -h))
             }
-            Loading::Cantilever { point: [x, within_y(p.real("load.y"))?] }
+        };
+        let loading = match test {
+            LoadCase::Cantilever => {
+                let x = p.real("load.x");
+                if !(x > 0.0 && x <= w) {
+                    return Err(format!(
+                        "key `load.x`: value {x} m is outside the loadable part; allowed (0, {w}] m (x = 0 is clamped)"
+                    ));
+                }
+                Loading::Cantilever { point: [x, within_y(p.real("load.y"))?] }
+            }
+            LoadCase::Tension => {
+                let bar = match p.text("bar.kind") {
+                    "tie_x" => Bar::TieX,
+                    "tie_xy" => Bar::TieXY,
+                    _ => Bar::Rigid { width: p.real("bar.width"), g_ratio: p.real("bar.g_ratio") },
+                };
+                Loading::Tension { y: within_y(p.real("load.y"))?, bar, roller: p.text("support.left") == "roller" }
+            }
+        };
+        let (initial, min, max) = (p.real("solver.initial_step"), p.real("solver.min_step"), p.real("solver.max_step"));
+        if min > initial || initial > max {
+            return Err(format!(
+                "keys `solver.min_step` ≤ `solver.initial_step` ≤ `solver.max_step` required; found {min}, {initial}, {max}"
+            ));
         }
-        LoadCase::Tension => {
-            let bar = match p.text("bar.kind") {
-                "tie_x" => Bar::TieX,
-                "tie_xy" => Bar::TieXY,
-                _ => Bar::Rigid { width: p.real("bar.width"), g_ratio: p.real("bar.g_ratio") },
-            };
-            Loading::Tension { y: within_y(p.real("load.y"))?, bar, roller: p.text("support.left") == "roller" }
-        }
-    };
-    let (initial, min, max) = (p.real("solver.initial_step"), p.real("solver.min_step"), p.real("solver.max_step"));
-    if min > initial || initial > max {
-        return Err(format!(
-            "keys `solver.min_step` ≤ `solver.initial_step` ≤ `solver.max_step` required; found {min}, {initial}, {max}"
-        ));
+        let part = Part {
+            width: w,
+            height: h,
+            depth: p.real("geometry.depth"),
+            order: if p.text("mesh.order") == "linear" { Order::Linear } else { Order::Quadratic },
+            cells: (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize),
+            network,
+            g_bar: p.real("cure.g_bar"),
+            loading,
+            force: p.real("load.force"),
+            newton: NewtonSettings {
+                rel_tol: p.real("solver.rel_tol"),
+                max_iterations: p.integer("solver.max_iterations") as usize,
+                max_backtracks: 10,
+            },
+            control: StepControl::new(initial, min, max),
+        };
+        // The law must exist at the extreme moduli of the part (input errors, not solve failures).
+        part.network.law(part.g_bar)?;
+        part.network.law(p.real("cure.g_min_ratio") * part.g_bar)?;
+        Ok(part)
     }
-    let part = Part {
-        width: w,
-        height: h,
-        depth: p.real("geometry.depth"),
-        order: if p.text("mesh.order") == "linear" { Order::Linear } else { Order::Quadratic },
-        cells: (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize),
-        network,
-        g_bar: p.real("cure.g_bar"),
-        loading,
-        force: p.real("load.force"),
-        newton: NewtonSettings {
-            rel_tol: p.real("solver.rel_tol"),
-            max_iterations: p.integer("solver.max_iterations") as usize,
-            max_backtracks: 10,
-        },
-        control: StepControl::new(initial, min, max),
-    };
-    // The law must exist at the extreme moduli of the part (input errors, not solve failures).
-    part.network.law(part.g_bar)?;
-    part.network.law(p.real("cure.g_min_ratio") * part.g_bar)?;
-    Ok(part)
 }
 
 /// Stiffness of the part: the cured field of `process`, or the uniform one.
@@ -501,7 +504,7 @@ pub fn source_from(p: &Params, width: f64) -> Result<Source, String> {
     if p.text("cure.source") == "uniform" {
         Ok(Source::Uniform(p.real("cure.uniform_ratio")))
     } else {
-        Ok(Source::Process(Box::new(process_from(p, width)?)))
+        Ok(Source::Process(Box::new(ProcessParams::from_params(p, width)?)))
     }
 }
 

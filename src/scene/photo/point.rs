@@ -9,7 +9,7 @@
 use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::kinetics::{self, ImplicitSettings, Integrator, Kinetics, Stats, integrate_point};
-use crate::scene::photo::params::{integrator_from, integrator_specs, kinetics_from, resin_specs};
+
 use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
@@ -55,8 +55,8 @@ impl Scene for PhotoPoint {
                 "oxygen inhibition (Eq. 5.35): curves with it, without it, or both",
             ),
         ];
-        s.extend(resin_specs("diffusion", 8.999e-4));
-        s.extend(integrator_specs(1e-4, 1e-4));
+        s.extend(Kinetics::specs("diffusion", 8.999e-4));
+        s.extend(Integrator::specs(1e-4, 1e-4));
         s.push(Spec::integer("output.samples", 301, 2, 100_000, "output times of the ρ(t) curve"));
         s
     }
@@ -82,9 +82,9 @@ impl Scene for PhotoPoint {
         };
         // Validate both variants before any solve.
         for &o in oxygen {
-            kinetics_from(p, o)?;
+            Kinetics::from_params(p, o)?;
         }
-        let integrator = integrator_from(p);
+        let integrator = Integrator::from_params(p);
         integrator.validate()?;
         let (t_exp, t_dark) = (p.real("exposure.time"), p.real("exposure.dark_time"));
         let t_end = t_exp + t_dark;
@@ -102,7 +102,7 @@ impl Scene for PhotoPoint {
         let mut scalars = BTreeMap::new();
         for &i0 in &intensities {
             for &o in oxygen {
-                let kin = kinetics_from(p, o)?;
+                let kin = Kinetics::from_params(p, o)?;
                 let light = |t: f64| if t <= t_exp { i0 } else { 0.0 };
                 let mut grid = times.clone();
                 // Land exactly on the switch-off.
@@ -189,7 +189,7 @@ mod tests {
             assert!(no[k] >= no[k - 1] - 1e-12, "cure never reverses");
         }
         // Independent of the scene plumbing: the same point integrated directly.
-        let kin = kinetics_from(&params(&[]), false).unwrap();
+        let kin = Kinetics::from_params(&params(&[]), false).unwrap();
         let tight = Integrator::Implicit(ImplicitSettings::new(1e-9, 1.0));
         let r = point_cure(&kin, 50.0, &[30.0], &tight).unwrap()[0];
         assert!((no[no.len() - 1] - r).abs() < 1e-3, "{} vs {r}", no[no.len() - 1]);
