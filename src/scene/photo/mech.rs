@@ -39,8 +39,10 @@
 //! Every run also loads the fully cured part (G = Ḡ everywhere) at the same load levels:
 //! it is the thesis' reference δ̄* (Figs. 5.13, 5.15) and the target of the optimization.
 
+use crate::fe::element::ElementValues;
+use crate::fe::mesh::Mesh;
 use crate::fe::solid::Solid;
-use crate::fe::stepping::Status;
+use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Params, Spec, Unit, Value};
 use crate::process::vat::ProcessParams;
 use crate::process::vat::{cure_part, gel_depth};
@@ -151,9 +153,21 @@ fn non_negative_zero(x: f64) -> f64 {
     if x > 0.0 { x } else { 0.0 }
 }
 
-fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
+/// What a run of the cured part needs before any solve: the part, the stiffness source,
+/// the comparison processes, the load stops, the mesh and its element values.
+struct Built {
+    part: Part,
+    gamma: f64,
+    source: Source,
+    compare: Vec<(f64, f64, ProcessParams)>,
+    stops: Vec<f64>,
+    mesh: Mesh,
+    values: ElementValues,
+}
+
+fn build(p: &Params, test: LoadCase) -> Result<Built, String> {
     let part = Part::from_params(p, test)?;
-    let (w, h) = (part.width, part.height);
+    let w = part.width;
     let gamma = p.real("cure.gamma");
     let source = source_from(p, w)?;
     let (speeds, intensities) = (p.list("compare.speeds").to_vec(), p.list("compare.intensities").to_vec());
@@ -177,15 +191,29 @@ fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
     let stops: Vec<f64> = (1..=n_stops).map(|k| k as f64 / n_stops as f64).collect();
     let mesh = part.mesh();
     let values = part.values(&mesh)?;
-    let g_bar = part.g_bar;
+    Ok(Built { part, gamma, source, compare, stops, mesh, values })
+}
 
+/// The solves: the fully cured reference, the part, and each comparison setup.
+struct Solved {
+    fc: Loaded,
+    field: PartField,
+    loaded: Loaded,
+    report: SolveReport,
+    setups: Vec<Setup>,
+}
+
+/// `Ok(Err(output))` when the cure itself cannot be simulated: the output says why.
+fn solve(b: &Built) -> Result<Result<Solved, SceneOutput>, String> {
+    let Built { part, gamma, source, compare, stops, mesh, values } = b;
+    let (part, gamma, stops, mesh, values) = (part, *gamma, stops.as_slice(), mesh, values);
     // Fully cured reference.
-    let fc = part.load(&uniform_field(&part, 1.0, gamma), &stops)?;
-    let field = match field_of(&part, &mesh, &values, &source, gamma) {
+    let fc = part.load(&uniform_field(part, 1.0, gamma), stops)?;
+    let field = match field_of(part, mesh, values, source, gamma) {
         Ok(f) => f,
-        Err(e) => return Ok(SceneOutput::failed(report_from(&Default::default(), 0.0, Status::Failed(e)))),
+        Err(e) => return Ok(Err(SceneOutput::failed(report_from(&Default::default(), 0.0, Status::Failed(e))))),
     };
-    let loaded = part.load(&field, &stops)?;
+    let loaded = part.load(&field, stops)?;
     let mut report = loaded.report.clone();
     if !fc.report.ok() && report.ok() {
         report.status = Status::Failed(format!(
@@ -198,13 +226,52 @@ fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
     }
     // A load carried only by ersatz material is the usual cause of a failed solve: say so.
     if let Status::Failed(why) = &report.status {
-        let (path_ok, load_uncured) = part.load_path(&values, &field.uncured);
+        let (path_ok, load_uncured) = part.load_path(values, &field.uncured);
         if load_uncured || !path_ok {
             let what = if load_uncured { "the load point is uncured" } else { "no cured path carries the load" };
             report.status =
                 Status::Failed(format!("{why} ({what}: only ersatz material, G_min = cure.g_min_ratio × Ḡ)"));
         }
     }
+    let mut setups: Vec<Setup> = Vec::new();
+    for &(v, i, ref pr) in compare {
+        let label = setup_label(v, i);
+        let same_as_base = matches!(source, Source::Process(b) if **b == *pr);
+        if same_as_base {
+            setups.push(Setup {
+                label,
+                speed: v,
+                intensity: i,
+                field: None,
+                loaded: None,
+                gamma: pr.laser.energy(),
+                failure: None,
+            });
+            continue;
+        }
+        let (f, l, failure) = match cure_part(mesh, values, pr) {
+            Ok(f) => {
+                let f = PartField::from(f);
+                let l = part.load(&f, stops)?;
+                let failure = match &l.report.status {
+                    Status::Failed(r) => Some(r.clone()),
+                    Status::Ok => None,
+                };
+                (Some(f), Some(l), failure)
+            }
+            Err(e) => (None, None, Some(format!("cure: {e}"))),
+        };
+        setups.push(Setup { label, speed: v, intensity: i, field: f, loaded: l, gamma: pr.laser.energy(), failure });
+    }
+    Ok(Ok(Solved { fc, field, loaded, report, setups }))
+}
+
+/// Curves, scalars, pictures and states of the solved runs.
+fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<SceneOutput, String> {
+    let Built { part, gamma, source, values, .. } = b;
+    let Solved { fc, field, loaded, report, setups } = solved;
+    let (w, h) = (part.width, part.height);
+    let g_bar = part.g_bar;
     let rows = loaded.points.len().min(fc.points.len());
 
     // Curves.
@@ -291,36 +358,6 @@ fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
         Source::Process(pr) => setup_label(pr.laser.speed, pr.laser.i_max),
         Source::Uniform(r) => format!("uniform{}", fmt_num(*r)),
     };
-    let mut setups: Vec<Setup> = Vec::new();
-    for (v, i, pr) in compare {
-        let label = setup_label(v, i);
-        let same_as_base = matches!(&source, Source::Process(b) if **b == pr);
-        if same_as_base {
-            setups.push(Setup {
-                label,
-                speed: v,
-                intensity: i,
-                field: None,
-                loaded: None,
-                gamma: pr.laser.energy(),
-                failure: None,
-            });
-            continue;
-        }
-        let (f, l, failure) = match cure_part(&mesh, &values, &pr) {
-            Ok(f) => {
-                let f = PartField::from(f);
-                let l = part.load(&f, &stops)?;
-                let failure = match &l.report.status {
-                    Status::Failed(r) => Some(r.clone()),
-                    Status::Ok => None,
-                };
-                (Some(f), Some(l), failure)
-            }
-            Err(e) => (None, None, Some(format!("cure: {e}"))),
-        };
-        setups.push(Setup { label, speed: v, intensity: i, field: f, loaded: l, gamma: pr.laser.energy(), failure });
-    }
     let prefix = if test == LoadCase::Cantilever { "dY" } else { "dX" };
     let mut cmp_cols = vec!["F".to_string(), format!("{prefix}_fc")];
     let mut cmp_data: Vec<Vec<f64>> =
@@ -488,6 +525,15 @@ fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
         }
     }
     Ok(SceneOutput { scalars: s, curves, mesh: Some(body), snapshots, report, plots })
+}
+
+/// build → solve → collect.
+fn run_test(test: LoadCase, p: &Params) -> Result<SceneOutput, String> {
+    let built = build(p, test)?;
+    match solve(&built)? {
+        Ok(solved) => collect(test, p, built, solved),
+        Err(failed) => Ok(failed),
+    }
 }
 
 /// Columns (equal length) to rows.
