@@ -183,6 +183,25 @@ fn main() -> ExitCode {
     }
 }
 
+/// On SIGTERM or SIGINT, one line on how to go on, then exit (128 + the signal). What is
+/// on disk is then what a kill leaves: finished shards listed in the manifest, which
+/// `--resume` keeps.
+fn note_interrupts(out: &std::path::Path, resume_cmd: String) {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else { return };
+    let out = out.to_path_buf();
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            let name = if sig == SIGINT { "SIGINT" } else { "SIGTERM" };
+            eprintln!(
+                "\ninterrupted ({name}): {} keeps every finished shard and is resumable: {resume_cmd}",
+                out.display()
+            );
+            std::process::exit(128 + sig);
+        }
+    });
+}
+
 /// The default worker count: every core.
 fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -331,6 +350,13 @@ fn cmd_generate(args: GenerateArgs) -> Result<(), Error> {
         Some(t) => t,
         None => cores,
     };
+    let resume_cmd = format!(
+        "morphgen generate {} --out {} --resume{}",
+        campaign.display(),
+        out.display(),
+        shard.label().map_or(String::new(), |l| format!(" --shard {l}"))
+    );
+    note_interrupts(&out, resume_cmd);
     let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
     let s = generate::generate(&c, &out, &opts)?;
     say!(

@@ -461,6 +461,20 @@ impl Params {
     }
 }
 
+/// Parses a config or campaign file; a syntax error names its line and column and shows
+/// the line (which names the key, where there is one).
+pub fn parse_toml(text: &str) -> Result<toml::Table, String> {
+    text.parse::<toml::Table>().map_err(|e| {
+        let Some(span) = e.span() else { return format!("invalid TOML: {}", e.message()) };
+        let start = span.start.min(text.len());
+        let line = text[..start].matches('\n').count() + 1;
+        let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let column = text[line_start..start].chars().count() + 1;
+        let shown = text[line_start..].lines().next().unwrap_or("").trim_end();
+        format!("invalid TOML at line {line}, column {column} (`{shown}`): {}", e.message())
+    })
+}
+
 /// Reads one TOML value written as in a config (`"0.25 mm"`, `3`, `[1.2, 1.5]`).
 pub fn toml_literal(literal: &str) -> Option<toml::Value> {
     format!("v = {literal}").parse::<toml::Table>().ok()?.remove("v")

@@ -186,7 +186,12 @@ fn cases() -> Vec<Case> {
         scene_cfg(
             "invalid TOML",
             "scene = \"lce_strip\"\n[material\n",
-            "error: {D}/c.toml: invalid TOML: unclosed table, expected `]`",
+            "error: {D}/c.toml: invalid TOML at line 2, column 10 (`[material`): unclosed table, expected `]`",
+        ),
+        scene_cfg(
+            "invalid TOML names the line of the key",
+            "scene = \"lce_strip\"\n[material]\nq0 = = 0.3\n",
+            "error: {D}/c.toml: invalid TOML at line 3, column 6 (`q0 = = 0.3`): extra `=`, expected nothing",
         ),
         // --set overrides.
         set("--set without =", STRIP, "material.c", "error: --set material.c: expected section.key=value"),

@@ -176,3 +176,37 @@ fn fixed_and_sampled_key_is_refused() {
     assert!(!d.join("ds").exists(), "a refused input creates no folder");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// SIGTERM (a scheduler's stop) ends `generate` with one line that says the folder is
+/// resumable and how; `--resume` then finishes it into a valid dataset.
+#[test]
+fn sigterm_says_how_to_resume() {
+    let d = common::scratch("rel", "sigterm");
+    let cfg = write(&d, "slow.toml", &slow());
+    let out = d.join("ds");
+    let first = bin()
+        .arg("generate")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .args(["--quiet", "--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !out.join("shards/part-00001.parquet").is_file() {
+        assert!(t0.elapsed().as_secs() < 60, "no shard written");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = std::process::Command::new("kill").args(["-TERM", &first.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let o = first.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(128 + 15), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("interrupted (SIGTERM)") && e.contains("--resume") && e.contains("resumable"), "{e}");
+    let o = generate(&cfg, &out, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(bin().arg("validate").arg(&out).output().unwrap().status.success());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -83,7 +83,7 @@ fn positive_int(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, max
 
 impl Campaign {
     pub fn parse(text: &str) -> Result<Self, String> {
-        let root: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
+        let root: toml::Table = crate::params::parse_toml(text)?;
         check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split"])?;
         let c = root.get("campaign").and_then(|v| v.as_table()).ok_or("missing section [campaign]")?;
         check_keys(

@@ -236,7 +236,7 @@ pub struct Config {
 
 /// As [`parse_config_at`], keeping the level and the keys the config set.
 pub fn parse_config_full(text: &str, level: Option<Fidelity>) -> Result<Config, String> {
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
+    let table: toml::Table = crate::params::parse_toml(text)?;
     let names: Vec<&str> = registry().iter().map(|s| s.name()).collect();
     let name = match table.get("scene") {
         Some(toml::Value::String(s)) => s.clone(),

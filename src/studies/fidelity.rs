@@ -63,7 +63,7 @@ impl Sweep {
 /// The sample set of a study: `n` design points of a campaign, or the one run a scene
 /// config describes.
 pub fn samples_from(text: &str, n: u64) -> Result<(Box<dyn Scene>, Vec<Params>), String> {
-    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| format!("invalid TOML: {}", e.message()))?;
+    let table: toml::Table = crate::params::parse_toml(text)?;
     if table.contains_key("campaign") {
         let c = Campaign::parse(text)?;
         let n = n.min(c.samples);
