@@ -24,6 +24,29 @@ fn generate(campaign: &Path, out: &Path, extra: &[&str]) -> std::process::Output
     bin().arg("generate").arg(campaign).arg("--out").arg(out).arg("--quiet").args(extra).output().unwrap()
 }
 
+/// A one-thread `generate` in the background, its stderr captured.
+fn spawn_generate(cfg: &Path, out: &Path) -> std::process::Child {
+    bin()
+        .arg("generate")
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .args(["--quiet", "--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits (at most a minute) until `path` exists.
+fn wait_for(path: &Path) {
+    let t0 = std::time::Instant::now();
+    while !path.exists() {
+        assert!(t0.elapsed().as_secs() < 60, "{} never appeared", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).to_string()
 }
@@ -35,21 +58,8 @@ fn a_second_writer_is_refused() {
     let d = common::scratch("rel", "lock");
     let cfg = write(&d, "slow.toml", &slow());
     let out = d.join("ds");
-    let mut first = bin()
-        .arg("generate")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .args(["--quiet", "--threads", "1"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while !out.join(".morphgen-writer").is_file() {
-        assert!(t0.elapsed().as_secs() < 60, "the first run never named itself");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let mut first = spawn_generate(&cfg, &out);
+    wait_for(&out.join(".morphgen-writer"));
     for extra in [&[][..], &["--resume"][..], &["--force"][..], &["--resume", "--shard", "0/2"][..]] {
         let o = generate(&cfg, &out, extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
@@ -184,21 +194,8 @@ fn sigterm_says_how_to_resume() {
     let d = common::scratch("rel", "sigterm");
     let cfg = write(&d, "slow.toml", &slow());
     let out = d.join("ds");
-    let first = bin()
-        .arg("generate")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .args(["--quiet", "--threads", "1"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while !out.join("shards/part-00001.parquet").is_file() {
-        assert!(t0.elapsed().as_secs() < 60, "no shard written");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let first = spawn_generate(&cfg, &out);
+    wait_for(&out.join("shards/part-00001.parquet"));
     let killed = std::process::Command::new("kill").args(["-TERM", &first.id().to_string()]).status().unwrap();
     assert!(killed.success());
     let o = first.wait_with_output().unwrap();
