@@ -475,6 +475,15 @@ pub fn parse_toml(text: &str) -> Result<toml::Table, String> {
     })
 }
 
+/// "section.key" of every key a config table sets in its sections.
+pub fn table_keys(table: &toml::Table) -> Vec<String> {
+    table
+        .iter()
+        .filter_map(|(section, v)| v.as_table().map(|t| (section, t)))
+        .flat_map(|(section, t)| t.keys().map(move |k| format!("{section}.{k}")))
+        .collect()
+}
+
 /// Reads one TOML value written as in a config (`"0.25 mm"`, `3`, `[1.2, 1.5]`).
 pub fn toml_literal(literal: &str) -> Option<toml::Value> {
     format!("v = {literal}").parse::<toml::Table>().ok()?.remove("v")

@@ -282,11 +282,7 @@ impl Campaign {
                 return Err(format!("[split]: fractions sum to {sum}; allowed: they must sum to 1"));
             }
         }
-        let fixed_keys: Vec<String> = fixed
-            .iter()
-            .filter_map(|(section, v)| v.as_table().map(|t| (section, t)))
-            .flat_map(|(section, t)| t.keys().map(move |k| format!("{section}.{k}")))
-            .collect();
+        let fixed_keys = crate::params::table_keys(fixed);
         let fidelity = scene::FidelityUse::new(scene.as_ref(), fidelity, &base, |k| {
             fixed_keys.iter().any(|x| x == k) || sampled.iter().any(|s| s.key == k)
         });

@@ -240,11 +240,9 @@ fn name_writer(dir: &Path) -> Result<(), Error> {
 }
 
 /// Checks the output folder and returns the shards already done (resume).
+/// Runs after [`lock_out`], which created `dir` (or found it a folder).
 fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Result<Vec<ShardEntry>, Error> {
     let input = Error::Input;
-    if dir.exists() && !dir.is_dir() {
-        return Err(input(format!("--out {}: exists and is not a folder", dir.display())));
-    }
     let manifest = read_manifest(dir).map_err(Error::Input)?;
     let nonempty = dir.exists()
         && std::fs::read_dir(dir).map(|d| d.flatten().any(|e| e.file_name() != WRITER_FILE)).unwrap_or(false);

@@ -260,10 +260,5 @@ pub fn parse_config_full(text: &str, level: Option<Fidelity>) -> Result<Config, 
     let mut base = Params::defaults(&specs);
     apply_preset(scene.as_ref(), fidelity, &mut base)?;
     let params = Params::from_table_over(base, &table, &specs, &["scene", "fidelity"])?;
-    let keys = table
-        .iter()
-        .filter_map(|(section, v)| v.as_table().map(|t| (section, t)))
-        .flat_map(|(section, t)| t.keys().map(move |k| format!("{section}.{k}")))
-        .collect();
-    Ok(Config { scene, params, level: fidelity, keys })
+    Ok(Config { scene, params, level: fidelity, keys: crate::params::table_keys(&table) })
 }

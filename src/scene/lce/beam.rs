@@ -110,12 +110,11 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     path.rows.push(vec![0.0, heating.t_start, p0[0], p0[1]]);
     let cols = shape_columns(p);
     let mut shapes: Vec<Vec<f64>> = midline.iter().map(|col| vec![tm.solid.mesh.nodes[col[0].0][0]]).collect();
-    let at = |solid: &Solid, col: &[(usize, f64)]| match col {
-        [(n, _)] => solid.position(*n),
-        _ => col.iter().fold([0.0, 0.0], |acc, &(n, w)| {
+    let at = |solid: &Solid, col: &[(usize, f64)]| {
+        col.iter().fold([0.0, 0.0], |acc, &(n, w)| {
             let x = solid.position(n);
             [acc[0] + w * x[0], acc[1] + w * x[1]]
-        }),
+        })
     };
     let mut mid_tip = [l, h / 2.0];
     let mut snapshots = Vec::new();
