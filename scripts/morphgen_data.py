@@ -3,6 +3,8 @@
     from morphgen_data import load_numpy, TorchDataset, jax_batches
     arrays = load_numpy("datasets/quickstart", columns=["material.t_ni", "curve.rotation.rotation_deg"])
     arrays["curve.rotation.rotation_deg"].shape   # (rows, points)
+    # voxel beams: load_numpy(d, ["design.voxels", "array.shape"]) gives
+    # (rows, n_y, n_x) codes (letters: alphabet(d, "design.voxels")) and (rows, K, N, 2)
 
 Only pyarrow and numpy are needed for `load_numpy`; torch and jax are imported only by
 the helpers that use them. Rows are returned sorted by `index`; by default only rows with
@@ -41,13 +43,25 @@ def load_table(path: str, columns: Optional[Sequence[str]] = None, status: Optio
     return table.sort_by("index")
 
 
-def column_to_numpy(col: pa.ChunkedArray) -> np.ndarray:
-    """Scalars -> (rows,), fixed_size_list<float64>[n] -> (rows, n), strings -> object."""
+def column_to_numpy(col: pa.ChunkedArray, field: Optional[pa.Field] = None) -> np.ndarray:
+    """Scalars -> (rows,); fixed_size_list[n] -> (rows, n), or (rows, *shape) when the
+    field metadata gives a `shape` (voxel maps (rows, n_y, n_x), shapes (rows, K, N, 2));
+    strings -> object. Null list slots (failed rows, maps left empty) become NaN rows
+    (float) or -1 (codes)."""
     col = col.combine_chunks()
     if pa.types.is_fixed_size_list(col.type):
         n = col.type.list_size
-        flat = col.flatten().to_numpy(zero_copy_only=False)
-        return flat.reshape(len(col), n)
+        # `.values` keeps the child values of null slots (flatten() would drop them).
+        flat = col.values.slice(col.offset * n, len(col) * n).to_numpy(zero_copy_only=False)
+        out = flat.reshape(len(col), n)
+        nulls = col.is_null().to_numpy(zero_copy_only=False)
+        if nulls.any():
+            out = out.astype(np.float64) if pa.types.is_floating(col.type.value_type) else out.astype(np.int16)
+            out[nulls] = np.nan if pa.types.is_floating(col.type.value_type) else -1
+        meta = (field.metadata or {}) if field is not None else {}
+        if b"shape" in meta:
+            out = out.reshape((len(col),) + tuple(json.loads(meta[b"shape"].decode())))
+        return out
     if pa.types.is_list(col.type):
         return np.array(col.to_pylist(), dtype=object)
     return col.to_numpy(zero_copy_only=False)
@@ -57,7 +71,13 @@ def load_numpy(path: str, columns: Optional[Sequence[str]] = None, status: Optio
                split: Optional[str] = None) -> Dict[str, np.ndarray]:
     table = load_table(path, columns, status, split)
     names = table.column_names if columns is None else list(columns) + ["index"]
-    return {name: column_to_numpy(table.column(name)) for name in dict.fromkeys(names)}
+    return {name: column_to_numpy(table.column(name), table.schema.field(name)) for name in dict.fromkeys(names)}
+
+
+def alphabet(path: str, column: str) -> str:
+    """The letters of a voxel-map column: code k stands for alphabet[k]."""
+    schema = ds.dataset(_shards(path), format="parquet").schema
+    return schema.field(column).metadata[b"alphabet"].decode()
 
 
 def units(path: str) -> Dict[str, str]:

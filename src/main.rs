@@ -329,7 +329,8 @@ fn cmd_generate(args: GenerateArgs) -> Result<(), Error> {
     let GenerateArgs { campaign, out, threads, shard, resume, force, quiet } = args;
     use morphgen::dataset::{campaign::Campaign, generate};
     let text = folder::read_config(&campaign)?;
-    let c = Campaign::parse(&text).map_err(|e| Error::Input(format!("{}: {e}", campaign.display())))?;
+    let dir = campaign.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let c = Campaign::parse_at(&text, Some(dir)).map_err(|e| Error::Input(format!("{}: {e}", campaign.display())))?;
     if let Some(w) = c.fidelity.warning() {
         eprintln!("warning: {}: {w}", campaign.display());
     }

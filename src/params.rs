@@ -154,6 +154,23 @@ pub enum Kind {
         alphabet: &'static str,
         len: usize,
     },
+    /// A voxel map: one string per voxel row, bottom row (y = 0) first, one letter of
+    /// `alphabet` per voxel; rows × letters must equal the integer keys `shape`. Empty
+    /// only where `optional` (the scene states what stands in).
+    Codes {
+        alphabet: &'static str,
+        shape: [&'static str; 2],
+        optional: bool,
+    },
+    /// One real per voxel, row-major with the bottom row first (a flat list or a list of
+    /// rows); rows × columns given by the integer keys `shape`. Empty: not given (the
+    /// scene states what stands in).
+    RealGrid {
+        unit: Unit,
+        min: f64,
+        max: f64,
+        shape: [&'static str; 2],
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -236,12 +253,32 @@ impl Spec {
             Kind::Choice(o) => format!("one of {}", o.join(", ")),
             Kind::Bool => "true or false".into(),
             Kind::Pattern { alphabet, len } => format!("list of {len}-letter strings over \"{alphabet}\""),
+            Kind::Codes { alphabet, shape, optional } => format!(
+                "voxel map: {} strings (rows, bottom first) of {} letters over \"{alphabet}\"{}",
+                shape[0],
+                shape[1],
+                if *optional { ", or [] (none)" } else { "" }
+            ),
+            Kind::RealGrid { unit, min, max, shape } => format!(
+                "{} × {} values (rows bottom first), each {}, or [] (none)",
+                shape[0],
+                shape[1],
+                bound(*unit, *min, *max, false)
+            ),
+        }
+    }
+
+    /// The keys giving (rows, columns) of a voxel map or per-voxel list.
+    pub fn grid_shape(&self) -> Option<[&'static str; 2]> {
+        match &self.kind {
+            Kind::Codes { shape, .. } | Kind::RealGrid { shape, .. } => Some(*shape),
+            _ => None,
         }
     }
 
     pub fn unit(&self) -> Unit {
         match &self.kind {
-            Kind::Real { unit, .. } | Kind::RealList { unit, .. } => *unit,
+            Kind::Real { unit, .. } | Kind::RealList { unit, .. } | Kind::RealGrid { unit, .. } => *unit,
             _ => Unit::None,
         }
     }
@@ -341,6 +378,57 @@ impl Spec {
                     return Err(format!("key `{}`: the list is empty; allowed {}", self.key, self.range()));
                 }
                 Ok(Value::TextList(out))
+            }
+            Kind::Codes { alphabet, optional, .. } => {
+                let arr = item.as_array().ok_or_else(|| wrong("a list of strings"))?;
+                let mut out = Vec::new();
+                for x in arr {
+                    let s = x.as_str().ok_or_else(|| wrong("a list of strings"))?;
+                    if let Some(c) = s.chars().find(|c| !alphabet.contains(*c)) {
+                        return Err(format!(
+                            "key `{}`: letter '{c}' in \"{s}\" is not allowed; allowed {}",
+                            self.key,
+                            self.range()
+                        ));
+                    }
+                    out.push(s.to_string());
+                }
+                if out.is_empty() && !optional {
+                    return Err(format!("key `{}`: the map is empty; allowed {}", self.key, self.range()));
+                }
+                if let Some(bad) = out.iter().find(|r| r.chars().count() != out[0].chars().count()) {
+                    return Err(format!(
+                        "key `{}`: rows of unequal length (\"{}\" and \"{bad}\"); allowed {}",
+                        self.key,
+                        out[0],
+                        self.range()
+                    ));
+                }
+                Ok(Value::TextList(out))
+            }
+            Kind::RealGrid { unit, min, max, .. } => {
+                let arr = item.as_array().ok_or_else(|| wrong("a list"))?;
+                let mut v = Vec::new();
+                let mut row_len = None;
+                for x in arr {
+                    match x.as_array() {
+                        Some(row) => {
+                            if row_len.is_some_and(|n| n != row.len()) {
+                                return Err(format!(
+                                    "key `{}`: rows of unequal length; allowed {}",
+                                    self.key,
+                                    self.range()
+                                ));
+                            }
+                            row_len = Some(row.len());
+                            for y in row {
+                                v.push(self.parse_real(y, *unit, *min, *max, false)?);
+                            }
+                        }
+                        None => v.push(self.parse_real(x, *unit, *min, *max, false)?),
+                    }
+                }
+                Ok(Value::RealList(v))
             }
         }
     }
@@ -458,6 +546,36 @@ impl Params {
             Some(Value::TextList(v)) => v,
             _ => &[],
         }
+    }
+
+    /// Checks every voxel map and per-voxel list has the shape its `shape` keys give.
+    pub fn check_shapes(&self, specs: &[Spec]) -> Result<(), String> {
+        for s in specs {
+            let Some([rk, ck]) = s.grid_shape() else { continue };
+            let (rows, cols) = (self.integer(rk), self.integer(ck));
+            match (&s.kind, self.values.get(s.key)) {
+                (Kind::Codes { .. }, Some(Value::TextList(v))) if !v.is_empty() => {
+                    let n = v[0].chars().count() as i64;
+                    if v.len() as i64 != rows || n != cols {
+                        return Err(format!(
+                            "key `{}`: a map of {} rows × {n} letters, but {rk} = {rows} and {ck} = {cols}; allowed {rows} strings of {cols} letters",
+                            s.key,
+                            v.len()
+                        ));
+                    }
+                }
+                (Kind::RealGrid { .. }, Some(Value::RealList(v))) if !v.is_empty() && v.len() as i64 != rows * cols => {
+                    return Err(format!(
+                        "key `{}`: {} values, but {rk} × {ck} = {rows} × {cols}; allowed exactly {} values or []",
+                        s.key,
+                        v.len(),
+                        rows * cols
+                    ));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 

@@ -5,6 +5,7 @@
 use super::design::{Design, Distribution, Draw};
 use crate::params::{Kind, Params, Spec, Value};
 use crate::scene::{self, Scene};
+use std::path::Path;
 
 /// One sampled parameter.
 #[derive(Clone, Debug)]
@@ -33,6 +34,20 @@ pub struct FieldOut {
     pub len: usize,
 }
 
+/// A fixed-shape array output (a scene's `ArrayDecl`), its shape from the fixed
+/// parameters.
+#[derive(Clone, Debug)]
+pub struct ArrayField {
+    pub decl: scene::ArrayDecl,
+    pub shape: Vec<usize>,
+}
+
+impl ArrayField {
+    pub fn len(&self) -> usize {
+        self.shape.iter().product()
+    }
+}
+
 pub struct Campaign {
     pub scene: Box<dyn Scene>,
     pub specs: Vec<Spec>,
@@ -47,7 +62,10 @@ pub struct Campaign {
     pub scalars: Vec<String>,
     pub curves: Vec<CurveOut>,
     pub fields: Vec<FieldOut>,
+    pub arrays: Vec<ArrayField>,
     pub split: [f64; 3],
+    /// The rows of a table design.
+    pub table: Option<super::table::DesignTable>,
     /// The campaign file as given, stored in every shard's metadata.
     pub text: String,
     /// The preset asked for and the knobs `[fixed]`/`[sample]` pinned (file metadata).
@@ -82,14 +100,32 @@ fn positive_int(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, max
 }
 
 impl Campaign {
+    /// Parses a campaign text that needs no file beside it (a dataset's campaign.toml).
     pub fn parse(text: &str) -> Result<Self, String> {
+        Self::parse_at(text, None)
+    }
+
+    /// Parses a campaign file in folder `dir`: a design table's path is read from there
+    /// and its rows become part of the campaign text (`table::inline_section`).
+    pub fn parse_at(text: &str, dir: Option<&Path>) -> Result<Self, String> {
         let root: toml::Table = crate::params::parse_toml(text)?;
-        check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split"])?;
+        check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split", "table"])?;
         let c = root.get("campaign").and_then(|v| v.as_table()).ok_or("missing section [campaign]")?;
         check_keys(
             c,
             "campaign",
-            &["name", "scene", "samples", "seed", "design", "shard_rows", "row_group_rows", "fidelity"],
+            &[
+                "name",
+                "scene",
+                "samples",
+                "seed",
+                "design",
+                "shard_rows",
+                "row_group_rows",
+                "fidelity",
+                "table",
+                "table_keys",
+            ],
         )?;
         let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
         let scene_v = get(c, "scene", "campaign")?;
@@ -103,17 +139,22 @@ impl Campaign {
         let scene = scene::find(name)
             .ok_or_else(|| format!("key `campaign.scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
         let specs = scene.specs();
-        let samples = positive_int(c, "samples", "campaign", None, 100_000_000)? as u64;
+        let design_s = c.get("design").and_then(|v| v.as_str()).unwrap_or("sobol");
+        let design = Design::parse(design_s).ok_or_else(|| {
+            format!("key `campaign.design`: value \"{design_s}\" is not allowed; allowed one of iid, lhs, sobol, table")
+        })?;
+        // A table gives the sample count by its rows.
+        let samples = if design == Design::Table && !c.contains_key("samples") {
+            0
+        } else {
+            positive_int(c, "samples", "campaign", None, 100_000_000)? as u64
+        };
         let seed_v = get(c, "seed", "campaign")?;
         let seed = seed_v
             .as_integer()
             .filter(|s| *s >= 0)
             .ok_or_else(|| format!("key `campaign.seed`: value `{seed_v}` must be a non-negative integer"))?
             as u64;
-        let design_s = c.get("design").and_then(|v| v.as_str()).unwrap_or("sobol");
-        let design = Design::parse(design_s).ok_or_else(|| {
-            format!("key `campaign.design`: value \"{design_s}\" is not allowed; allowed one of iid, lhs, sobol")
-        })?;
         if design == Design::Sobol && samples > u32::MAX as u64 {
             return Err(format!("key `campaign.samples`: {samples} exceeds the Sobol design's 2^32 points"));
         }
@@ -149,26 +190,98 @@ impl Campaign {
                         "key `sample.\"{key}\"`: also set in [fixed.{section}]; allowed: a parameter is either fixed or sampled"
                     ));
                 }
-                sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def)? });
+                sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def, &base)? });
             }
         }
-        if design == Design::Sobol && sampled.len() > sobol_burley::NUM_DIMENSIONS as usize {
+        let dims: usize = sampled.iter().map(|s| s.dist.dims()).sum();
+        if design == Design::Sobol && dims > sobol_burley::NUM_DIMENSIONS as usize {
             return Err(format!(
-                "key `campaign.design`: sobol supports at most {} sampled parameters, this campaign has {}; use lhs",
+                "key `campaign.design`: sobol supports at most {} design dimensions (one per sampled scalar and per free voxel), this campaign has {dims}; use lhs or iid",
                 sobol_burley::NUM_DIMENSIONS,
-                sampled.len()
             ));
         }
-        if sampled.is_empty() {
+        let table = if design == Design::Table {
+            if !sampled.is_empty() {
+                return Err("[sample]: a table design takes every varied key from its table; allowed: no [sample] sections with design = \"table\"".into());
+            }
+            let Some(inline) = root.get("table") else {
+                let path = c.get("table").and_then(|v| v.as_str()).ok_or(
+                    "missing key `campaign.table` (the CSV or Parquet file of designs, one row per sample) for design = \"table\"",
+                )?;
+                let dir = dir.ok_or_else(|| {
+                    format!("key `campaign.table`: the rows of \"{path}\" are not in the campaign text and there is no folder to read it from")
+                })?;
+                let file = dir.join(path);
+                let bytes = std::fs::read(&file)
+                    .map_err(|e| format!("key `campaign.table`: cannot read {}: {e}", file.display()))?;
+                let (header, cells) = super::table::read_file(&file, &specs, &base)?;
+                let sha = super::generate::sha256_hex(&bytes);
+                let full = format!("{text}{}", super::table::inline_section(path, &sha, &header, &cells));
+                return Self::parse_at(&full, None);
+            };
+            Some(parse_inline_table(inline, &specs, c, name)?)
+        } else {
+            if root.contains_key("table") || c.contains_key("table") {
+                return Err(format!(
+                    "key `campaign.table`: only for design = \"table\", found design = \"{design_s}\""
+                ));
+            }
+            None
+        };
+        let samples = match &table {
+            Some(t) if samples == 0 => t.rows.len() as u64,
+            Some(t) if samples != t.rows.len() as u64 => {
+                return Err(format!(
+                    "key `campaign.samples`: value {samples}, but the table has {} rows; allowed: the row count, or leave it out",
+                    t.rows.len()
+                ));
+            }
+            _ => samples,
+        };
+        if let Some(t) = &table {
+            if let Some(k) = t.keys.iter().find(|k| fixed_keys_of(fixed).contains(k)) {
+                return Err(format!(
+                    "key `fixed.{k}`: also a column of the table; allowed: a parameter is either fixed or in the table"
+                ));
+            }
+            for r in 0..t.rows.len() {
+                let p = t.params(&base, r as u64)?;
+                p.check_shapes(&specs).map_err(|e| format!("key `campaign.table`: row {r}: {e}"))?;
+            }
+        } else if sampled.is_empty() {
             return Err("no sampled parameters: add at least one [sample.\"section.key\"] table".into());
+        }
+        {
+            // Sampled maps are checked by their sampler's shape, table rows above; the fixed ones here.
+            let mut fixed_only = base.clone();
+            let table_keys = table.as_ref().map_or(&[][..], |t| &t.keys[..]);
+            for key in sampled.iter().map(|s| &s.key).chain(table_keys) {
+                match fixed_only.values.get_mut(key) {
+                    Some(Value::TextList(v)) => v.clear(),
+                    Some(Value::RealList(v)) => v.clear(),
+                    _ => {}
+                }
+            }
+            fixed_only.check_shapes(&specs).map_err(|e| format!("[fixed]: {e}"))?;
+        }
+        // The shape of a voxel map is the same in every row (fixed-size columns).
+        for spec in &specs {
+            let Some(keys) = spec.grid_shape() else { continue };
+            let varied = |k: &str| sampled.iter().any(|s| s.key == k) || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k));
+            if let Some(k) = keys.iter().find(|k| varied(k)) {
+                return Err(format!(
+                    "key `{k}`: sets the shape of `{}`, which must be the same in every row; allowed: set it in [fixed]",
+                    spec.key
+                ));
+            }
         }
 
         let decl = scene.outputs();
-        if decl.scalars.is_empty() && decl.curves.is_empty() {
+        if decl.scalars.is_empty() && decl.curves.is_empty() && scene.arrays().is_empty() {
             return Err(format!("key `campaign.scene`: scene {name} declares no dataset outputs"));
         }
         let o = root.get("outputs").and_then(|v| v.as_table()).ok_or("missing section [outputs]")?;
-        check_keys(o, "outputs", &["scalars", "curves", "fields"])?;
+        check_keys(o, "outputs", &["scalars", "curves", "fields", "arrays"])?;
         let mut scalars = Vec::new();
         if let Some(v) = o.get("scalars") {
             let arr = v.as_array().ok_or("key `outputs.scalars`: expected a list of names")?;
@@ -244,8 +357,29 @@ impl Campaign {
                 field_defs.push((fname.to_string(), snap));
             }
         }
-        if scalars.is_empty() && curves.is_empty() && field_defs.is_empty() {
-            return Err("[outputs]: store at least one scalar, curve or field".into());
+        let mut arrays = Vec::new();
+        if let Some(v) = o.get("arrays") {
+            let decls = scene.arrays();
+            let avail: Vec<&str> = decls.iter().map(|d| d.name).collect();
+            let arr = v.as_array().ok_or("key `outputs.arrays`: expected a list of names")?;
+            for a in arr {
+                let a = a.as_str().ok_or("key `outputs.arrays`: expected a list of names")?;
+                let decl = decls.iter().find(|d| d.name == a).ok_or_else(|| {
+                    format!(
+                        "key `outputs.arrays`: scene {name} has no array \"{a}\"; available: {}",
+                        if avail.is_empty() { "none".to_string() } else { avail.join(", ") }
+                    )
+                })?;
+                if let Some(k) = decl.shape_keys.iter().find(|k| sampled.iter().any(|s| s.key == **k)) {
+                    return Err(format!(
+                        "key `sample.\"{k}\"`: sets the shape of the stored array `{a}`, which must be the same in every row; allowed: set it in [fixed]"
+                    ));
+                }
+                arrays.push(ArrayField { shape: (decl.shape)(&base), decl: decl.clone() });
+            }
+        }
+        if scalars.is_empty() && curves.is_empty() && field_defs.is_empty() && arrays.is_empty() {
+            return Err("[outputs]: store at least one scalar, curve, field or array".into());
         }
         let mut base = base;
         let fields = if field_defs.is_empty() {
@@ -282,9 +416,11 @@ impl Campaign {
                 return Err(format!("[split]: fractions sum to {sum}; allowed: they must sum to 1"));
             }
         }
-        let fixed_keys = crate::params::table_keys(fixed);
+        let fixed_keys = fixed_keys_of(fixed);
         let fidelity = scene::FidelityUse::new(scene.as_ref(), fidelity, &base, |k| {
-            fixed_keys.iter().any(|x| x == k) || sampled.iter().any(|s| s.key == k)
+            fixed_keys.iter().any(|x| x == k)
+                || sampled.iter().any(|s| s.key == k)
+                || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k))
         });
         Ok(Self {
             fidelity,
@@ -300,7 +436,9 @@ impl Campaign {
             scalars,
             curves,
             fields,
+            arrays,
             split,
+            table,
             text: text.to_string(),
         })
     }
@@ -308,17 +446,29 @@ impl Campaign {
     /// The scene parameters of sample `index` (design coordinates through each
     /// distribution's quantile function).
     pub fn params_of(&self, index: u64) -> Result<Params, String> {
-        let u = super::design::coordinates(self.design, self.seed, index, self.samples, self.sampled.len());
+        if let Some(t) = &self.table {
+            return t.params(&self.base, index);
+        }
+        let dims = self.sampled.iter().map(|s| s.dist.dims()).sum();
+        let u = super::design::coordinates(self.design, self.seed, index, self.samples, dims);
         let mut p = self.base.clone();
-        for (s, u) in self.sampled.iter().zip(u) {
+        let mut at = 0;
+        for s in &self.sampled {
             let spec = self.spec(&s.key);
-            let v = match s.dist.quantile(u) {
+            let d = s.dist.dims();
+            // Structured samplers draw beyond their coordinates from their own stream.
+            let mut rng = None;
+            let mut next = || super::design::unit(rng.get_or_insert_with(|| super::design::stream(self.seed, index, &format!("map:{}", s.key))));
+            let v = match s.dist.draw(&u[at..at + d], &mut next) {
                 Draw::Real(x) => match spec.kind {
                     Kind::Integer { .. } => Value::Integer(x.round() as i64),
                     _ => Value::Real(x),
                 },
                 Draw::Value(v) => spec.read(&v)?,
+                Draw::Codes(rows) => Value::TextList(rows),
+                Draw::Reals(v) => Value::RealList(v),
             };
+            at += d;
             p.values.insert(s.key.clone(), v);
         }
         Ok(p)
@@ -333,8 +483,14 @@ impl Campaign {
         self.samples.div_ceil(self.shard_rows)
     }
 
+    /// Voxels in the map or per-voxel list `spec` (its shape keys cannot be sampled).
+    pub fn grid_len(&self, spec: &Spec) -> usize {
+        spec.grid_shape().map_or(0, |[r, c]| (self.base.integer(r) * self.base.integer(c)).max(0) as usize)
+    }
+
+    /// Whether `key` varies between rows (sampled, or a column of the design table).
     pub fn is_sampled(&self, key: &str) -> bool {
-        self.sampled.iter().any(|s| s.key == key)
+        self.sampled.iter().any(|s| s.key == key) || self.table.as_ref().is_some_and(|t| t.keys.iter().any(|k| k == key))
     }
 }
 
@@ -361,6 +517,38 @@ pub fn field_values(out: &crate::scene::SceneOutput, name: &str, snap: i64) -> R
     })
 }
 
+fn fixed_keys_of(fixed: &toml::Table) -> Vec<String> {
+    crate::params::table_keys(fixed)
+}
+
+/// The `[table]` section: `columns` and `rows` of cell strings.
+fn parse_inline_table(
+    v: &toml::Value,
+    specs: &[Spec],
+    c: &toml::Table,
+    scene: &str,
+) -> Result<super::table::DesignTable, String> {
+    let t = v.as_table().ok_or("key `table`: expected a [table] section with `columns` and `rows`")?;
+    check_keys(t, "table", &["columns", "rows"])?;
+    let strings = |x: &toml::Value, what: &str| -> Result<Vec<String>, String> {
+        x.as_array()
+            .and_then(|a| a.iter().map(|c| c.as_str().map(String::from)).collect::<Option<Vec<_>>>())
+            .ok_or_else(|| format!("key `table.{what}`: expected a list of strings"))
+    };
+    let header = strings(get(t, "columns", "table")?, "columns")?;
+    let rows = get(t, "rows", "table")?
+        .as_array()
+        .ok_or("key `table.rows`: expected a list of rows")?
+        .iter()
+        .map(|r| strings(r, "rows"))
+        .collect::<Result<Vec<_>, _>>()?;
+    let only = match c.get("table_keys") {
+        None => None,
+        Some(v) => Some(strings(v, "table_keys").map_err(|_| "key `campaign.table_keys`: expected a list of parameter keys".to_string())?),
+    };
+    super::table::parse_rows(&header, &rows, specs, only.as_deref(), scene)
+}
+
 fn real_bound(spec: &Spec, def: &toml::Table, name: &str) -> Result<f64, String> {
     let ctx = format!("sample.\"{}\".{name}", spec.key);
     let v = def.get(name).ok_or_else(|| format!("missing key `{ctx}`"))?;
@@ -371,8 +559,103 @@ fn real_bound(spec: &Spec, def: &toml::Table, name: &str) -> Result<f64, String>
     }
 }
 
-fn parse_dist(spec: &Spec, def: &toml::Table) -> Result<Distribution, String> {
+/// Samplers of a voxel map: `categorical_grid` (every free voxel its own draw) and
+/// `categorical_runs` (runs along x with a mean length).
+fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params) -> Result<Distribution, String> {
+    use super::design::{Letters, Symmetry};
     let key = spec.key;
+    let ctx = format!("sample.\"{key}\"");
+    let dist = def.get("dist").and_then(|v| v.as_str()).unwrap_or("");
+    let allowed: &[&str] = match dist {
+        "categorical_grid" => &["dist", "probabilities", "shape", "symmetry", "uniform_rows"],
+        "categorical_runs" => &["dist", "probabilities", "shape", "symmetry", "mean_run"],
+        _ => {
+            return Err(format!(
+                "key `{ctx}.dist`: value \"{dist}\" is not allowed for the voxel map `{key}`; allowed one of categorical_grid, categorical_runs"
+            ));
+        }
+    };
+    check_keys(def, &ctx, allowed)?;
+    let Some([rk, ck]) = spec.grid_shape() else { return Err(format!("key `{key}` is not a voxel map")) };
+    let (rows, cols) = (base.integer(rk) as usize, base.integer(ck) as usize);
+    if let Some(v) = def.get("shape") {
+        let shape: Option<Vec<i64>> = v.as_array().and_then(|a| a.iter().map(|x| x.as_integer()).collect());
+        if shape.as_deref() != Some(&[rows as i64, cols as i64]) {
+            return Err(format!(
+                "key `{ctx}.shape`: value `{v}` does not match the scene's map ({rk} = {rows}, {ck} = {cols}); allowed [{rows}, {cols}]"
+            ));
+        }
+    }
+    let pv = get(def, "probabilities", &ctx)?
+        .as_table()
+        .ok_or_else(|| format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}"))?;
+    let mut letters = Vec::new();
+    let mut probs = Vec::new();
+    for (letter, p) in pv {
+        let ch = letter.chars().next().filter(|c| letter.chars().count() == 1 && alphabet.contains(*c)).ok_or_else(|| {
+            format!("key `{ctx}.probabilities.{letter}`: not a letter of the alphabet \"{alphabet}\"")
+        })?;
+        let x = p.as_float().or_else(|| p.as_integer().map(|i| i as f64)).filter(|x| (0.0..=1.0).contains(x));
+        let x = x.ok_or_else(|| format!("key `{ctx}.probabilities.{letter}`: value `{p}` is out of range; allowed [0, 1]"))?;
+        letters.push(ch);
+        probs.push(x);
+    }
+    let sum: f64 = probs.iter().sum();
+    if (sum - 1.0).abs() > 1e-9 {
+        return Err(format!("key `{ctx}.probabilities`: the probabilities sum to {sum}; allowed: they must sum to 1"));
+    }
+    let symmetry = match def.get("symmetry").map(|v| v.as_str()) {
+        None | Some(Some("none")) => Symmetry::None,
+        Some(Some("thickness")) => Symmetry::Thickness,
+        Some(Some("length")) => Symmetry::Length,
+        Some(_) => {
+            return Err(format!(
+                "key `{ctx}.symmetry`: value `{}` is not allowed; allowed one of none, thickness, length",
+                def["symmetry"]
+            ));
+        }
+    };
+    let letters = Letters { letters, probs };
+    if dist == "categorical_grid" {
+        let uniform_rows = match def.get("uniform_rows") {
+            None => false,
+            Some(v) => v.as_bool().ok_or_else(|| format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"))?,
+        };
+        return Ok(Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows });
+    }
+    let mv = get(def, "mean_run", &ctx)?;
+    let mean_run = mv
+        .as_float()
+        .or_else(|| mv.as_integer().map(|i| i as f64))
+        .filter(|m| *m >= 1.0 && *m <= cols as f64)
+        .ok_or_else(|| format!("key `{ctx}.mean_run`: value `{mv}` is out of range; allowed [1, {cols}] voxels"))?;
+    Ok(Distribution::CategoricalRuns { letters, rows, cols, mean_run, symmetry })
+}
+
+fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribution, String> {
+    let key = spec.key;
+    match spec.kind {
+        Kind::Codes { alphabet, .. } => return parse_map_dist(spec, alphabet, def, base),
+        Kind::RealGrid { unit, min, max, .. } => {
+            let ctx = format!("sample.\"{key}\"");
+            if def.get("dist").and_then(|v| v.as_str()) != Some("per_voxel") {
+                return Err(format!(
+                    "key `{ctx}.dist`: `{key}` holds one value per voxel; allowed \"per_voxel\" with `element` = a distribution of one voxel's value"
+                ));
+            }
+            check_keys(def, &ctx, &["dist", "element"])?;
+            let el = get(def, "element", &ctx)?
+                .as_table()
+                .ok_or_else(|| format!("key `{ctx}.element`: expected a table such as {{ dist = \"uniform\", low = …, high = … }}"))?;
+            let one = Spec { kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(min), ..spec.clone() };
+            let element = parse_dist(&one, el, base).map_err(|e| e.replace(&ctx, &format!("{ctx}.element")))?;
+            if !matches!(element, Distribution::Uniform { .. } | Distribution::LogUniform { .. } | Distribution::TruncatedNormal { .. } | Distribution::Grid { .. }) {
+                return Err(format!("key `{ctx}.element.dist`: allowed one of uniform, log_uniform, truncated_normal, grid"));
+            }
+            return Ok(Distribution::PerVoxel { element: Box::new(element), len: spec.grid_shape().map_or(0, |[r, c]| (base.integer(r) * base.integer(c)) as usize) });
+        }
+        _ => {}
+    }
     let dist = def.get("dist").and_then(|v| v.as_str()).ok_or_else(|| {
         format!("missing key `sample.\"{key}\".dist` (uniform, log_uniform, truncated_normal, choice, integer, grid)")
     })?;

@@ -36,6 +36,8 @@ pub enum Design {
     Iid,
     Lhs,
     Sobol,
+    /// One row of a design table per sample (no random numbers).
+    Table,
 }
 
 impl Design {
@@ -44,8 +46,42 @@ impl Design {
             "iid" => Some(Design::Iid),
             "lhs" => Some(Design::Lhs),
             "sobol" => Some(Design::Sobol),
+            "table" => Some(Design::Table),
             _ => None,
         }
+    }
+}
+
+/// Voxels a voxel-map sampler ties together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Symmetry {
+    None,
+    /// Row j equals row n_y − 1 − j (mirror about mid-thickness).
+    Thickness,
+    /// Column i equals column n_x − 1 − i (mirror about mid-length).
+    Length,
+}
+
+/// Letters and their probabilities (summing to 1) of a voxel-map sampler.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Letters {
+    pub letters: Vec<char>,
+    pub probs: Vec<f64>,
+}
+
+impl Letters {
+    /// The letter of u ∈ [0, 1) through the cumulative probabilities.
+    pub fn pick(&self, u: f64) -> char {
+        let mut acc = 0.0;
+        for (c, p) in self.letters.iter().zip(&self.probs) {
+            acc += p;
+            if u < acc {
+                return *c;
+            }
+        }
+        // Round-off can leave the sum a little below 1: the last letter with p > 0.
+        self.letters.iter().zip(&self.probs).rev().find(|(_, p)| **p > 0.0).map_or(self.letters[0], |(c, _)| *c)
     }
 }
 
@@ -80,17 +116,132 @@ pub enum Distribution {
         high: f64,
         n: usize,
     },
+    /// A voxel map of `rows` × `cols` voxels, each free voxel drawn from `letters` with
+    /// one design coordinate (so Sobol/LHS stratify over all of them); `symmetry` ties
+    /// voxels, `uniform_rows` makes each row one letter.
+    CategoricalGrid {
+        letters: Letters,
+        rows: usize,
+        cols: usize,
+        symmetry: Symmetry,
+        uniform_rows: bool,
+    },
+    /// A voxel map whose rows are runs of equal voxels along x: run lengths geometric
+    /// with mean `mean_run` voxels, each run's letter drawn from `letters` (so a run can
+    /// continue the previous one's letter). Drawn from the sample's own stream.
+    CategoricalRuns {
+        letters: Letters,
+        rows: usize,
+        cols: usize,
+        mean_run: f64,
+        symmetry: Symmetry,
+    },
+    /// One real per voxel, each drawn from `element` with its own design coordinate.
+    PerVoxel {
+        element: Box<Distribution>,
+        len: usize,
+    },
 }
 
-/// Output of a distribution: a real or a TOML value for choices/integers.
+/// Output of a distribution: a real or a TOML value for choices/integers; a voxel map
+/// (rows bottom first) or one real per voxel.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Draw {
     Real(f64),
     Value(toml::Value),
+    Codes(Vec<String>),
+    Reals(Vec<f64>),
+}
+
+/// Free rows and columns of a map under `symmetry` (the others are mirrors).
+fn free(rows: usize, cols: usize, symmetry: Symmetry) -> (usize, usize) {
+    match symmetry {
+        Symmetry::None => (rows, cols),
+        Symmetry::Thickness => (rows.div_ceil(2), cols),
+        Symmetry::Length => (rows, cols.div_ceil(2)),
+    }
+}
+
+/// The full map from its free part (`free[j][i]`, j < free rows, i < free columns).
+fn mirrored(free_part: Vec<Vec<char>>, rows: usize, cols: usize, symmetry: Symmetry) -> Vec<String> {
+    (0..rows)
+        .map(|j| {
+            let fj = if symmetry == Symmetry::Thickness { j.min(rows - 1 - j) } else { j };
+            (0..cols)
+                .map(|i| {
+                    let fi = if symmetry == Symmetry::Length { i.min(cols - 1 - i) } else { i };
+                    free_part[fj][fi.min(free_part[fj].len() - 1)]
+                })
+                .collect()
+        })
+        .collect()
 }
 
 impl Distribution {
-    /// Maps u ∈ [0, 1) through the inverse CDF.
+    /// Design coordinates the distribution consumes.
+    pub fn dims(&self) -> usize {
+        match self {
+            Distribution::CategoricalGrid { rows, cols, symmetry, uniform_rows, .. } => {
+                let (r, c) = free(*rows, *cols, *symmetry);
+                if *uniform_rows { r } else { r * c }
+            }
+            Distribution::CategoricalRuns { .. } => 0,
+            Distribution::PerVoxel { len, .. } => *len,
+            _ => 1,
+        }
+    }
+
+    /// The draw at design coordinates `u` (`dims()` of them); `rng` is the sample's own
+    /// stream for the distributions that draw beyond them.
+    pub fn draw(&self, u: &[f64], rng: &mut dyn FnMut() -> f64) -> Draw {
+        match self {
+            Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows } => {
+                let (r, c) = free(*rows, *cols, *symmetry);
+                let part = (0..r)
+                    .map(|j| {
+                        if *uniform_rows {
+                            vec![letters.pick(u[j]); c]
+                        } else {
+                            (0..c).map(|i| letters.pick(u[j * c + i])).collect()
+                        }
+                    })
+                    .collect();
+                Draw::Codes(mirrored(part, *rows, *cols, *symmetry))
+            }
+            Distribution::CategoricalRuns { letters, rows, cols, mean_run, symmetry } => {
+                let (r, c) = free(*rows, *cols, *symmetry);
+                // P(run = k) = (1 − q)^(k−1) q with q = 1/mean_run: mean `mean_run`.
+                let q = 1.0 / mean_run;
+                let part = (0..r)
+                    .map(|_| {
+                        let mut row = Vec::with_capacity(c);
+                        while row.len() < c {
+                            let letter = letters.pick(rng());
+                            let len = if q >= 1.0 {
+                                1
+                            } else {
+                                1 + ((1.0 - rng()).ln() / (1.0 - q).ln()).floor().min(c as f64) as usize
+                            };
+                            row.extend(std::iter::repeat_n(letter, len.min(c - row.len())));
+                        }
+                        row
+                    })
+                    .collect();
+                Draw::Codes(mirrored(part, *rows, *cols, *symmetry))
+            }
+            Distribution::PerVoxel { element, .. } => Draw::Reals(
+                u.iter()
+                    .map(|&x| match element.quantile(x) {
+                        Draw::Real(v) => v,
+                        _ => f64::NAN,
+                    })
+                    .collect(),
+            ),
+            d => d.quantile(u[0]),
+        }
+    }
+
+    /// Maps u ∈ [0, 1) through the inverse CDF (one-coordinate distributions).
     pub fn quantile(&self, u: f64) -> Draw {
         match self {
             Distribution::Uniform { low, high } => Draw::Real(low + u * (high - low)),
@@ -110,6 +261,7 @@ impl Distribution {
                 let t = if *n == 1 { 0.0 } else { k as f64 / (*n - 1) as f64 };
                 Draw::Real(low + t * (high - low))
             }
+            d => d.draw(&vec![u; d.dims()], &mut || u),
         }
     }
 }
@@ -176,6 +328,7 @@ pub fn coordinates(design: Design, campaign_seed: u64, index: u64, n: u64, dims:
                 })
                 .collect()
         }
+        Design::Table => Vec::new(),
         Design::Sobol => {
             // Owen-scrambled Sobol (sobol_burley) needs a 32-bit index and seed.
             let seed = (campaign_seed ^ (campaign_seed >> 32)) as u32;

@@ -8,4 +8,5 @@ pub mod merge;
 pub mod query;
 pub mod row;
 pub mod stats;
+pub mod table;
 pub mod writer;

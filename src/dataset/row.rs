@@ -20,6 +20,8 @@ pub struct Row {
     pub curves: Vec<Option<Vec<f64>>>,
     /// One per campaign field; `None` on failure.
     pub fields: Vec<Option<Vec<f64>>>,
+    /// One per campaign array, flattened row-major; `None` on failure.
+    pub arrays: Vec<Option<Vec<f64>>>,
     pub steps: u64,
     pub newton_iterations: u64,
     pub cutbacks: u64,
@@ -42,8 +44,8 @@ pub fn resample(values: &[f64], points: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Scalars and curve columns of one row (`None` where absent).
-type Outputs = (Vec<Option<f64>>, Vec<Option<Vec<f64>>>, Vec<Option<Vec<f64>>>);
+/// Scalars, curve columns, fields and arrays of one row (`None` where absent).
+type Outputs = (Vec<Option<f64>>, Vec<Option<Vec<f64>>>, Vec<Option<Vec<f64>>>, Vec<Option<Vec<f64>>>);
 
 fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, String> {
     let mut scalars = Vec::new();
@@ -89,7 +91,22 @@ fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, String> {
         }
         fields.push(Some(v));
     }
-    Ok((scalars, curves, fields))
+    let mut arrays = Vec::new();
+    for a in &c.arrays {
+        let v = out
+            .arrays
+            .iter()
+            .find(|x| x.name == a.decl.name)
+            .ok_or_else(|| format!("scene did not produce array {}", a.decl.name))?;
+        if v.shape != a.shape {
+            return Err(format!("array {} has shape {:?}, the campaign's {:?}", a.decl.name, v.shape, a.shape));
+        }
+        if let Some(bad) = v.values.iter().find(|x| !x.is_finite()) {
+            return Err(format!("non-finite value {bad} in array {}", a.decl.name));
+        }
+        arrays.push(Some(v.values.clone()));
+    }
+    Ok((scalars, curves, fields, arrays))
 }
 
 /// Runs sample `index`. Never panics on a solver failure: the row says why.
@@ -108,6 +125,7 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
         scalars: vec![None; c.scalars.len()],
         curves: vec![None; n_curves],
         fields: vec![None; c.fields.len()],
+        arrays: vec![None; c.arrays.len()],
         steps: 0,
         newton_iterations: 0,
         cutbacks: 0,
@@ -128,10 +146,11 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
             match &out.report.status {
                 crate::fe::stepping::Status::Failed(r) => row.reason = Some(r.clone()),
                 crate::fe::stepping::Status::Ok => match outputs(c, &out) {
-                    Ok((s, cv, fv)) => {
+                    Ok((s, cv, fv, av)) => {
                         row.scalars = s;
                         row.curves = cv;
                         row.fields = fv;
+                        row.arrays = av;
                         row.status = "ok";
                     }
                     Err(e) => row.reason = Some(e),

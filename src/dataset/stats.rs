@@ -98,7 +98,8 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
                 let s = st.columns.entry(name.clone()).or_insert_with(entry);
                 a.iter().flatten().for_each(|x| s.push(x as f64));
             }
-            DataType::FixedSizeList(_, _) => {
+            // Voxel codes (int8) are categories: no mean or spread.
+            DataType::FixedSizeList(item, _) if item.data_type() == &DataType::Float64 => {
                 let a = col.as_fixed_size_list();
                 let s = st.columns.entry(name.clone()).or_insert_with(entry);
                 for r in 0..a.len() {
@@ -155,6 +156,32 @@ fn describe_dist(c: &Campaign, key: &str, d: &Distribution) -> String {
         }
         Distribution::Integer { low, high } => format!("integer in [{low}, {high}]"),
         Distribution::Grid { low, high, n } => format!("{n}-point grid on [{low}, {high}] {u}"),
+        Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows } => format!(
+            "{rows} × {cols} voxel map, each {}voxel drawn from {}{}",
+            if *uniform_rows { "row one letter, " } else { "" },
+            letter_probs(letters),
+            symmetry_text(*symmetry)
+        ),
+        Distribution::CategoricalRuns { letters, rows, cols, mean_run, symmetry } => format!(
+            "{rows} × {cols} voxel map, runs along x of mean length {mean_run} voxels, each run drawn from {}{}",
+            letter_probs(letters),
+            symmetry_text(*symmetry)
+        ),
+        Distribution::PerVoxel { element, len } => {
+            format!("{len} values (one per voxel), each {}", describe_dist(c, key, element))
+        }
+    }
+}
+
+fn letter_probs(l: &super::design::Letters) -> String {
+    l.letters.iter().zip(&l.probs).map(|(c, p)| format!("{c}: {p}")).collect::<Vec<_>>().join(", ")
+}
+
+fn symmetry_text(s: super::design::Symmetry) -> &'static str {
+    match s {
+        super::design::Symmetry::None => "",
+        super::design::Symmetry::Thickness => ", mirrored about mid-thickness",
+        super::design::Symmetry::Length => ", mirrored about mid-length",
     }
 }
 
@@ -185,6 +212,9 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> Str
         s,
         "## Sampled parameters\n\n| column | distribution | observed min | observed max |\n|---|---|---|---|"
     );
+    if let Some(t) = &c.table {
+        let _ = writeln!(s, "| {} | the rows of the design table in campaign.toml | | |", t.keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "));
+    }
     for p in &c.sampled {
         let o = st.columns.get(&p.key);
         let _ = writeln!(
@@ -200,6 +230,18 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> Str
         s,
         "\nEvery other scene parameter is a column too (fixed for the campaign); units are in each field's metadata (`unit`).\n"
     );
+    for spec in &c.specs {
+        if let crate::params::Kind::Codes { alphabet, .. } = spec.kind {
+            let letters: Vec<String> = alphabet.chars().enumerate().map(|(k, ch)| format!("{k} = `{ch}`")).collect();
+            let _ = writeln!(
+                s,
+                "`{}` is a voxel map stored as fixed_size_list<int8> of {} codes, row-major with row 0 at the bottom (field metadata `shape`, `alphabet`): {}; null where the map is left empty.\n",
+                spec.key,
+                c.grid_len(spec),
+                letters.join(", ")
+            );
+        }
+    }
     let _ = writeln!(s, "## Outputs\n\n| column | type | shape |\n|---|---|---|");
     for n in &c.scalars {
         let _ = writeln!(s, "| `{}` | float64, null on failure | () |", super::writer::scalar_column(n));
@@ -221,6 +263,19 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> Str
             super::writer::field_column(&f.name),
             f.snapshot,
             f.len
+        );
+    }
+    for a in &c.arrays {
+        let dims = a.shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "| `{}` | fixed_size_list<float64> of {} ({}), null on failure; {} in {}, axes: {} | ({dims}) |",
+            super::writer::array_column(a.decl.name),
+            a.len(),
+            a.decl.doc,
+            "values",
+            a.decl.unit,
+            a.decl.axes
         );
     }
     let _ = writeln!(

@@ -10,7 +10,7 @@ use super::campaign::Campaign;
 use super::row::Row;
 use crate::params::{Kind, Value};
 use arrow_array::builder::{
-    BooleanBuilder, FixedSizeListBuilder, Float64Builder, Int64Builder, ListBuilder, StringBuilder, UInt64Builder,
+    BooleanBuilder, FixedSizeListBuilder, Float64Builder, Int8Builder, Int64Builder, ListBuilder, StringBuilder, UInt64Builder,
 };
 use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{DataType, Field, Schema};
@@ -35,6 +35,10 @@ pub fn field_column(name: &str) -> String {
     format!("field.{name}")
 }
 
+pub fn array_column(name: &str) -> String {
+    format!("array.{name}")
+}
+
 pub fn scalar_column(name: &str) -> String {
     format!("out.{name}")
 }
@@ -57,13 +61,29 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
             Kind::Bool => DataType::Boolean,
             Kind::RealList { .. } => DataType::List(Arc::new(Field::new("item", DataType::Float64, true))),
             Kind::Pattern { .. } => DataType::List(Arc::new(Field::new("item", DataType::Utf8, true))),
+            Kind::Codes { .. } => {
+                DataType::FixedSizeList(Arc::new(Field::new("item", DataType::Int8, false)), c.grid_len(s) as i32)
+            }
+            Kind::RealGrid { .. } => {
+                DataType::FixedSizeList(Arc::new(Field::new("item", DataType::Float64, false)), c.grid_len(s) as i32)
+            }
         };
-        fields.push(Field::new(s.key, dt, false).with_metadata(meta(&[
+        let mut m = meta(&[
             ("unit", s.unit().si().to_string()),
             ("role", if c.is_sampled(s.key) { "sampled input" } else { "fixed input" }.to_string()),
             ("range", s.range()),
             ("doc", s.doc.to_string()),
-        ])));
+        ]);
+        if let Some([rk, ck]) = s.grid_shape() {
+            // Readers reshape the flat list with these (row-major, row 0 at y = 0).
+            m.insert("shape".into(), format!("[{}, {}]", c.base.integer(rk), c.base.integer(ck)));
+            m.insert("layout".into(), "row-major, row 0 = bottom layer (y = 0), column 0 at x = 0".into());
+            if let Kind::Codes { alphabet, .. } = s.kind {
+                m.insert("alphabet".into(), alphabet.into());
+            }
+        }
+        // A map left empty (the scene's stand-in applies) is null.
+        fields.push(Field::new(s.key, dt, s.grid_shape().is_some()).with_metadata(m));
     }
     fields.push(Field::new("status", DataType::Utf8, false));
     fields.push(Field::new("reason", DataType::Utf8, true));
@@ -86,6 +106,21 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
         fields.push(
             Field::new(field_column(&f.name), DataType::FixedSizeList(item, f.len as i32), true)
                 .with_metadata(meta(&[("role", "output field".into()), ("snapshot", f.snapshot.to_string())])),
+        );
+    }
+    for a in &c.arrays {
+        let item = Arc::new(Field::new("item", DataType::Float64, false));
+        let shape = a.shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
+        fields.push(
+            Field::new(array_column(a.decl.name), DataType::FixedSizeList(item, a.len() as i32), true).with_metadata(
+                meta(&[
+                    ("role", "output array".into()),
+                    ("shape", format!("[{shape}]")),
+                    ("unit", a.decl.unit.into()),
+                    ("axes", a.decl.axes.into()),
+                    ("doc", a.decl.doc.into()),
+                ]),
+            ),
         );
     }
     for n in ["steps", "newton_iterations", "cutbacks"] {
@@ -161,6 +196,41 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
                 }
                 Arc::new(b.finish())
             }
+            Kind::Codes { alphabet, .. } => {
+                let len = c.grid_len(spec);
+                let item = Arc::new(Field::new("item", DataType::Int8, false));
+                let mut b = FixedSizeListBuilder::new(Int8Builder::new(), len as i32).with_field(item);
+                for r in rows {
+                    let v = match get(r) {
+                        Some(Value::TextList(v)) => v,
+                        _ => return Err(format!("row {}: {} is not a voxel map", r.index, spec.key)),
+                    };
+                    let codes: Vec<i8> =
+                        v.iter().flat_map(|row| row.chars()).filter_map(|ch| alphabet.find(ch).map(|k| k as i8)).collect();
+                    if codes.is_empty() {
+                        b.values().append_slice(&vec![0; len]);
+                        b.append(false);
+                    } else if codes.len() == len {
+                        b.values().append_slice(&codes);
+                        b.append(true);
+                    } else {
+                        return Err(format!("row {}: {} has {} voxels, the campaign {len}", r.index, spec.key, codes.len()));
+                    }
+                }
+                Arc::new(b.finish())
+            }
+            Kind::RealGrid { .. } => {
+                let len = c.grid_len(spec);
+                let mut vals = Vec::with_capacity(rows.len());
+                for r in rows {
+                    match get(r) {
+                        Some(Value::RealList(v)) if v.is_empty() => vals.push(None),
+                        Some(Value::RealList(v)) if v.len() == len => vals.push(Some(v)),
+                        _ => return Err(format!("row {}: {} is not a list of {len} values", r.index, spec.key)),
+                    }
+                }
+                fixed_list(vals.iter().map(|v| v.as_deref()), len)
+            }
             Kind::Pattern { .. } => {
                 let mut b = ListBuilder::new(StringBuilder::new());
                 for r in rows {
@@ -196,6 +266,9 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
     }
     for (i, f) in c.fields.iter().enumerate() {
         cols.push(fixed_list(rows.iter().map(|r| r.fields[i].as_deref()), f.len));
+    }
+    for (i, a) in c.arrays.iter().enumerate() {
+        cols.push(fixed_list(rows.iter().map(|r| r.arrays[i].as_deref()), a.len()));
     }
     for f in [|r: &Row| r.steps, |r: &Row| r.newton_iterations, |r: &Row| r.cutbacks] {
         let mut b = UInt64Builder::new();

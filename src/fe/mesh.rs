@@ -194,23 +194,39 @@ impl Mesh {
     pub fn row_interpolant(&self, y: f64) -> Vec<Vec<(usize, f64)>> {
         let (gx, gy) = self.grid;
         let ys: Vec<f64> = (0..gy).map(|j| self.nodes[self.grid_node(0, j)][1]).collect();
-        let st = self.order.step();
-        let tol = 1e-12 * (ys[gy - 1] - ys[0]).abs();
-        let weights: Vec<(usize, f64)> = if let Some(j) = ys.iter().position(|v| (v - y).abs() <= tol) {
-            vec![(j, 1.0)]
-        } else {
-            let n_cells = (gy - 1) / st;
-            let c = (0..n_cells).find(|&c| y <= ys[(c + 1) * st]).unwrap_or(n_cells - 1);
-            let j0 = c * st;
-            let eta = 2.0 * (y - ys[j0]) / (ys[j0 + st] - ys[j0]) - 1.0;
-            match self.order {
-                Order::Linear => vec![(j0, 0.5 * (1.0 - eta)), (j0 + 1, 0.5 * (1.0 + eta))],
-                Order::Quadratic => {
-                    vec![(j0, 0.5 * eta * (eta - 1.0)), (j0 + 1, 1.0 - eta * eta), (j0 + 2, 0.5 * eta * (eta + 1.0))]
-                }
-            }
-        };
+        let weights = self.axis_weights(&ys, y);
         (0..gx).map(|i| weights.iter().map(|&(j, w)| (self.grid_node(i, j), w)).collect()).collect()
+    }
+
+    /// Nodes and shape-function weights that interpolate a nodal field at point `p` of the
+    /// structured grid (tensor product of the 1-D Lagrange weights along x and y).
+    pub fn point_interpolant(&self, p: [f64; 2]) -> Vec<(usize, f64)> {
+        let (gx, gy) = self.grid;
+        let xs: Vec<f64> = (0..gx).map(|i| self.nodes[self.grid_node(i, 0)][0]).collect();
+        let ys: Vec<f64> = (0..gy).map(|j| self.nodes[self.grid_node(0, j)][1]).collect();
+        let (wx, wy) = (self.axis_weights(&xs, p[0]), self.axis_weights(&ys, p[1]));
+        wx.iter().flat_map(|&(i, a)| wy.iter().map(move |&(j, b)| (i, j, a * b))).map(|(i, j, w)| (self.grid_node(i, j), w)).collect()
+    }
+
+    /// 1-D Lagrange weights at `v` on the grid line coordinates `c` (exactly one node
+    /// with weight 1 when `v` is a node).
+    fn axis_weights(&self, c: &[f64], v: f64) -> Vec<(usize, f64)> {
+        let n = c.len();
+        let st = self.order.step();
+        let tol = 1e-12 * (c[n - 1] - c[0]).abs();
+        if let Some(j) = c.iter().position(|x| (x - v).abs() <= tol) {
+            return vec![(j, 1.0)];
+        }
+        let n_cells = (n - 1) / st;
+        let k = (0..n_cells).find(|&k| v <= c[(k + 1) * st]).unwrap_or(n_cells - 1);
+        let j0 = k * st;
+        let eta = 2.0 * (v - c[j0]) / (c[j0 + st] - c[j0]) - 1.0;
+        match self.order {
+            Order::Linear => vec![(j0, 0.5 * (1.0 - eta)), (j0 + 1, 0.5 * (1.0 + eta))],
+            Order::Quadratic => {
+                vec![(j0, 0.5 * eta * (eta - 1.0)), (j0 + 1, 1.0 - eta * eta), (j0 + 2, 0.5 * eta * (eta + 1.0))]
+            }
+        }
     }
 
     /// Nodes of the grid column closest to abscissa `x`, ordered bottom to top.
@@ -303,6 +319,25 @@ mod tests {
             let on = m.row_interpolant(0.3);
             assert_eq!(on[1].len(), 1);
             assert_eq!(m.nodes[on[1][0].0][1], 0.3);
+        }
+    }
+
+    /// The point interpolant reproduces biquadratic (Q9) and bilinear (Q4) fields at
+    /// points inside cells of an uneven mesh.
+    #[test]
+    fn point_interpolant_is_exact_for_the_element_space() {
+        let x = Axis::from_widths(0.0, &[0.4, 1.6], &[1, 3]);
+        let y = Axis::from_widths(0.0, &[0.3, 0.7], &[1, 2]);
+        for (order, f) in [
+            (Order::Quadratic, (|x: f64, y: f64| 1.0 + x * x * y - 3.0 * y * y * x + 0.5 * x * x * y * y) as fn(f64, f64) -> f64),
+            (Order::Linear, (|x: f64, y: f64| 0.5 - 4.0 * y + 2.0 * x * y) as fn(f64, f64) -> f64),
+        ] {
+            let m = Mesh::structured(&x, &y, order, |_, _| 0);
+            let field: Vec<f64> = m.nodes.iter().map(|p| f(p[0], p[1])).collect();
+            for p in [[0.0, 0.0], [0.1, 0.2], [0.4, 0.55], [1.37, 0.99], [2.0, 1.0], [0.93, 0.3]] {
+                let v: f64 = m.point_interpolant(p).iter().map(|&(n, w)| w * field[n]).sum();
+                assert!((v - f(p[0], p[1])).abs() < 1e-12, "{order:?} at {p:?}: {v} vs {}", f(p[0], p[1]));
+            }
         }
     }
 }

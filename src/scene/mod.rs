@@ -47,6 +47,29 @@ pub struct SceneOutput {
     pub report: SolveReport,
     /// Name of the curve to plot first and the columns (x, y) that make its headline plot.
     pub plots: Vec<PlotSpec>,
+    /// Fixed-shape outputs (shapes at several temperatures, curvature profiles).
+    pub arrays: Vec<ArrayOut>,
+}
+
+/// A fixed-shape array output: `values` row-major over `shape`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArrayOut {
+    pub name: String,
+    pub shape: Vec<usize>,
+    pub values: Vec<f64>,
+}
+
+/// An array output a scene can put into a dataset: its shape follows from the parameters
+/// (the keys it depends on cannot be sampled: `shape_keys`).
+#[derive(Clone, Debug)]
+pub struct ArrayDecl {
+    pub name: &'static str,
+    pub unit: &'static str,
+    /// What each dimension runs over, e.g. "temperature, s, (x, y)".
+    pub axes: &'static str,
+    pub doc: &'static str,
+    pub shape: fn(&Params) -> Vec<usize>,
+    pub shape_keys: &'static [&'static str],
 }
 
 impl SceneOutput {
@@ -59,6 +82,7 @@ impl SceneOutput {
             snapshots: Vec::new(),
             report,
             plots: Vec::new(),
+            arrays: Vec::new(),
         }
     }
 }
@@ -138,6 +162,10 @@ pub trait Scene: Sync {
     fn outputs(&self) -> OutputDecl {
         OutputDecl::default()
     }
+    /// Array outputs available to datasets.
+    fn arrays(&self) -> Vec<ArrayDecl> {
+        Vec::new()
+    }
     /// The knobs each fidelity level sets (empty for `Standard`: the defaults).
     fn preset(&self, level: Fidelity) -> Preset {
         let _ = level;
@@ -201,6 +229,7 @@ pub fn registry() -> Vec<Box<dyn Scene>> {
         Box::new(lce::hinge::LceHinge),
         Box::new(lce::beam::LceBeam),
         Box::new(lce::beam::LceCrosslinkBeam),
+        Box::new(lce::voxel::LceVoxelBeam),
         Box::new(photo::point::PhotoPoint),
         Box::new(photo::cure::PhotoCure),
         Box::new(photo::mech::PhotoCantilever),

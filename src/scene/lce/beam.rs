@@ -16,7 +16,7 @@ use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
 use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
-fn geometry_specs() -> Vec<Spec> {
+pub(crate) fn geometry_specs() -> Vec<Spec> {
     vec![
         Spec::positive("geometry.length", Unit::Length, 8e-3, 10.0, "beam length L (L/h = 16)"),
         Spec::positive("geometry.thickness", Unit::Length, 0.5e-3, 1.0, "beam thickness h"),
@@ -49,7 +49,7 @@ fn model_spec() -> Spec {
 }
 
 /// Q0 and c; T_NI is declared by each scene where its blocks take it from.
-fn order_specs() -> Vec<Spec> {
+pub(crate) fn order_specs() -> Vec<Spec> {
     vec![
         Spec::real("material.q0", Unit::None, 0.3, 0.0, 0.999, "initial order parameter Q0"),
         Spec::positive("material.c", Unit::TemperatureDifference, 20.0, 1e3, "transition width c"),
@@ -64,12 +64,41 @@ fn output_specs(ratios: &[f64], ratio_doc: &'static str) -> Vec<Spec> {
     ]
 }
 
-/// Builds the solid (with support) and runs the heating; common to both beam scenes.
-fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> Result<SceneOutput, String> {
+/// What a beam run records: the midline shapes at `temps` (bottom temperatures, checked
+/// against the heating range under `key`), named by `labels` in the curve columns and
+/// `pictures` for the snapshots; the midline at `grid` (X values; `None`: the midline
+/// nodes of the FE mesh); the path of the material point `track` (reference position).
+pub(crate) struct Record {
+    pub temps: Vec<f64>,
+    pub key: &'static str,
+    pub labels: Vec<String>,
+    pub pictures: Vec<String>,
+    pub grid: Option<Vec<f64>>,
+    pub track: [f64; 2],
+}
+
+impl Record {
+    /// The thesis beams: shapes at T_B = ratio × T_NI, the midline at its nodes, the corner
+    /// P = (L, 0).
+    fn by_ratio(p: &Params, t_ni_ref: f64) -> Self {
+        let ratios = p.list("output.shape_ratios");
+        Self {
+            temps: ratios.iter().map(|r| r * t_ni_ref).collect(),
+            key: "output.shape_ratios",
+            labels: ratios.iter().map(|r| r.to_string()).collect(),
+            pictures: ratios.iter().map(|r| format!("TB_over_TNI_{r:.2}")).collect(),
+            grid: None,
+            track: [p.real("geometry.length"), 0.0],
+        }
+    }
+}
+
+/// Builds the solid (with support) and runs the heating; common to the beam scenes.
+pub(crate) fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, rec: &Record) -> Result<SceneOutput, String> {
     let heating = Heating::from_params(p)?;
     let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
-    let snaps: Vec<f64> = p.list("output.shape_ratios").iter().map(|r| r * t_ni_ref).collect();
-    thermo::check_within("output.shape_ratios", &snaps, &heating)?;
+    let snaps = &rec.temps;
+    thermo::check_within(rec.key, snaps, &heating)?;
     let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
     let plane = p.text("support.kind") == "plane";
     let gravity = p.real("support.gravity");
@@ -100,16 +129,26 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     }
     // The midline at h/2 itself, interpolated with the shape functions where no node row
     // lies there (uneven layers).
-    let midline = solid.mesh.row_interpolant(h / 2.0);
-    let tip = solid.mesh.nearest_node([l, 0.0]);
+    let (midline, grid_x): (Vec<Vec<(usize, f64)>>, Vec<f64>) = match &rec.grid {
+        None => {
+            let m = solid.mesh.row_interpolant(h / 2.0);
+            let xs = m.iter().map(|col| solid.mesh.nodes[col[0].0][0]).collect();
+            (m, xs)
+        }
+        Some(xs) => (xs.iter().map(|&x| solid.mesh.point_interpolant([x, h / 2.0])).collect(), xs.clone()),
+    };
+    let tip = solid.mesh.point_interpolant(rec.track);
     let mut tm = ThermoMechanical::new(solid, materials, heating, p)?;
-    let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+    let stops = thermo::stop_times(&heating, p.real("output.curve_step"), snaps);
     let (times, snap_idx, on_curve) = (&stops.times, &stops.snapshots, &stops.on_curve);
     let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
-    let p0 = tm.solid.mesh.nodes[tip];
+    let p0 = tip.iter().fold([0.0, 0.0], |acc, &(n, w)| {
+        let x = tm.solid.mesh.nodes[n];
+        [acc[0] + w * x[0], acc[1] + w * x[1]]
+    });
     path.rows.push(vec![0.0, heating.t_start, p0[0], p0[1]]);
-    let cols = shape_columns(p);
-    let mut shapes: Vec<Vec<f64>> = midline.iter().map(|col| vec![tm.solid.mesh.nodes[col[0].0][0]]).collect();
+    let cols = shape_columns(&rec.labels);
+    let mut shapes: Vec<Vec<f64>> = grid_x.iter().map(|&x| vec![x]).collect();
     let at = |solid: &Solid, col: &[(usize, f64)]| {
         col.iter().fold([0.0, 0.0], |acc, &(n, w)| {
             let x = solid.position(n);
@@ -121,7 +160,7 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     let mut min_gap = f64::INFINITY;
     let fields = p.flag("output.fields");
     let report = tm.run(times, &mut |tm, i, time| {
-        let pt = tm.solid.position(tip);
+        let pt = at(&tm.solid, &tip);
         if let Some(last) = midline.last() {
             mid_tip = at(&tm.solid, last);
         }
@@ -138,7 +177,7 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
                 row.extend_from_slice(&at(&tm.solid, col));
             }
             if fields {
-                snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time));
+                snapshots.push(tm.snapshot(rec.pictures[k].clone(), snaps[k], time));
             }
         }
     });
@@ -157,10 +196,10 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
     Ok(out)
 }
 
-/// Columns of the midline curve: reference X, then x and y at each shape ratio.
-fn shape_columns(p: &Params) -> Vec<String> {
+/// Columns of the midline curve: reference X, then x and y at each recorded shape.
+fn shape_columns(labels: &[String]) -> Vec<String> {
     let mut cols = vec!["X".to_string()];
-    for r in p.list("output.shape_ratios") {
+    for r in labels {
         cols.push(format!("x@{r}"));
         cols.push(format!("y@{r}"));
     }
@@ -181,7 +220,7 @@ fn beam_output(
         scalars.insert("corner_y_end".into(), last[3]);
     }
     let shape_cols: Vec<String> = cols[1..].to_vec();
-    SceneOutput {
+    SceneOutput { arrays: Vec::new(),
         scalars,
         curves: vec![Curve { name: "midline".into(), columns: cols, rows }, path],
         mesh: None,
@@ -193,13 +232,16 @@ fn beam_output(
 
 /// The beam-theory fidelity level (src/fe/reissner.rs): the same stops, curves and scalars
 /// as the FE run. `material_at(block, y)` gives the material of block `block` (a stretch
-/// of uniform cross-section) at height y; `interfaces` are the material jumps in y.
-fn run_reissner(
+/// of uniform cross-section) at height y; `interfaces` are the material jumps in y;
+/// `sublayers` equal fibre layers split the thickness (each with 4 Gauss fibres); the
+/// midline is recorded at `midline_x`.
+pub(crate) fn run_reissner(
     p: &Params,
     blocks: &[(f64, f64)],
     interfaces: &[f64],
     material_at: &dyn Fn(usize, f64) -> Material,
-    t_ni_ref: f64,
+    sublayers: usize,
+    rec: &Record,
     midline_x: Vec<f64>,
 ) -> Result<SceneOutput, String> {
     use crate::fe::reissner::{Beam, Section};
@@ -218,11 +260,10 @@ fn run_reissner(
     }
     let heating = Heating::from_params(p)?;
     let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
-    let snaps: Vec<f64> = p.list("output.shape_ratios").iter().map(|r| r * t_ni_ref).collect();
-    thermo::check_within("output.shape_ratios", &snaps, &heating)?;
-    // Fibre layers: material jumps, the reference axis h/2 and `cells_y` sublayers per half.
-    let ny = p.integer("mesh.cells_y") as usize;
-    let mut bounds: Vec<f64> = (0..=2 * ny).map(|i| h * i as f64 / (2 * ny) as f64).collect();
+    let snaps = &rec.temps;
+    thermo::check_within(rec.key, snaps, &heating)?;
+    // Fibre layers: material jumps, the reference axis h/2 and the equal sublayers.
+    let mut bounds: Vec<f64> = (0..=sublayers).map(|i| h * i as f64 / sublayers as f64).collect();
     bounds.extend(interfaces.iter().filter(|y| **y > 0.0 && **y < h));
     bounds.sort_by(f64::total_cmp);
     bounds.dedup_by(|a, b| (*a - *b).abs() < 1e-12 * h);
@@ -235,7 +276,7 @@ fn run_reissner(
     // Heat through the thickness: one column of linear cells, the same heat solver.
     let column = Mesh::structured(
         &Axis::uniform(0.0, l, 1),
-        &Axis::uniform(0.0, h, 4 * ny),
+        &Axis::uniform(0.0, h, 2 * sublayers),
         crate::fe::mesh::Order::Linear,
         |_, _| 0,
     );
@@ -273,10 +314,10 @@ fn run_reissner(
         let w = ((y - ys[k - 1]) / (ys[k] - ys[k - 1])).clamp(0.0, 1.0);
         temps[k - 1] + w * (temps[k] - temps[k - 1])
     };
-    let stops = thermo::stop_times(&heating, p.real("output.curve_step"), &snaps);
+    let stops = thermo::stop_times(&heating, p.real("output.curve_step"), snaps);
     let mut path = Curve::new("tip_path", &["time", "T_B", "x_P", "y_P"]);
-    path.rows.push(vec![0.0, heating.t_start, l, 0.0]);
-    let cols = shape_columns(p);
+    path.rows.push(vec![0.0, heating.t_start, rec.track[0], rec.track[1]]);
+    let cols = shape_columns(&rec.labels);
     let mut shapes: Vec<Vec<f64>> = midline_x.iter().map(|&x| vec![x]).collect();
     let mut report = SolveReport::new(0.0);
     let mut mid_tip = [l, h / 2.0];
@@ -303,7 +344,7 @@ fn run_reissner(
             }
         }
         t_prev = time;
-        let tip = beam.position([l, 0.0]);
+        let tip = beam.position(rec.track);
         mid_tip = beam.position([l, h / 2.0]);
         if stops.on_curve[i] {
             path.rows.push(vec![time, heating.bottom(time), tip[0], tip[1]]);
@@ -459,12 +500,13 @@ impl Scene for LceBeam {
             let blocks: Vec<(f64, f64)> =
                 (0..nb).map(|k| (k as f64 * l / nb as f64, (k + 1) as f64 * l / nb as f64)).collect();
             let at = |block: usize, y: f64| material(block, usize::from(y >= h / 2.0));
-            return run_reissner(p, &blocks, &[h / 2.0], &at, p.real("design.t_ni_x"), midline_x(&mesh, h));
+            let rec = Record::by_ratio(p, p.real("design.t_ni_x"));
+            return run_reissner(p, &blocks, &[h / 2.0], &at, 2 * ny, &rec, midline_x(&mesh, h));
         }
         let nq = qp_count(&mesh);
         let materials =
             mesh.tags.iter().flat_map(|&t| std::iter::repeat_n(material(t as usize / 2, t as usize % 2), nq)).collect();
-        run_beam(p, mesh, materials, p.real("design.t_ni_x"))
+        run_beam(p, mesh, materials, &Record::by_ratio(p, p.real("design.t_ni_x")))
     }
 }
 
@@ -551,7 +593,8 @@ impl Scene for LceCrosslinkBeam {
                 Material::Lce(Lce { order, g: g_at(y), effectiveness: Some(eff), director: Director::InPlane(0.0) })
             };
             let interfaces = if graded { Vec::new() } else { vec![h1] };
-            return run_reissner(p, &[(0.0, l)], &interfaces, &at, order.t_ni, midline_x(&mesh, h));
+            let rec = Record::by_ratio(p, order.t_ni);
+            return run_reissner(p, &[(0.0, l)], &interfaces, &at, 2 * ny, &rec, midline_x(&mesh, h));
         }
         let quad = Quadrature::for_order(mesh.order);
         let values = crate::fe::element::ElementValues::new(&mesh, &quad)?;
@@ -567,6 +610,6 @@ impl Scene for LceCrosslinkBeam {
             };
             materials.push(Material::Lce(Lce { order, g, effectiveness: Some(eff), director: Director::InPlane(0.0) }));
         }
-        run_beam(p, mesh, materials, order.t_ni)
+        run_beam(p, mesh, materials, &Record::by_ratio(p, order.t_ni))
     }
 }

@@ -216,7 +216,7 @@ impl Scene for LceHinge {
         }
         scalars.insert("n_elements".into(), tm.solid.mesh.n_elements() as f64);
         scalars.insert("n_equations".into(), tm.solid.dofs.n_eq as f64);
-        Ok(SceneOutput {
+        Ok(SceneOutput { arrays: Vec::new(),
             scalars,
             curves: vec![rot, profiles],
             mesh: Some(tm.solid.mesh.clone()),

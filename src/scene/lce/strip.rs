@@ -79,7 +79,7 @@ fn material_point_output(
 ) -> SceneOutput {
     let mut report = SolveReport::new(0.0);
     report.steps = n;
-    SceneOutput { scalars, curves, mesh: None, snapshots: Vec::new(), report, plots }
+    SceneOutput { arrays: Vec::new(), scalars, curves, mesh: None, snapshots: Vec::new(), report, plots }
 }
 
 fn failed(reason: String) -> SceneOutput {

@@ -204,7 +204,7 @@ impl Scene for PhotoCure {
                 shape: false,
             },
         ];
-        Ok(SceneOutput {
+        Ok(SceneOutput { arrays: Vec::new(),
             scalars,
             curves: vec![profile, history],
             mesh: Some(mesh),

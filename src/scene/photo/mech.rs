@@ -524,7 +524,7 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
             });
         }
     }
-    Ok(SceneOutput { scalars: s, curves, mesh: Some(body), snapshots, report, plots })
+    Ok(SceneOutput { arrays: Vec::new(), scalars: s, curves, mesh: Some(body), snapshots, report, plots })
 }
 
 /// build → solve → collect.

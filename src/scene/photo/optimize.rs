@@ -505,6 +505,6 @@ impl Scene for PhotoOptimize {
         let mut report = SolveReport::new(0.0);
         report.steps = fwd.evaluations();
         report.reached = 1.0;
-        Ok(SceneOutput { scalars: s, curves, mesh: mesh_out, snapshots, report, plots })
+        Ok(SceneOutput { arrays: Vec::new(), scalars: s, curves, mesh: mesh_out, snapshots, report, plots })
     }
 }

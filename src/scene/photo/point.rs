@@ -143,7 +143,7 @@ impl Scene for PhotoPoint {
             y: columns[1..].to_vec(),
             shape: false,
         }];
-        Ok(SceneOutput {
+        Ok(SceneOutput { arrays: Vec::new(),
             scalars,
             curves: vec![curve],
             mesh: None,
