@@ -13,6 +13,7 @@
 
 pub mod alloc;
 pub mod atomic;
+pub mod budget;
 pub mod dataset;
 pub mod error;
 pub mod fe;

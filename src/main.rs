@@ -62,6 +62,12 @@ struct RunArgs {
     /// Accuracy preset (replaces the config's `fidelity`): draft, standard or reference.
     #[arg(long)]
     fidelity: Option<String>,
+    /// Most time steps the run may take (all its time loops together).
+    #[arg(long, default_value_t = morphgen::budget::DEFAULT_MAX_STEPS)]
+    max_steps: u64,
+    /// Most wall time the run may take, seconds.
+    #[arg(long, default_value_t = morphgen::budget::DEFAULT_MAX_SECONDS)]
+    max_seconds: f64,
 }
 
 #[derive(clap::Args)]
@@ -223,7 +229,21 @@ fn execute(cmd: Command) -> Result<(), Error> {
 }
 
 fn cmd_run(args: RunArgs) -> Result<(), Error> {
-    let RunArgs { config, out, set, fidelity } = args;
+    let RunArgs { config, out, set, fidelity, max_steps, max_seconds } = args;
+    use morphgen::budget;
+    if !(1..=budget::MAX_STEPS_LIMIT).contains(&max_steps) {
+        return Err(Error::Input(format!(
+            "--max-steps: value {max_steps} is out of range; allowed [1, {}]",
+            budget::MAX_STEPS_LIMIT
+        )));
+    }
+    if !(max_seconds > 0.0 && max_seconds <= budget::MAX_SECONDS_LIMIT) {
+        return Err(Error::Input(format!(
+            "--max-seconds: value {max_seconds} is out of range; allowed (0, {:e}]",
+            budget::MAX_SECONDS_LIMIT
+        )));
+    }
+    let limits = budget::Limits { max_steps, max_seconds, ..budget::Limits::new("--max-steps", "--max-seconds") };
     let text = folder::read_config(&config)?;
     let level = fidelity
         .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
@@ -245,7 +265,22 @@ fn cmd_run(args: RunArgs) -> Result<(), Error> {
         eprintln!("warning: {}: {w}", config.display());
     }
     let out = out.unwrap_or_else(|| folder::default_out(&config));
-    let (result, wall) = folder::simulate(sc.as_ref(), &p)?;
+    scene::plan::check(&p, &limits).map_err(|e| Error::Input(format!("{}: {e}", config.display())))?;
+    let t0 = std::time::Instant::now();
+    let (result, wall) = match budget::run(limits, || folder::simulate(sc.as_ref(), &p)) {
+        (Ok(r), None) => r,
+        (Err(e), None) => return Err(e),
+        // An overrun is a failed run that says which limit, whatever the scene made of it.
+        (r, Some(why)) => {
+            let mut out = match r {
+                Ok((out, _)) => out,
+                Err(_) => scene::SceneOutput::failed(morphgen::fe::stepping::SolveReport::new(0.0)),
+            };
+            out.report.status =
+                morphgen::fe::stepping::Status::Failed(morphgen::fe::stepping::ReasonClass::BudgetExceeded, why);
+            (out, t0.elapsed().as_secs_f64())
+        }
+    };
     folder::write_results(&out, sc.as_ref(), &p, Some(&fidelity), &result, wall, &text)?;
     let status = serde_json::to_string(&result.report.status).unwrap_or_default();
     say!(

@@ -123,7 +123,7 @@ fn sweep(name: &str, cases: Vec<Case>, max_failed: f64) {
                     }
                     Outcome::Ok
                 }
-                Status::Failed(r) => Outcome::Failed(r.clone()),
+                Status::Failed(_, r) => Outcome::Failed(r.clone()),
             },
         };
         match outcome {

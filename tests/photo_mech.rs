@@ -268,7 +268,7 @@ fn an_impossible_load_is_a_status() {
         ],
     );
     match &out.report.status {
-        Status::Failed(reason) => assert!(reason.contains("failed after cut-back"), "{reason}"),
+        Status::Failed(_, reason) => assert!(reason.contains("failed after cut-back"), "{reason}"),
         Status::Ok => panic!("an impossible load converged"),
     }
     assert!(out.scalars["F_end"] < 9e5);

@@ -52,6 +52,9 @@ pub struct Campaign {
     pub text: String,
     /// The preset asked for and the knobs `[fixed]`/`[sample]` pinned (file metadata).
     pub fidelity: scene::FidelityUse,
+    /// Steps and wall time each sample may take (`campaign.max_steps`,
+    /// `campaign.max_sample_seconds`).
+    pub budget: crate::budget::Limits,
 }
 
 fn get<'a>(t: &'a toml::Table, key: &str, ctx: &str) -> Result<&'a toml::Value, String> {
@@ -89,7 +92,18 @@ impl Campaign {
         check_keys(
             c,
             "campaign",
-            &["name", "scene", "samples", "seed", "design", "shard_rows", "row_group_rows", "fidelity"],
+            &[
+                "name",
+                "scene",
+                "samples",
+                "seed",
+                "design",
+                "shard_rows",
+                "row_group_rows",
+                "fidelity",
+                "max_steps",
+                "max_sample_seconds",
+            ],
         )?;
         let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
         let scene_v = get(c, "scene", "campaign")?;
@@ -119,6 +133,19 @@ impl Campaign {
         }
         let shard_rows = positive_int(c, "shard_rows", "campaign", Some(256), 1_000_000)? as u64;
         let row_group_rows = positive_int(c, "row_group_rows", "campaign", Some(64), 1_000_000)? as usize;
+        let mut budget = crate::budget::Limits::new("campaign.max_steps", "campaign.max_sample_seconds");
+        let max = crate::budget::MAX_STEPS_LIMIT as i64;
+        budget.max_steps = positive_int(c, "max_steps", "campaign", Some(budget.max_steps as i64), max)? as u64;
+        if let Some(v) = c.get("max_sample_seconds") {
+            let top = crate::budget::MAX_SECONDS_LIMIT;
+            budget.max_seconds = v
+                .as_float()
+                .or_else(|| v.as_integer().map(|i| i as f64))
+                .filter(|x| *x > 0.0 && *x <= top)
+                .ok_or_else(|| {
+                    format!("key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {top:e}] s")
+                })?;
+        }
 
         let empty = toml::Table::new();
         let fixed = match root.get("fixed") {
@@ -162,6 +189,7 @@ impl Campaign {
         if sampled.is_empty() {
             return Err("no sampled parameters: add at least one [sample.\"section.key\"] table".into());
         }
+        check_plan(&base, &sampled, &specs, &budget)?;
 
         let decl = scene.outputs();
         if decl.scalars.is_empty() && decl.curves.is_empty() {
@@ -302,6 +330,7 @@ impl Campaign {
             fields,
             split,
             text: text.to_string(),
+            budget,
         })
     }
 
@@ -336,6 +365,37 @@ impl Campaign {
     pub fn is_sampled(&self, key: &str) -> bool {
         self.sampled.iter().any(|s| s.key == key)
     }
+}
+
+/// Refuses a campaign some of whose samples would need more steps than the budget allows
+/// before they start (scene::plan): the fixed parameters, and each sampled parameter at
+/// both ends of its distribution with the others fixed.
+fn check_plan(
+    base: &Params,
+    sampled: &[Sampled],
+    specs: &[Spec],
+    budget: &crate::budget::Limits,
+) -> Result<(), String> {
+    scene::plan::check(base, budget).map_err(|e| format!("[fixed]: {e}"))?;
+    for s in sampled {
+        for (u, end) in [(0.0, "low"), (1.0, "high")] {
+            let Some(spec) = specs.iter().find(|p| p.key == s.key) else { continue };
+            let v = match s.dist.quantile(u) {
+                Draw::Real(x) => match spec.kind {
+                    Kind::Integer { .. } => Value::Integer(x.round() as i64),
+                    _ => Value::Real(x),
+                },
+                Draw::Value(v) => match spec.read(&v) {
+                    Ok(v) => v,
+                    Err(_) => continue,
+                },
+            };
+            let mut p = base.clone();
+            p.values.insert(s.key.clone(), v);
+            scene::plan::check(&p, budget).map_err(|e| format!("[sample.\"{}\"] at its {end} end: {e}", s.key))?;
+        }
+    }
+    Ok(())
 }
 
 /// The values of field `name` in snapshot `snap` (−1 = last) of a scene output:

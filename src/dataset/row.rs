@@ -1,6 +1,7 @@
 //! One dataset row: a sample's inputs, outputs, status and solver statistics.
 
 use super::campaign::Campaign;
+use crate::fe::stepping::{ReasonClass, Status};
 use crate::params::Params;
 use crate::scene::SceneOutput;
 use std::time::Instant;
@@ -14,6 +15,8 @@ pub struct Row {
     /// "ok" or "failed".
     pub status: &'static str,
     pub reason: Option<String>,
+    /// `None` on ok rows.
+    pub reason_class: Option<ReasonClass>,
     /// One per campaign scalar; `None` on failure.
     pub scalars: Vec<Option<f64>>,
     /// One per (curve, column) of the campaign, `points` values each; `None` on failure.
@@ -45,12 +48,14 @@ pub fn resample(values: &[f64], points: usize) -> Vec<f64> {
 /// Scalars and curve columns of one row (`None` where absent).
 type Outputs = (Vec<Option<f64>>, Vec<Option<Vec<f64>>>, Vec<Option<Vec<f64>>>);
 
-fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, String> {
+fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, (ReasonClass, String)> {
+    let other = |e: String| (ReasonClass::Other, e);
+    let non_finite = |e: String| (ReasonClass::NonFiniteOutput, e);
     let mut scalars = Vec::new();
     for name in &c.scalars {
-        let v = *out.scalars.get(name).ok_or_else(|| format!("scene did not produce scalar {name}"))?;
+        let v = *out.scalars.get(name).ok_or_else(|| other(format!("scene did not produce scalar {name}")))?;
         if !v.is_finite() {
-            return Err(format!("non-finite output {name} = {v}"));
+            return Err(non_finite(format!("non-finite output {name} = {v}")));
         }
         scalars.push(Some(v));
     }
@@ -60,32 +65,32 @@ fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, String> {
             .curves
             .iter()
             .find(|x| x.name == co.name)
-            .ok_or_else(|| format!("scene did not produce curve {}", co.name))?;
+            .ok_or_else(|| other(format!("scene did not produce curve {}", co.name)))?;
         for col in &co.columns {
-            let v = curve.column(col).ok_or_else(|| format!("curve {} has no column {col}", co.name))?;
+            let v = curve.column(col).ok_or_else(|| other(format!("curve {} has no column {col}", co.name)))?;
             if v.is_empty() {
-                return Err(format!("curve {} is empty", co.name));
+                return Err(other(format!("curve {} is empty", co.name)));
             }
             let r = resample(&v, co.points);
             if let Some(bad) = r.iter().find(|x| !x.is_finite()) {
-                return Err(format!("non-finite value {bad} in curve {}.{col}", co.name));
+                return Err(non_finite(format!("non-finite value {bad} in curve {}.{col}", co.name)));
             }
             curves.push(Some(r));
         }
     }
     let mut fields = Vec::new();
     for f in &c.fields {
-        let v = super::campaign::field_values(out, &f.name, f.snapshot)?;
+        let v = super::campaign::field_values(out, &f.name, f.snapshot).map_err(other)?;
         if v.len() != f.len {
-            return Err(format!(
+            return Err(other(format!(
                 "field {} has {} values, the campaign's probe had {} (sampled parameters change the mesh)",
                 f.name,
                 v.len(),
                 f.len
-            ));
+            )));
         }
         if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
-            return Err(format!("non-finite value {bad} in field {}", f.name));
+            return Err(non_finite(format!("non-finite value {bad} in field {}", f.name)));
         }
         fields.push(Some(v));
     }
@@ -105,6 +110,7 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
         params: c.base.clone(),
         status: "failed",
         reason: None,
+        reason_class: None,
         scalars: vec![None; c.scalars.len()],
         curves: vec![None; n_curves],
         fields: vec![None; c.fields.len()],
@@ -114,30 +120,44 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
         final_residual: 0.0,
         wall_time_s: 0.0,
     };
-    let result = c.params_of(index).and_then(|p| {
-        row.params = p;
-        c.scene.run(&row.params)
+    let (result, over) = crate::budget::run(c.budget, || {
+        c.params_of(index).and_then(|p| {
+            row.params = p;
+            c.scene.run(&row.params)
+        })
     });
-    match result {
-        Err(e) => row.reason = Some(format!("invalid sample: {e}")),
+    let failure = match result {
+        Err(e) => Some((ReasonClass::InvalidSample, format!("invalid sample: {e}"))),
         Ok(out) => {
             row.steps = out.report.steps as u64;
             row.newton_iterations = out.report.newton_iterations as u64;
             row.cutbacks = out.report.cutbacks as u64;
             row.final_residual = out.report.final_residual;
             match &out.report.status {
-                crate::fe::stepping::Status::Failed(r) => row.reason = Some(r.clone()),
-                crate::fe::stepping::Status::Ok => match outputs(c, &out) {
+                Status::Failed(class, r) => Some((*class, r.clone())),
+                Status::Ok => match outputs(c, &out) {
                     Ok((s, cv, fv)) => {
                         row.scalars = s;
                         row.curves = cv;
                         row.fields = fv;
-                        row.status = "ok";
+                        None
                     }
-                    Err(e) => row.reason = Some(e),
+                    Err(e) => Some(e),
                 },
             }
         }
+    };
+    match (failure, over) {
+        (None, None) => row.status = "ok",
+        // However the scene reported the stop (an error, a failed status, or not at all
+        // when a search swallowed it), an overrun is the cause: the budget says which limit.
+        (_, Some(why)) => {
+            (row.reason_class, row.reason) = (Some(ReasonClass::BudgetExceeded), Some(why));
+            row.scalars.iter_mut().for_each(|v| *v = None);
+            row.curves.iter_mut().for_each(|v| *v = None);
+            row.fields.iter_mut().for_each(|v| *v = None);
+        }
+        (Some((class, why)), None) => (row.reason_class, row.reason) = (Some(class), Some(why)),
     }
     row.wall_time_s = t0.elapsed().as_secs_f64();
     row

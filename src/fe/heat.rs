@@ -83,6 +83,9 @@ pub fn solve(
     if !(dt > 0.0 && t_end >= 0.0) {
         return Err(format!("heat: invalid time step {dt} or end time {t_end}"));
     }
+    // Before anything is allocated: the history keeps one nodal field per step.
+    let n_steps = (t_end / dt).ceil().max(1.0);
+    crate::budget::plan(n_steps, &format!("heating.dt = {dt:e} s"))?;
     let nn = mesh.n_nodes();
     let full_map = DofMapBuilder::new(nn, 1).build();
     let mut b = DofMapBuilder::new(nn, 1);
@@ -120,7 +123,7 @@ pub fn solve(
     }
     let mut lu = SymmetricSolver::new(&red)?;
     lu.factor(&red, &a_red)?;
-    let n_steps = (t_end / dt).ceil().max(1.0) as usize;
+    let n_steps = n_steps as usize;
     let mut temp = vec![t_initial; nn];
     let mut times = vec![0.0];
     let mut fields = vec![temp.clone()];
@@ -129,6 +132,7 @@ pub fn solve(
     let mut tilde = vec![0.0; nn];
     let mut rhs = vec![0.0; red_map.n_eq];
     for step in 1..=n_steps {
+        crate::budget::step(1)?;
         let time = step as f64 * dt;
         let tb = t_boundary(time);
         full.mul(&m_full, &temp, &mut mt);

@@ -29,11 +29,36 @@ pub struct NewtonStats {
 /// Why a load/temperature step failed; the stepping driver cuts back on any of these.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepFailure {
-    Inverted { element: usize },
-    Inadmissible { element: usize, reason: String },
+    Inverted {
+        element: usize,
+    },
+    Inadmissible {
+        element: usize,
+        reason: String,
+    },
     NonFinite,
-    Diverged { residual: f64, tolerance: f64 },
+    Diverged {
+        residual: f64,
+        tolerance: f64,
+    },
     Linear(String),
+    /// A linear solve whose relative residual stayed above 1e-6.
+    Inaccurate {
+        residual: f64,
+    },
+}
+
+impl StepFailure {
+    /// The class of a solve that ends on this failure after the last cut-back.
+    pub fn class(&self) -> crate::fe::stepping::ReasonClass {
+        use crate::fe::stepping::ReasonClass;
+        match self {
+            StepFailure::Inaccurate { .. } => ReasonClass::LinearSolverInaccurate,
+            // Assembly reports a law's inadmissible state only for chain locking.
+            StepFailure::Inadmissible { .. } => ReasonClass::ChainLocking,
+            _ => ReasonClass::MinStep,
+        }
+    }
 }
 
 impl std::fmt::Display for StepFailure {
@@ -46,6 +71,9 @@ impl std::fmt::Display for StepFailure {
                 write!(f, "Newton did not converge (residual {residual:.3e} > tolerance {tolerance:.3e})")
             }
             StepFailure::Linear(s) => write!(f, "linear solver: {s}"),
+            StepFailure::Inaccurate { residual } => {
+                write!(f, "linear solver: inaccurate solve (relative residual {residual:.2e})")
+            }
         }
     }
 }
@@ -121,7 +149,7 @@ pub fn solve(
             .map_err(StepFailure::Linear)?;
         stats.linear_residual = stats.linear_residual.max(lr);
         if lr > 1e-6 {
-            return Err(StepFailure::Linear(format!("inaccurate solve (relative residual {lr:.2e})")));
+            return Err(StepFailure::Inaccurate { residual: lr });
         }
         // Line search on the slope g(α) = du·R(u + α du) (Crisfield): for a hyperelastic
         // body this is the directional derivative of the energy, so it looks for the

@@ -14,19 +14,114 @@ pub struct StepControl {
     pub easy_iterations: usize,
     /// Reduction factor after a failed step.
     pub cut: f64,
+    /// How messages state `min` when the key that sets it has another unit than the
+    /// pseudo-time (a step given in kelvin of T_B but marched in seconds): the key, its
+    /// value and its unit.
+    #[serde(skip)]
+    pub min_key: Option<(&'static str, f64, &'static str)>,
 }
 
 impl StepControl {
     pub fn new(initial: f64, min: f64, max: f64) -> Self {
-        Self { initial, min, max, grow: 1.5, easy_iterations: 5, cut: 0.25 }
+        Self { initial, min, max, grow: 1.5, easy_iterations: 5, cut: 0.25, min_key: None }
+    }
+
+    /// The minimum step as its key states it (e.g. "1e-4 K (solver.min_step)").
+    pub fn min_text(&self) -> String {
+        match self.min_key {
+            Some((key, v, unit)) => format!("{v:e} {unit} ({key})"),
+            None => format!("{:.3e}", self.min),
+        }
     }
 }
 
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-#[serde(tag = "status", content = "reason", rename_all = "lowercase")]
+/// What kind of failure a failed solve is: a small fixed set a dataset user can group by
+/// (the `reason_class` column), while the reason text beside it carries the numbers of
+/// the sample. Set where the failure is made, never read back from the text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReasonClass {
+    /// The adaptive step was cut back below the minimum step.
+    MinStep,
+    /// A linear solve stayed inaccurate after refinement (relative residual above 1e-6).
+    LinearSolverInaccurate,
+    /// An Arruda–Boyce network reached its locking stretch.
+    ChainLocking,
+    /// The mechanics failed with the load carried by uncured (ersatz) material.
+    UncuredLoadPoint,
+    /// The cure kinetics could not be integrated (an integrator's step or stability limit).
+    CureUnresolved,
+    /// The beam model found no equilibrium of a cross-section.
+    BeamEquilibrium,
+    /// The sample ran over its step or wall-time budget.
+    BudgetExceeded,
+    /// The sample's parameters cannot be simulated (checked before any solve).
+    InvalidSample,
+    /// The scene finished but an output is NaN or infinite.
+    NonFiniteOutput,
+    Other,
+}
+
+impl ReasonClass {
+    pub const ALL: [ReasonClass; 10] = [
+        ReasonClass::MinStep,
+        ReasonClass::LinearSolverInaccurate,
+        ReasonClass::ChainLocking,
+        ReasonClass::UncuredLoadPoint,
+        ReasonClass::CureUnresolved,
+        ReasonClass::BeamEquilibrium,
+        ReasonClass::BudgetExceeded,
+        ReasonClass::InvalidSample,
+        ReasonClass::NonFiniteOutput,
+        ReasonClass::Other,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ReasonClass::MinStep => "min_step",
+            ReasonClass::LinearSolverInaccurate => "linear_solver_inaccurate",
+            ReasonClass::ChainLocking => "chain_locking",
+            ReasonClass::UncuredLoadPoint => "uncured_load_point",
+            ReasonClass::CureUnresolved => "cure_unresolved",
+            ReasonClass::BeamEquilibrium => "beam_equilibrium",
+            ReasonClass::BudgetExceeded => "budget_exceeded",
+            ReasonClass::InvalidSample => "invalid_sample",
+            ReasonClass::NonFiniteOutput => "non_finite_output",
+            ReasonClass::Other => "other",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
 pub enum Status {
     Ok,
-    Failed(String),
+    Failed(ReasonClass, String),
+}
+
+impl Status {
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            Status::Ok => None,
+            Status::Failed(_, r) => Some(r),
+        }
+    }
+}
+
+// As {"status": "ok"} or {"status": "failed", "reason": …, "reason_class": …}, flattened
+// into a report.
+impl serde::Serialize for Status {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(None)?;
+        match self {
+            Status::Ok => m.serialize_entry("status", "ok")?,
+            Status::Failed(class, reason) => {
+                m.serialize_entry("status", "failed")?;
+                m.serialize_entry("reason", reason)?;
+                m.serialize_entry("reason_class", class.as_str())?;
+            }
+        }
+        m.end()
+    }
 }
 
 /// Per-solve report.
@@ -112,6 +207,12 @@ pub fn march(
                     solid.u.copy_from_slice(&saved);
                 }
             }
+            if let Err(why) = crate::budget::step(1) {
+                solid.u.copy_from_slice(&saved);
+                set_state(solid, s);
+                report.status = Status::Failed(ReasonClass::BudgetExceeded, format!("at {s:.6}: {why}"));
+                return report;
+            }
             match newton::solve(solid, settings, predictor.as_deref()) {
                 Ok(st) => {
                     report.steps += 1;
@@ -133,10 +234,13 @@ pub fn march(
                     ds *= control.cut;
                     if ds < control.min {
                         set_state(solid, s);
-                        report.status = Status::Failed(format!(
-                            "step from {s:.6} to {s_new:.6} failed after cut-back to the minimum step {:.3e}: {fail}",
-                            control.min
-                        ));
+                        report.status = Status::Failed(
+                            fail.class(),
+                            format!(
+                                "step from {s:.6} to {s_new:.6} failed after cut-back to the minimum step {}: {fail}",
+                                control.min_text()
+                            ),
+                        );
                         return report;
                     }
                 }

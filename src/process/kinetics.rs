@@ -433,6 +433,7 @@ impl Stepper {
         let mut t = t0;
         let mut h = if p.h > 0.0 { p.h } else { (1e-6 * (t1 - t0)).max(s.h_min) };
         while t < t1 {
+            crate::budget::poll()?;
             h = h.min(s.h_max);
             // The step that reaches t1 (or would leave a sliver of round-off size) is the last.
             let last = t1 - t <= h * (1.0 + 1e-12);
@@ -484,6 +485,7 @@ fn explicit<F: Fn(f64) -> f64>(
     let dt = (t1 - t0) / n as f64;
     let ko = kin.k_o();
     for k in 1..=n {
+        crate::budget::poll()?;
         let t = t0 + k as f64 * dt;
         // Eq. 5.32: the light of the new time level acts on the previous concentrations.
         let i = intensity(t);

@@ -211,6 +211,10 @@ impl Vat {
             .collect();
         marks.sort_by(f64::total_cmp);
         marks.dedup_by(|a, b| (*a - *b).abs() <= tiny);
+        // The macro step is set by laser.c (√c / v / steps per spot): a tiny spot means
+        // more steps than any budget allows, refused before the first.
+        let planned = ((schedule.t_end - self.time) / schedule.dt).ceil().max(0.0) + marks.len() as f64;
+        crate::budget::plan(planned, &format!("a macro step of {:e} s (laser.c, time.steps_per_spot)", schedule.dt))?;
         for &mark in &marks {
             if mark <= self.time + tiny {
                 continue;
@@ -219,6 +223,7 @@ impl Vat {
             let t0 = self.time;
             for k in 1..=n {
                 let t1 = if k == n { mark } else { t0 + (mark - t0) * k as f64 / n as f64 };
+                crate::budget::step(1)?;
                 self.step(surface, t1)?;
                 let stop = stops.iter().position(|s| (s - t1).abs() <= tiny);
                 observe(t1, if k == n { stop } else { None }, self)?;

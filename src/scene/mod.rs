@@ -2,6 +2,7 @@
 
 pub mod lce;
 pub mod photo;
+pub mod plan;
 
 use crate::fe::mesh::Mesh;
 use crate::fe::stepping::SolveReport;

@@ -99,7 +99,7 @@ fn measure(sc: &dyn Scene, p: &Params) -> SampleCost {
             o.report.newton_iterations,
             match &o.report.status {
                 crate::fe::stepping::Status::Ok => "ok".to_string(),
-                crate::fe::stepping::Status::Failed(w) => format!("failed: {w}"),
+                crate::fe::stepping::Status::Failed(_, w) => format!("failed: {w}"),
             },
         ),
         Err(e) => (0, 0, format!("error: {e}")),

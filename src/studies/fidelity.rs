@@ -151,7 +151,7 @@ fn outcome(scene: &dyn Scene, p: &Params) -> Outcome {
         Ok(out) => {
             let failure = match &out.report.status {
                 Status::Ok => None,
-                Status::Failed(why) => Some(why.clone()),
+                Status::Failed(_, why) => Some(why.clone()),
             };
             let headline = match scene.headline() {
                 Headline::Curve(name) => curve_rows(&out, name),

@@ -203,7 +203,7 @@ fn run_reissner(
     midline_x: Vec<f64>,
 ) -> Result<SceneOutput, String> {
     use crate::fe::reissner::{Beam, Section};
-    use crate::fe::stepping::{SolveReport, Status};
+    use crate::fe::stepping::{ReasonClass, SolveReport, Status};
     if p.text("support.kind") != "cantilever" {
         return Err(format!(
             "key `model.beam`: value \"reissner\" needs support.kind = \"cantilever\" (the beam has no contact), found \"{}\"; allowed: fe",
@@ -290,6 +290,10 @@ fn run_reissner(
         for j in 1..=n_sub {
             let t = t_prev + (time - t_prev) * j as f64 / n_sub as f64;
             profile(t, &mut temps);
+            if let Err(why) = crate::budget::step(1) {
+                report.status = Status::Failed(ReasonClass::BudgetExceeded, why);
+                break 'stops;
+            }
             match beam.update(&|y| interp(&temps, y)) {
                 Ok(its) => {
                     report.steps += 1;
@@ -297,7 +301,10 @@ fn run_reissner(
                     report.reached = t;
                 }
                 Err(e) => {
-                    report.status = Status::Failed(format!("at T_B = {:.3} °C: {e}", heating.bottom(t)));
+                    report.status = Status::Failed(
+                        ReasonClass::BeamEquilibrium,
+                        format!("at T_B = {:.3} °C: {e}", heating.bottom(t)),
+                    );
                     break 'stops;
                 }
             }

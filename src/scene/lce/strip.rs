@@ -56,7 +56,10 @@ fn temperature_specs(t_start: f64, t_end: f64) -> Vec<Spec> {
 /// λ along and across the director of a free strip at each temperature of the sweep.
 fn sweep(m: &Lce, t_start: f64, t_end: f64, step: f64) -> Result<Curve, String> {
     let mut c = Curve::new("strip", &["T", "Q_eff", "lambda_par", "lambda_perp", "lambda_x", "lambda_y"]);
-    let n = ((t_end - t_start).abs() / step).ceil().max(1.0) as usize;
+    let n = ((t_end - t_start).abs() / step).ceil().max(1.0);
+    crate::budget::plan(n + 1.0, &format!("output.step = {step:e} K"))?;
+    crate::budget::step(n as u64 + 1)?;
+    let n = n as usize;
     let mut guess = [1.0, 1.0];
     let along = match m.director {
         Director::InPlane(th) if th.sin().abs() > 0.5 => 1,
@@ -83,7 +86,10 @@ fn material_point_output(
 }
 
 fn failed(reason: String) -> SceneOutput {
-    SceneOutput::failed(SolveReport { status: Status::Failed(reason), ..SolveReport::new(0.0) })
+    SceneOutput::failed(SolveReport {
+        status: Status::Failed(crate::fe::stepping::ReasonClass::Other, reason),
+        ..SolveReport::new(0.0)
+    })
 }
 
 fn strip_plot() -> PlotSpec {

@@ -66,10 +66,12 @@ impl Heating {
                 heat_capacity: p.real("heating.heat_capacity"),
             },
         };
-        if h.t_end == h.t_start {
+        // The schedule heats: the order parameter, the stops and the snapshot ratios all
+        // assume T_B rises (a cooling run would fail every sample).
+        if h.t_end <= h.t_start {
             return Err(format!(
-                "key `heating.t_end`: value {} equals heating.t_start; allowed: any other temperature",
-                h.t_end
+                "key `heating.t_end`: value {} degC is not above heating.t_start = {} degC; allowed ({}, 400] degC",
+                h.t_end, h.t_start, h.t_start
             ));
         }
         Ok(h)
@@ -137,7 +139,10 @@ impl ThermoMechanical {
                 heat::Schedule { t_initial: heating.t_start, t_end: heating.duration(), dt: heating.dt },
             )?
         } else {
-            let n = (heating.duration() / heating.dt).ceil().max(1.0) as usize;
+            let n = (heating.duration() / heating.dt).ceil().max(1.0);
+            crate::budget::plan(n, &format!("heating.dt = {:e} s", heating.dt))?;
+            crate::budget::step(n as u64)?;
+            let n = n as usize;
             let times = (0..=n).map(|i| heating.duration() * i as f64 / n as f64).collect();
             ThermalHistory::uniform(solid.mesh.n_nodes(), times, |t| heating.bottom(t))
         };
@@ -155,7 +160,10 @@ impl ThermoMechanical {
                 max_iterations: p.integer("solver.max_iterations") as usize,
                 ..Default::default()
             },
-            control: StepControl::new(max.min(2.0 * per_degree), min, max),
+            control: StepControl {
+                min_key: Some(("solver.min_step", p.real("solver.min_step"), Unit::TemperatureDifference.si())),
+                ..StepControl::new(max.min(2.0 * per_degree), min, max)
+            },
         })
     }
 

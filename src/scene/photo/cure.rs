@@ -10,7 +10,7 @@
 
 use crate::fe::element::{ElementValues, Quadrature};
 use crate::fe::mesh::{Axis, Mesh, Order};
-use crate::fe::stepping::Status;
+use crate::fe::stepping::{ReasonClass, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::CureField;
 use crate::process::vat::ProcessParams;
@@ -151,7 +151,11 @@ impl Scene for PhotoCure {
             Ok(())
         });
         if let Err(e) = result {
-            return Ok(SceneOutput::failed(report_from(&vat.stats, vat.time, Status::Failed(e))));
+            return Ok(SceneOutput::failed(report_from(
+                &vat.stats,
+                vat.time,
+                Status::Failed(ReasonClass::CureUnresolved, e),
+            )));
         }
         let rho: Vec<f64> = (0..vat.len()).map(|q| vat.rho(q)).collect();
         let field = CureField::from_rho(rho, &law, &values.jxw);
@@ -315,7 +319,7 @@ mod tests {
             ]))
             .unwrap();
         match &coarse.report.status {
-            Status::Failed(r) => assert!(r.contains("explicit Euler"), "{r}"),
+            Status::Failed(_, r) => assert!(r.contains("explicit Euler"), "{r}"),
             Status::Ok => panic!("explicit Euler at 1 s must fail (Δt · 2 m k_t C_R > 1 under the spot)"),
         }
         let fine = PhotoCure.run(&params(&[("kinetics.integrator", "\"explicit\"")])).unwrap();

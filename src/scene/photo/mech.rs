@@ -42,7 +42,7 @@
 use crate::fe::element::ElementValues;
 use crate::fe::mesh::Mesh;
 use crate::fe::solid::Solid;
-use crate::fe::stepping::{SolveReport, Status};
+use crate::fe::stepping::{ReasonClass, SolveReport, Status};
 use crate::params::{Params, Spec, Unit, Value};
 use crate::process::vat::ProcessParams;
 use crate::process::vat::{cure_part, gel_depth};
@@ -211,26 +211,28 @@ fn solve(b: &Built) -> Result<Result<Solved, SceneOutput>, String> {
     let fc = part.load(&uniform_field(part, 1.0, gamma), stops)?;
     let field = match field_of(part, mesh, values, source, gamma) {
         Ok(f) => f,
-        Err(e) => return Ok(Err(SceneOutput::failed(report_from(&Default::default(), 0.0, Status::Failed(e))))),
+        Err(e) => {
+            return Ok(Err(SceneOutput::failed(report_from(
+                &Default::default(),
+                0.0,
+                Status::Failed(ReasonClass::CureUnresolved, e),
+            ))));
+        }
     };
     let loaded = part.load(&field, stops)?;
     let mut report = loaded.report.clone();
-    if !fc.report.ok() && report.ok() {
-        report.status = Status::Failed(format!(
-            "fully cured reference: {}",
-            match &fc.report.status {
-                Status::Failed(r) => r.as_str(),
-                Status::Ok => "",
-            }
-        ));
+    if let (Status::Failed(class, why), true) = (&fc.report.status, report.ok()) {
+        report.status = Status::Failed(*class, format!("fully cured reference: {why}"));
     }
     // A load carried only by ersatz material is the usual cause of a failed solve: say so.
-    if let Status::Failed(why) = &report.status {
+    if let Status::Failed(class, why) = &report.status {
         let (path_ok, load_uncured) = part.load_path(values, &field.uncured);
         if load_uncured || !path_ok {
             let what = if load_uncured { "the load point is uncured" } else { "no cured path carries the load" };
+            // A budget overrun stays one: the ersatz material only explains a solver failure.
+            let class = if *class == ReasonClass::BudgetExceeded { *class } else { ReasonClass::UncuredLoadPoint };
             report.status =
-                Status::Failed(format!("{why} ({what}: only ersatz material, G_min = cure.g_min_ratio × Ḡ)"));
+                Status::Failed(class, format!("{why} ({what}: only ersatz material, G_min = cure.g_min_ratio × Ḡ)"));
         }
     }
     let mut setups: Vec<Setup> = Vec::new();
@@ -254,7 +256,7 @@ fn solve(b: &Built) -> Result<Result<Solved, SceneOutput>, String> {
                 let f = PartField::from(f);
                 let l = part.load(&f, stops)?;
                 let failure = match &l.report.status {
-                    Status::Failed(r) => Some(r.clone()),
+                    Status::Failed(_, r) => Some(r.clone()),
                     Status::Ok => None,
                 };
                 (Some(f), Some(l), failure)

@@ -145,8 +145,12 @@ impl<'a> Forward<'a> {
             t.dedup_by(|a, b| Self::key(*a) == Self::key(*b));
             t
         };
-        let done: Vec<([f64; 2], ForwardEval)> =
-            todo.par_iter().map(|x| self.eval_one(*x).map(|e| (*x, e))).collect::<Result<Vec<_>, String>>()?;
+        // The forward runs count against the budget of the sample that asked for them.
+        let budget = crate::budget::current();
+        let done: Vec<([f64; 2], ForwardEval)> = todo
+            .par_iter()
+            .map(|x| crate::budget::within(&budget, || self.eval_one(*x).map(|e| (*x, e))))
+            .collect::<Result<Vec<_>, String>>()?;
         let mut c = self.cache.lock().map_err(|_| "forward cache poisoned".to_string())?;
         for (x, e) in done {
             c.insert(Self::key(x), e);
@@ -301,8 +305,8 @@ impl Scene for PhotoOptimize {
         let (fwd, fc_report) = Forward::new(&part, p, design)?;
         if !fc_report.ok() {
             let mut r = fc_report;
-            if let Status::Failed(why) = &r.status {
-                r.status = Status::Failed(format!("fully cured reference: {why}"));
+            if let Status::Failed(class, why) = &r.status {
+                r.status = Status::Failed(*class, format!("fully cured reference: {why}"));
             }
             return Ok(SceneOutput::failed(r));
         }
@@ -361,13 +365,14 @@ impl Scene for PhotoOptimize {
         // run the searches side by side (results do not depend on the order).
         fwd.eval(&stencil(clamp01(start), search.fd_step))?;
         fwd.eval(&[clamp01(start)])?;
+        let budget = crate::budget::current();
         let paths: Vec<SearchResult> = weights
             .par_iter()
             .map(|&a| {
                 let h = |xs: &[[f64; 2]]| -> Result<Vec<f64>, String> {
                     Ok(fwd.eval(xs)?.iter().map(|e| objective.value(e, a)).collect())
                 };
-                minimise(&h, start, &search)
+                crate::budget::within(&budget, || minimise(&h, start, &search))
             })
             .collect::<Result<Vec<_>, String>>()?;
         for (&a, r) in weights.iter().zip(&paths) {

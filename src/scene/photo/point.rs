@@ -6,7 +6,7 @@
 //! other photopolymerization scenes (intensities, concentrations and rate constants carry
 //! their units in configs, e.g. `"20 mol/m3"`, `"0.21 m3/(mol s)"`).
 
-use crate::fe::stepping::{SolveReport, Status};
+use crate::fe::stepping::{ReasonClass, SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::kinetics::{self, ImplicitSettings, Integrator, Kinetics, Stats, integrate_point};
 
@@ -114,7 +114,11 @@ impl Scene for PhotoPoint {
                     Ok(ys) => ys,
                     Err(e) => {
                         let reason = format!("I0 = {i0} W/m2, oxygen {}: {e}", if o { "on" } else { "off" });
-                        return Ok(SceneOutput::failed(report_from(&stats, 0.0, Status::Failed(reason))));
+                        return Ok(SceneOutput::failed(report_from(
+                            &stats,
+                            0.0,
+                            Status::Failed(ReasonClass::CureUnresolved, reason),
+                        )));
                     }
                 };
                 let rho: Vec<f64> = grid
@@ -201,7 +205,7 @@ mod tests {
             .run(&params(&[("kinetics.integrator", "\"explicit\""), ("kinetics.dt_explicit", "\"10 ms\"")]))
             .unwrap();
         match &out.report.status {
-            Status::Failed(r) => assert!(r.contains("cannot resolve") && r.contains("I0 = 20 W/m2"), "{r}"),
+            Status::Failed(_, r) => assert!(r.contains("cannot resolve") && r.contains("I0 = 20 W/m2"), "{r}"),
             // Fast termination (k_t ≈ 3e3) already bounds Δt to ~7 ms without oxygen, k_O C_O to 0.3 ms with it.
             Status::Ok => panic!("explicit Euler at 10 ms must fail on the PEGDA system"),
         }
