@@ -322,7 +322,8 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
     std::fs::write(&probe, b"")
         .map_err(|e| input(format!("--out {}: the folder is not writable: {e}", dir.display())))?;
     let _ = std::fs::remove_file(&probe);
-    // Leftovers of a killed run.
+    // Leftovers of a killed run or a full disk: the temporary names of write_atomic and
+    // write_shard (only ours: nothing else in the folder is touched).
     if let Ok(rd) = std::fs::read_dir(dir.join("shards")) {
         for e in rd.flatten() {
             if e.file_name().to_string_lossy().ends_with(".tmp") {
@@ -330,8 +331,14 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             }
         }
     }
+    for f in OWN_TEMPS {
+        let _ = std::fs::remove_file(dir.join(f));
+    }
     Ok(done)
 }
+
+/// The temporary files `write_atomic` leaves in a dataset folder when killed mid-write.
+const OWN_TEMPS: [&str; 5] = ["manifest.tmp", "stats.tmp", "README.tmp", "campaign.tmp", ".morphgen-writer.tmp"];
 
 /// True when `dir` holds only what a generation of campaign `c` writes before its first
 /// manifest: campaign.toml (same text), an empty or temp-only shards/ folder.
@@ -341,7 +348,7 @@ fn only_own_leftovers(dir: &Path, c: &Campaign) -> bool {
         let name = e.file_name().to_string_lossy().to_string();
         let ok = match name.as_str() {
             "campaign.toml" => std::fs::read_to_string(e.path()).is_ok_and(|t| t == c.text),
-            "campaign.tmp" | "manifest.tmp" | WRITER_FILE => true,
+            n if OWN_TEMPS.contains(&n) || n == WRITER_FILE => true,
             "shards" => std::fs::read_dir(e.path())
                 .map(|d| d.flatten().all(|f| f.file_name().to_string_lossy().ends_with(".tmp")))
                 .unwrap_or(false),

@@ -296,6 +296,21 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<(Vec<ShardFolder>, Campaign), Stri
     }
 }
 
+/// Removes the assembly folders `.NAME.merge-PID` of merges into NAME that were killed
+/// (no process PID any more); a merge still running keeps its own.
+fn remove_dead_merges(parent: &Path, name: &str) {
+    let prefix = format!(".{name}.merge-");
+    let Ok(rd) = std::fs::read_dir(parent) else { return };
+    for e in rd.flatten() {
+        let file = e.file_name().to_string_lossy().to_string();
+        let Some(pid) = file.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok()) else { continue };
+        let gone = Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{pid}")).exists();
+        if pid != std::process::id() && gone {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// Removes the temporary assembly folder unless the merge was published.
 struct TempDir {
     path: PathBuf,
@@ -360,6 +375,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     };
     std::fs::create_dir_all(&parent)
         .map_err(|e| input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
+    remove_dead_merges(&parent, &name);
     let tmp = TempDir { path: parent.join(format!(".{name}.merge-{}", std::process::id())), keep: false };
     let _ = std::fs::remove_dir_all(&tmp.path);
     std::fs::create_dir_all(tmp.path.join("shards"))

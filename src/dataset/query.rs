@@ -125,7 +125,24 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         m.samples,
         m.complete
     ));
+    let missing = missing_shards(dir, &c, &m);
+    if !missing.is_empty() {
+        s.push_str(&format!(
+            "warning: {} shard(s) missing ({}): every count below covers only the shards present; see `morphgen validate`\n\n",
+            missing.len(),
+            missing.join(", ")
+        ));
+    }
     s.push_str(&format!("rows by status\n{counts}\n\n"));
+    let classes = lf
+        .clone()
+        .filter(col("status").neq(lit("ok")))
+        .group_by([col("reason_class")])
+        .agg([len().alias("rows")])
+        .sort(["rows"], SortMultipleOptions::default().with_order_descending(true))
+        .collect()
+        .map_err(polars_error)?;
+    s.push_str(&format!("failures by class\n{classes}\n\n"));
     let fails = lf
         .clone()
         .filter(col("status").neq(lit("ok")))
@@ -185,12 +202,35 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
         problems.push("the manifest is not marked complete (generation interrupted: rerun with --resume)".into());
     }
     let expected_schema = writer::schema(&c);
-    let shards: Vec<u64> = (0..c.n_shards())
-        .filter(|k| match &m.cluster_shard {
-            None => true,
-            Some(l) => generate::Shard::parse(l).unwrap_or(generate::Shard::WHOLE).owns(*k),
-        })
-        .collect();
+    if m.scene != c.scene.name() || m.samples != c.samples || m.shard_rows != c.shard_rows {
+        problems.push(format!(
+            "manifest.json: scene {} / samples {} / shard_rows {} differ from campaign.toml's {} / {} / {}",
+            m.scene,
+            m.samples,
+            m.shard_rows,
+            c.scene.name(),
+            c.samples,
+            c.shard_rows
+        ));
+    }
+    let task = match &m.cluster_shard {
+        None => generate::Shard::WHOLE,
+        Some(l) => generate::Shard::parse(l).unwrap_or_else(|| {
+            problems.push(format!("manifest.json: cluster_shard \"{l}\" is not I/N with 0 ≤ I < N"));
+            generate::Shard::WHOLE
+        }),
+    };
+    for e in &m.shards {
+        let k = e.index_lo / c.shard_rows.max(1);
+        if !task.owns(k) {
+            problems.push(format!(
+                "{}: listed in the manifest but not a shard of cluster task {}",
+                e.file,
+                m.cluster_shard.as_deref().unwrap_or("(whole run)")
+            ));
+        }
+    }
+    let shards: Vec<u64> = (0..c.n_shards()).filter(|k| task.owns(*k)).collect();
     // Files a reader of shards/*.parquet would see that the manifest does not vouch for.
     let listed: std::collections::BTreeSet<&str> = m.shards.iter().map(|e| e.file.as_str()).collect();
     if let Ok(rd) = std::fs::read_dir(dir.join("shards")) {
@@ -242,6 +282,7 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             continue;
         }
         let mut idx = Vec::new();
+        let mut failed = 0u64;
         let mut unreadable = None;
         match b.build() {
             Err(err) => unreadable = Some(err.to_string()),
@@ -256,6 +297,9 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
                             if let Some(a) = batch.column_by_name("index") {
                                 let a = a.as_primitive::<UInt64Type>();
                                 idx.extend((0..a.len()).map(|i| a.value(i)));
+                            }
+                            if let Some(st) = batch.column_by_name("status").and_then(|a| a.as_string_opt::<i32>()) {
+                                failed += st.iter().filter(|v| *v != Some("ok")).count() as u64;
                             }
                         }
                     }
@@ -276,6 +320,10 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
                 idx.len()
             ));
         }
+        if failed != e.failed {
+            problems
+                .push(format!("{}: {failed} failed rows, the manifest says {} (edited manifest)", e.file, e.failed));
+        }
         let lo = k * c.shard_rows;
         if e.index_lo != lo || e.index_hi != (lo + c.shard_rows).min(c.samples) || e.rows != e.index_hi - e.index_lo {
             problems.push(format!(
@@ -284,5 +332,46 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             ));
         }
     }
+    if m.complete {
+        problems.extend(check_summaries(dir, &c, &m));
+    }
     Ok(problems)
+}
+
+/// stats.json and README.md must be what the shards give: recomputed (in manifest order,
+/// as `generate` and `merge` compute them) and compared byte for byte, so an edited or
+/// stale summary is found before anyone reads it.
+fn check_summaries(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
+    let files: Vec<PathBuf> = m.shards.iter().map(|e| dir.join(&e.file)).collect();
+    if files.iter().any(|f| !f.exists()) {
+        // Reported above; the summaries cannot be recomputed.
+        return Vec::new();
+    }
+    let st = match super::stats::compute(&files) {
+        Ok(st) => st,
+        Err(e) => return vec![format!("stats.json: cannot recompute it: {e}")],
+    };
+    let mut problems = Vec::new();
+    let want_stats = serde_json::to_string_pretty(&st).unwrap_or_default();
+    let want_card = super::stats::card(c, &st, m.cluster_shard.as_deref());
+    for (name, want) in [("stats.json", want_stats), ("README.md", want_card)] {
+        match std::fs::read_to_string(dir.join(name)) {
+            Err(e) => problems.push(format!("{name}: missing or unreadable ({e}); rerun with --resume to rewrite it")),
+            Ok(have) if have != want => problems.push(format!(
+                "{name}: differs from what the shards give (edited or stale); rerun with --resume to rewrite it"
+            )),
+            Ok(_) => {}
+        }
+    }
+    problems
+}
+
+/// The shards of this folder's task that are neither in the manifest nor on disk.
+fn missing_shards(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
+    let task = m.cluster_shard.as_deref().and_then(generate::Shard::parse).unwrap_or(generate::Shard::WHOLE);
+    (0..c.n_shards())
+        .filter(|k| task.owns(*k))
+        .map(generate::shard_file)
+        .filter(|f| !m.shards.iter().any(|e| &e.file == f) || !dir.join(f).exists())
+        .collect()
 }

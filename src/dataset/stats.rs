@@ -48,6 +48,10 @@ pub struct DatasetStats {
     pub rows: u64,
     pub ok: u64,
     pub failed: u64,
+    /// Failed rows by `reason_class`.
+    #[serde(default)]
+    pub failures_by_class: BTreeMap<String, u64>,
+    /// Failed rows by reason with the numbers of each sample as `#`.
     pub failures_by_reason: BTreeMap<String, u64>,
     /// Per numeric column (curves: over all their values), ok and failed rows alike for
     /// inputs; outputs are null on failed rows and so count ok rows only.
@@ -55,7 +59,7 @@ pub struct DatasetStats {
 }
 
 /// A failure reason without the numbers that differ between samples, for grouping.
-pub fn reason_class(r: &str) -> String {
+pub fn reason_pattern(r: &str) -> String {
     let mut out = String::new();
     let mut in_num = false;
     for ch in r.chars() {
@@ -113,14 +117,17 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
     }
     if let (Some(status), Some(reason)) = (b.column_by_name("status"), b.column_by_name("reason")) {
         let (status, reason) = (status.as_string::<i32>(), reason.as_string::<i32>());
+        let class = b.column_by_name("reason_class").and_then(|c| c.as_string_opt::<i32>());
         for r in 0..b.num_rows() {
             st.rows += 1;
             if status.value(r) == "ok" {
                 st.ok += 1;
             } else {
                 st.failed += 1;
-                let why = if reason.is_valid(r) { reason_class(reason.value(r)) } else { "unknown".into() };
+                let why = if reason.is_valid(r) { reason_pattern(reason.value(r)) } else { "unknown".into() };
                 *st.failures_by_reason.entry(why).or_insert(0) += 1;
+                let class = class.filter(|c| c.is_valid(r)).map_or("unknown", |c| c.value(r));
+                *st.failures_by_class.entry(class.to_string()).or_insert(0) += 1;
             }
         }
     }
@@ -225,8 +232,18 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> Str
     }
     let _ = writeln!(
         s,
-        "\nAlso: `index`, `seed`, `split`, `status` (ok/failed), `reason`, `steps`, `newton_iterations`, `cutbacks`, `final_residual`, `wall_time_s` (the only column that differs between identical reruns).\n"
+        "\nAlso: `index`, `seed`, `split`, `status` (ok/failed), `reason`, `reason_class` (one of a fixed set, null when ok), `steps`, `newton_iterations`, `cutbacks`, `final_residual`, `wall_time_s` (the only column that differs between identical reruns).\n"
     );
+    let _ = writeln!(s, "## Failures by class\n");
+    if st.failures_by_class.is_empty() {
+        let _ = writeln!(s, "none\n");
+    } else {
+        let _ = writeln!(s, "| reason_class | rows |\n|---|---|");
+        for (r, n) in &st.failures_by_class {
+            let _ = writeln!(s, "| `{r}` | {n} |");
+        }
+        s.push('\n');
+    }
     let _ = writeln!(s, "## Failures by reason\n");
     if st.failures_by_reason.is_empty() {
         let _ = writeln!(s, "none\n");
@@ -261,6 +278,9 @@ mod tests {
 
     #[test]
     fn reasons_group_without_numbers() {
-        assert_eq!(reason_class("step from 3.45 to 3.5 failed: residual 1e-3"), "step from # to # failed: residual #");
+        assert_eq!(
+            reason_pattern("step from 3.45 to 3.5 failed: residual 1e-3"),
+            "step from # to # failed: residual #"
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! Parquet shards: the arrow schema of a campaign and the shard writer.
 //!
 //! One row per sample: index, seed, split, every scene parameter as its own column (unit
-//! in the field metadata), status and reason, the scalar outputs, each stored curve
+//! in the field metadata), status, reason and its class, the scalar outputs, each stored curve
 //! column as FixedSizeList<Float64, points> (the shape is in the type), solver statistics
 //! and wall time. zstd, byte-stream-split and no dictionary on floating-point columns,
 //! small row groups for random access, campaign TOML and versions in the file metadata.
@@ -67,6 +67,10 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
     }
     fields.push(Field::new("status", DataType::Utf8, false));
     fields.push(Field::new("reason", DataType::Utf8, true));
+    fields.push(Field::new("reason_class", DataType::Utf8, true).with_metadata(meta(&[(
+        "values",
+        crate::fe::stepping::ReasonClass::ALL.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", "),
+    )])));
     for name in &c.scalars {
         fields.push(
             Field::new(scalar_column(name), DataType::Float64, true).with_metadata(meta(&[("role", "output".into())])),
@@ -181,6 +185,9 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
     cols.push(Arc::new(s.finish()));
     let mut s = StringBuilder::new();
     rows.iter().for_each(|r| s.append_option(r.reason.as_deref()));
+    cols.push(Arc::new(s.finish()));
+    let mut s = StringBuilder::new();
+    rows.iter().for_each(|r| s.append_option(r.reason_class.map(|c| c.as_str())));
     cols.push(Arc::new(s.finish()));
     for i in 0..c.scalars.len() {
         let mut b = Float64Builder::new();
