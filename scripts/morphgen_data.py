@@ -6,7 +6,7 @@
 
 Only pyarrow and numpy are needed for `load_numpy`; torch and jax are imported only by
 the helpers that use them. Rows are returned sorted by `index`; by default only rows with
-status "ok" (failed rows have null outputs).
+status "ok"; with status=None failed rows are included, their outputs NaN.
 """
 
 from __future__ import annotations
@@ -45,9 +45,15 @@ def column_to_numpy(col: pa.ChunkedArray) -> np.ndarray:
     """Scalars -> (rows,), fixed_size_list<float64>[n] -> (rows, n), strings -> object."""
     col = col.combine_chunks()
     if pa.types.is_fixed_size_list(col.type):
+        # A null slot (a failed row) still owns n child values, which flatten() would
+        # skip: take the children slot by slot and mark null slots NaN.
         n = col.type.list_size
-        flat = col.flatten().to_numpy(zero_copy_only=False)
-        return flat.reshape(len(col), n)
+        values = col.values.slice(col.offset * n, len(col) * n)
+        flat = values.to_numpy(zero_copy_only=False).astype(np.float64, copy=True)
+        out = flat.reshape(len(col), n)
+        if col.null_count:
+            out[col.is_null().to_numpy(zero_copy_only=False)] = np.nan
+        return out
     if pa.types.is_list(col.type):
         return np.array(col.to_pylist(), dtype=object)
     return col.to_numpy(zero_copy_only=False)

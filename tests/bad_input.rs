@@ -279,7 +279,7 @@ fn cases() -> Vec<Case> {
             "campaign: unknown key",
             "seed = 1",
             "seed = 1\nthreads = 4",
-            "error: {D}/c.toml: unknown key `campaign.threads`; keys of [campaign]: name, scene, samples, seed, design, shard_rows, row_group_rows, fidelity",
+            "error: {D}/c.toml: unknown key `campaign.threads`; keys of [campaign]: name, scene, samples, seed, design, shard_rows, row_group_rows, fidelity, max_steps, max_sample_seconds",
         ),
         campaign(
             "campaign: samples wrong type",

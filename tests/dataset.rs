@@ -25,23 +25,7 @@ fn generate(campaign: &Path, out: &Path, extra: &[&str]) -> std::process::Output
 
 /// Every row of every shard in `dir`, without the wall-time column, in index order.
 fn content(dir: &Path) -> Vec<RecordBatch> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("shards"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
-        .collect();
-    files.sort();
-    let mut out = Vec::new();
-    for f in files {
-        let r = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap()).unwrap().build().unwrap();
-        for b in r {
-            let b = b.unwrap();
-            let keep: Vec<usize> =
-                (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
-            out.push(b.project(&keep).unwrap());
-        }
-    }
-    out
+    common::rows_without_wall_time(dir)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

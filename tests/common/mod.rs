@@ -105,3 +105,43 @@ high = "70 degC"
 scalars = ["corner_x_end", "corner_y_end"]
 curves = [{ name = "tip_path", columns = ["x_P", "y_P"], points = 8 }]
 "#;
+
+/// Every row of every shard in `dir`, without the wall-time column, in file order.
+pub fn rows_without_wall_time(dir: &std::path::Path) -> Vec<arrow_array::RecordBatch> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("shards"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    files.sort();
+    let mut out = Vec::new();
+    for f in files {
+        let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap())
+            .unwrap()
+            .build()
+            .unwrap();
+        for b in r {
+            let b = b.unwrap();
+            let keep: Vec<usize> =
+                (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
+            out.push(b.project(&keep).unwrap());
+        }
+    }
+    out
+}
+
+/// Files under `dir` (recursively) whose names end in `.tmp`.
+pub fn temp_files(dir: &std::path::Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(temp_files(&p));
+            } else if p.to_string_lossy().ends_with(".tmp") {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
