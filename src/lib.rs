@@ -2,7 +2,7 @@
 //! elastomer morphing, photopolymerization) turned into machine-learning datasets.
 //!
 //! Layers, lowest first (docs/architecture.md): `params` (declared parameters) and the
-//! instrumentation (`profile`, `alloc`), `atomic` file writes and `error`; `material` (constitutive laws, inks) and
+//! instrumentation (`profile`, `alloc`), `atomic` file writes, the per-sample `budget` and `error`; `material` (constitutive laws, inks) and
 //! `process` (photopolymerization physics); `fe` (the finite-element toolkit); `scene`
 //! (the forward models), with `optimize` (minimisers) beside them; `dataset` (campaigns to Parquet), `output` (result folders,
 //! plots, VTU) and `studies` (fidelity, bench, ink validation). A module imports only from

@@ -5,6 +5,7 @@
 mod common;
 use common::bin;
 
+use arrow_array::Array;
 use arrow_array::cast::AsArray;
 use std::path::{Path, PathBuf};
 
@@ -96,7 +97,10 @@ fn budget_keys_are_range_checked() {
     let d = common::scratch("budget", "keys");
     for (line, says) in [
         ("max_steps = 0", "key `campaign.max_steps`: value 0 is out of range; allowed [1, 1000000000]"),
-        ("max_sample_seconds = -1", "key `campaign.max_sample_seconds`: value `-1` is out of range; allowed (0, 1e7] s"),
+        (
+            "max_sample_seconds = -1",
+            "key `campaign.max_sample_seconds`: value `-1` is out of range; allowed (0, 1e7] s",
+        ),
     ] {
         let text = common::STRIP_CAMPAIGN.replace("shard_rows = 8", &format!("shard_rows = 8\n{line}"));
         let cfg = write(&d, "c.toml", &text);
@@ -117,12 +121,13 @@ fn budget_keys_are_range_checked() {
 fn an_overrun_is_a_failed_row_of_class_budget_exceeded() {
     let d = common::scratch("budget", "overrun");
     let beam = common::BEAM_CAMPAIGN.replace("samples = 64", "samples = 4");
-    // 11 heat steps fit; the temperature march does not.
+    // The 27 heat steps fit; the temperature march does not.
     for (name, key, says) in [
-        ("steps", "max_steps = 15", "more than the 15 time steps allowed per sample (key `campaign.max_steps` = 15)"),
+        ("steps", "max_steps = 30", "more than the 30 time steps allowed per sample (key `campaign.max_steps` = 30)"),
         ("seconds", "max_sample_seconds = 1e-9", "(key `campaign.max_sample_seconds` = 0.000000001)"),
     ] {
-        let cfg = write(&d, &format!("{name}.toml"), &beam.replace("shard_rows = 4", &format!("shard_rows = 4\n{key}")));
+        let cfg =
+            write(&d, &format!("{name}.toml"), &beam.replace("shard_rows = 4", &format!("shard_rows = 4\n{key}")));
         let ds = d.join(name);
         let o = generate(&cfg, &ds);
         assert!(o.status.success(), "{name}: {}", stderr(&o));
@@ -202,7 +207,9 @@ fn t_end_below_t_start_is_refused() {
     let o = run(&d, "lce_beam.toml", &["heating.t_end=\"20 degC\""], &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("key `heating.t_end`: value 20 degC is not above heating.t_start = 25 degC; allowed (25, 400] degC"),
+        stderr(&o).contains(
+            "key `heating.t_end`: value 20 degC is not above heating.t_start = 25 degC; allowed (25, 400] degC"
+        ),
         "{}",
         stderr(&o)
     );
@@ -211,5 +218,26 @@ fn t_end_below_t_start_is_refused() {
     let o = generate(&cfg, &d.join("ds"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("key `heating.t_end`"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Scalar output and curve columns carry their unit in the field metadata, like inputs.
+#[test]
+fn outputs_carry_their_units() {
+    let d = common::scratch("budget", "units");
+    let cfg = write(&d, "c.toml", &common::STRIP_CAMPAIGN.replace("samples = 40", "samples = 8"));
+    let ds = d.join("ds");
+    assert!(generate(&cfg, &ds).status.success());
+    let f = std::fs::File::open(ds.join("shards/part-00000.parquet")).unwrap();
+    let schema = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap().schema().clone();
+    for (col, unit) in [
+        ("out.lambda_par_end", "1"),
+        ("curve.strip.T", "degC"),
+        ("curve.strip.lambda_par", "1"),
+        ("material.t_ni", "degC"),
+    ] {
+        let field = schema.field_with_name(col).unwrap();
+        assert_eq!(field.metadata().get("unit").map(String::as_str), Some(unit), "{col}");
+    }
     let _ = std::fs::remove_dir_all(&d);
 }

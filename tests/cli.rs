@@ -60,7 +60,7 @@ fn bad_inputs_exit_2_with_key_value_and_range() {
         ("scene = \"lce_beam\"\n[design]\nblock_width = 0.3\n", &["design.block_width", "0.3"]),
         ("scene = \"lce_beam\"\n[design]\npattern = [\"xq\"]\n", &["design.pattern", "xq"]),
         ("scene = \"lce_strip_crosslink\"\n[material]\ng_t = \"0.5 MPa\"\n", &["material.g_t", "material.g_opt"]),
-        ("scene = \"lce_hinge\"\n[heating]\nt_end = \"25 degC\"\n", &["heating.t_end", "equals heating.t_start"]),
+        ("scene = \"lce_hinge\"\n[heating]\nt_end = \"25 degC\"\n", &["heating.t_end", "is not above heating.t_start"]),
         (
             "scene = \"lce_hinge\"\n[output]\nsnapshot_ratios = [5.0]\n",
             &["output.snapshot_ratios", "outside the heating range"],

@@ -248,11 +248,7 @@ fn corruption_table() {
             Resume::Repairs(says) => {
                 assert!(o.status.success(), "{name}: {}", stderr(&o));
                 assert!(stderr(&o).contains(says), "{name}: --resume must name {says}: {}", stderr(&o));
-                assert_eq!(
-                    common::rows_without_wall_time(&ds),
-                    common::rows_without_wall_time(&reference),
-                    "{name}"
-                );
+                assert_eq!(common::rows_without_wall_time(&ds), common::rows_without_wall_time(&reference), "{name}");
                 let (ok, text) = validate(&ds);
                 assert!(ok, "{name}: after --resume: {text}");
             }

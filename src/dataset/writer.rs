@@ -71,17 +71,22 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
         "values",
         crate::fe::stepping::ReasonClass::ALL.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", "),
     )])));
+    let unit = |name: &str| crate::scene::units::of(name).map(|u| ("unit", u.to_string()));
     for name in &c.scalars {
-        fields.push(
-            Field::new(scalar_column(name), DataType::Float64, true).with_metadata(meta(&[("role", "output".into())])),
-        );
+        let m: Vec<(&str, String)> = std::iter::once(("role", "output".into())).chain(unit(name)).collect();
+        fields.push(Field::new(scalar_column(name), DataType::Float64, true).with_metadata(meta(&m)));
     }
     for co in &c.curves {
         for col in &co.columns {
             let item = Arc::new(Field::new("item", DataType::Float64, false));
             fields.push(
                 Field::new(curve_column(&co.name, col), DataType::FixedSizeList(item, co.points as i32), true)
-                    .with_metadata(meta(&[("role", "output curve".into()), ("points", co.points.to_string())])),
+                    .with_metadata(meta(
+                        &[("role", "output curve".into()), ("points", co.points.to_string())]
+                            .into_iter()
+                            .chain(unit(col))
+                            .collect::<Vec<_>>(),
+                    )),
             );
         }
     }

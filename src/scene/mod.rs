@@ -3,6 +3,7 @@
 pub mod lce;
 pub mod photo;
 pub mod plan;
+pub mod units;
 
 use crate::fe::mesh::Mesh;
 use crate::fe::stepping::SolveReport;

@@ -116,10 +116,11 @@ pub fn rows_without_wall_time(dir: &std::path::Path) -> Vec<arrow_array::RecordB
     files.sort();
     let mut out = Vec::new();
     for f in files {
-        let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap())
-            .unwrap()
-            .build()
-            .unwrap();
+        let r =
+            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap())
+                .unwrap()
+                .build()
+                .unwrap();
         for b in r {
             let b = b.unwrap();
             let keep: Vec<usize> =
