@@ -151,7 +151,9 @@ pub fn poll() -> Result<(), String> {
 pub fn plan(planned: f64, what: &str) -> Result<(), String> {
     with_current(|s| {
         let used = s.steps.load(Ordering::Relaxed) as f64;
-        if !(used + planned <= s.limits.max_steps as f64) {
+        // Written so that a NaN count (a NaN parameter) is refused too.
+        let fits = used + planned <= s.limits.max_steps as f64;
+        if !fits {
             return Err(s.trip(s.limits.planned_message(planned, what)));
         }
         Ok(())

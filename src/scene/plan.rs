@@ -73,7 +73,9 @@ pub fn planned(p: &Params) -> Result<Vec<Planned>, String> {
 /// key, its value and the values that fit).
 pub fn check(p: &Params, limits: &Limits) -> Result<(), String> {
     for pl in planned(p)? {
-        if !(pl.steps <= limits.max_steps as f64) {
+        // A NaN count is refused too.
+        let fits = pl.steps <= limits.max_steps as f64;
+        if !fits {
             return Err(format!(
                 "key `{}`: value {} needs {:.4e} time steps for {}, more than the {} allowed per sample (key `{}`); allowed {} ≥ {:.4e} {} (or raise `{}`)",
                 pl.key,
