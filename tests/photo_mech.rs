@@ -268,7 +268,11 @@ fn an_impossible_load_is_a_status() {
         ],
     );
     match &out.report.status {
-        Status::Failed(_, reason) => assert!(reason.contains("failed after cut-back"), "{reason}"),
+        Status::Failed(class, reason) => {
+            assert!(reason.contains("failed after cut-back") && reason.contains("chain locking"), "{reason}");
+            // The class follows the failure that ended the cut-backs, not the reason's text.
+            assert_eq!(*class, morphgen::fe::stepping::ReasonClass::ChainLocking, "{reason}");
+        }
         Status::Ok => panic!("an impossible load converged"),
     }
     assert!(out.scalars["F_end"] < 9e5);

@@ -250,3 +250,26 @@ pub fn march(
     }
     report
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The class names are the column's stable vocabulary: distinct, snake_case, and a
+    /// failed status serialises with its class beside its reason.
+    #[test]
+    fn reason_classes_are_distinct_and_serialised() {
+        let names: std::collections::BTreeSet<&str> = ReasonClass::ALL.iter().map(|c| c.as_str()).collect();
+        assert_eq!(names.len(), ReasonClass::ALL.len());
+        assert!(names.iter().all(|n| n.chars().all(|c| c.is_ascii_lowercase() || c == '_')), "{names:?}");
+        let failed = Status::Failed(ReasonClass::LinearSolverInaccurate, "x".into());
+        assert_eq!(
+            serde_json::to_value(&failed).unwrap(),
+            serde_json::json!({"status": "failed", "reason": "x", "reason_class": "linear_solver_inaccurate"})
+        );
+        assert_eq!(serde_json::to_value(Status::Ok).unwrap(), serde_json::json!({"status": "ok"}));
+        let inaccurate = crate::fe::newton::StepFailure::Inaccurate { residual: 2e-3 };
+        assert_eq!(inaccurate.class(), ReasonClass::LinearSolverInaccurate);
+        assert_eq!(inaccurate.to_string(), "linear solver: inaccurate solve (relative residual 2.00e-3)");
+    }
+}
