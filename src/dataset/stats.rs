@@ -59,7 +59,7 @@ pub struct DatasetStats {
 }
 
 /// A failure reason without the numbers that differ between samples, for grouping.
-pub fn reason_pattern(r: &str) -> String {
+pub fn reason_class(r: &str) -> String {
     let mut out = String::new();
     let mut in_num = false;
     for ch in r.chars() {
@@ -124,7 +124,7 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
                 st.ok += 1;
             } else {
                 st.failed += 1;
-                let why = if reason.is_valid(r) { reason_pattern(reason.value(r)) } else { "unknown".into() };
+                let why = if reason.is_valid(r) { reason_class(reason.value(r)) } else { "unknown".into() };
                 *st.failures_by_reason.entry(why).or_insert(0) += 1;
                 let class = class.filter(|c| c.is_valid(r)).map_or("unknown", |c| c.value(r));
                 *st.failures_by_class.entry(class.to_string()).or_insert(0) += 1;
@@ -278,9 +278,6 @@ mod tests {
 
     #[test]
     fn reasons_group_without_numbers() {
-        assert_eq!(
-            reason_pattern("step from 3.45 to 3.5 failed: residual 1e-3"),
-            "step from # to # failed: residual #"
-        );
+        assert_eq!(reason_class("step from 3.45 to 3.5 failed: residual 1e-3"), "step from # to # failed: residual #");
     }
 }
