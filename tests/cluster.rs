@@ -105,6 +105,8 @@ fn json(p: &Path) -> serde_json::Value {
 /// between runs).
 fn manifest_sans_sha(dir: &Path) -> serde_json::Value {
     let mut m = json(&dir.join("manifest.json"));
+    // stats.json holds the wall-time column's statistics, so its checksum differs too.
+    m.as_object_mut().unwrap().remove("summaries_sha256");
     for s in m["shards"].as_array_mut().unwrap() {
         s.as_object_mut().unwrap().remove("sha256");
     }

@@ -306,6 +306,11 @@ fn fields_are_stored_with_their_shape() {
     assert_eq!(q.value_length(), 32);
     let u = b.column_by_name("field.displacement").unwrap().as_fixed_size_list();
     assert_eq!(u.value_length(), 2 * 165);
+    // Each field carries its unit like the inputs.
+    for (name, unit) in [("field.Q_eff", "1"), ("field.displacement", "m")] {
+        let f = b.schema().field_with_name(name).unwrap().clone();
+        assert_eq!(f.metadata().get("unit").map(String::as_str), Some(unit), "{name}");
+    }
     // Q_eff at T_B = 60 °C lies between 0 and Q0 = 0.3 and is not uniform in y-blocks.
     let v = q.value(0);
     let v = v.as_primitive::<Float64Type>();

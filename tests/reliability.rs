@@ -121,10 +121,12 @@ fn a_tampered_manifest_is_never_followed() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
-/// The manifest without its checksums (a recomputed shard differs in its wall-time column).
+/// The manifest without its checksums (a recomputed shard, and so stats.json and the card,
+/// differ in the wall-time column).
 fn manifest_sans_sha(dir: &Path) -> serde_json::Value {
     let mut m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    m.as_object_mut().unwrap().remove("summaries_sha256");
     for e in m["shards"].as_array_mut().unwrap() {
         e.as_object_mut().unwrap().remove("sha256");
     }

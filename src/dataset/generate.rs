@@ -36,6 +36,24 @@ pub struct Manifest {
     pub cluster_shard: Option<String>,
     pub shards: Vec<ShardEntry>,
     pub complete: bool,
+    /// SHA-256 of stats.json and README.md, recorded in the complete manifest (written
+    /// after them), so `validate` finds an edited or replaced summary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summaries_sha256: Option<SummariesSha256>,
+}
+
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct SummariesSha256 {
+    pub stats: String,
+    pub card: String,
+}
+
+impl SummariesSha256 {
+    /// The checksums of `dir`'s stats.json and README.md as they are on disk.
+    pub fn of(dir: &Path) -> Result<Self, String> {
+        let sha = |f: &str| file_sha256(&dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
+        Ok(Self { stats: sha("stats.json")?, card: sha("README.md")? })
+    }
 }
 
 /// Task I of N of a cluster run ("I/N"): it computes the shard files k with k mod N = I.
@@ -428,6 +446,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
             cluster_shard: opts.shard_label(),
             shards: entries.values().cloned().collect(),
             complete,
+            summaries_sha256: if complete { Some(SummariesSha256::of(dir).map_err(Error::Failure)?) } else { None },
         };
         let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Failure(e.to_string()))?;
         write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(Error::Failure)

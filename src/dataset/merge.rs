@@ -441,6 +441,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
         cluster_shard: None,
         shards: entries.clone(),
         complete: true,
+        summaries_sha256: Some(generate::SummariesSha256::of(&tmp.path).map_err(fail)?),
     };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| fail(e.to_string()))?;
     generate::write_atomic(&tmp.path.join("manifest.json"), text.as_bytes()).map_err(fail)?;

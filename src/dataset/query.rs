@@ -333,15 +333,16 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
         }
     }
     if m.complete {
-        problems.extend(check_summaries(dir, &c, &m));
+        problems.extend(check_summaries(dir, &m));
     }
     Ok(problems)
 }
 
-/// stats.json and README.md must be what the shards give: recomputed (in manifest order,
-/// as `generate` and `merge` compute them) and compared byte for byte, so an edited or
-/// stale summary is found before anyone reads it.
-fn check_summaries(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
+/// stats.json must be what the shards give (recomputed in manifest order, as `generate`
+/// and `merge` compute it, and compared byte for byte) and both it and README.md must have
+/// the checksums the complete manifest recorded, so an edited, stale or missing summary is
+/// found before anyone reads it.
+fn check_summaries(dir: &Path, m: &Manifest) -> Vec<String> {
     let files: Vec<PathBuf> = m.shards.iter().map(|e| dir.join(&e.file)).collect();
     if files.iter().any(|f| !f.exists()) {
         // Reported above; the summaries cannot be recomputed.
@@ -352,14 +353,23 @@ fn check_summaries(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
         Err(e) => return vec![format!("stats.json: cannot recompute it: {e}")],
     };
     let mut problems = Vec::new();
-    let want_stats = serde_json::to_string_pretty(&st).unwrap_or_default();
-    let want_card = super::stats::card(c, &st, m.cluster_shard.as_deref());
-    for (name, want) in [("stats.json", want_stats), ("README.md", want_card)] {
-        match std::fs::read_to_string(dir.join(name)) {
-            Err(e) => problems.push(format!("{name}: missing or unreadable ({e}); rerun with --resume to rewrite it")),
-            Ok(have) if have != want => problems.push(format!(
-                "{name}: differs from what the shards give (edited or stale); rerun with --resume to rewrite it"
-            )),
+    let rewrite = "rerun generate with --resume to rewrite it";
+    match std::fs::read_to_string(dir.join("stats.json")) {
+        Ok(have) if have != serde_json::to_string_pretty(&st).unwrap_or_default() => {
+            problems.push(format!("stats.json: differs from what the shards give (edited or stale); {rewrite}"))
+        }
+        _ => {}
+    }
+    let Some(want) = &m.summaries_sha256 else {
+        problems.push("manifest.json: no checksums of stats.json and README.md (an older or edited manifest)".into());
+        return problems;
+    };
+    for (name, sha) in [("stats.json", &want.stats), ("README.md", &want.card)] {
+        match generate::file_sha256(&dir.join(name)) {
+            Err(e) => problems.push(format!("{name}: missing or unreadable ({e}); {rewrite}")),
+            Ok(h) if h != *sha => {
+                problems.push(format!("{name}: SHA-256 {h} differs from the manifest's {sha}; {rewrite}"))
+            }
             Ok(_) => {}
         }
     }

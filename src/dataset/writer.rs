@@ -93,8 +93,12 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
     for f in &c.fields {
         let item = Arc::new(Field::new("item", DataType::Float64, false));
         fields.push(
-            Field::new(field_column(&f.name), DataType::FixedSizeList(item, f.len as i32), true)
-                .with_metadata(meta(&[("role", "output field".into()), ("snapshot", f.snapshot.to_string())])),
+            Field::new(field_column(&f.name), DataType::FixedSizeList(item, f.len as i32), true).with_metadata(meta(
+                &[("role", "output field".into()), ("snapshot", f.snapshot.to_string())]
+                    .into_iter()
+                    .chain(unit(&f.name))
+                    .collect::<Vec<_>>(),
+            )),
         );
     }
     for n in ["steps", "newton_iterations", "cutbacks"] {

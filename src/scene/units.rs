@@ -1,4 +1,4 @@
-//! Units of the dataset outputs (scalars and curve columns), by output name: stored as
+//! Units of the dataset outputs (scalars, curve columns, fields), by output name: stored as
 //! the `unit` field metadata beside the inputs' units. Names are shared across scenes
 //! with one meaning each (a `T_B` is always the bottom temperature in °C).
 
@@ -9,14 +9,14 @@ pub fn of(name: &str) -> Option<&'static str> {
         // Lengths and displacements, m.
         "corner_x_end" | "corner_y_end" | "mid_tip_x_end" | "mid_tip_y_end" | "x_P" | "y_P" | "delta_x_end"
         | "delta_y_end" | "delta_y_fc_end" | "delta_x_fc_end" | "delta_fc" | "delta_x" | "delta_y" | "delta_y_fc"
-        | "delta_x_fc" | "cure_depth" | "uncured_depth" | "depth" => "m",
+        | "delta_x_fc" | "cure_depth" | "uncured_depth" | "depth" | "displacement" => "m",
         "T_B" | "T_B_end" | "T_hinge_mean" | "T" => "degC",
         "time" | "t" | "t_c" => "s",
         "rotation_end_deg" | "rotation_deg" => "deg",
         "F" | "F_end" => "N",
         "G" => "Pa",
         "v_opt" | "v" => "m/s",
-        "I_opt" | "I_m" => "W/m2",
+        "I_opt" | "I_m" | "I" => "W/m2",
         "Gamma" | "Gamma_max" => "J/m",
         "mean_c_a" => "1/m3",
         // Ratios, fractions, stretches, order parameters, normalised quantities, counts.
