@@ -8,7 +8,7 @@
 
 Only pyarrow and numpy are needed for `load_numpy`; torch and jax are imported only by
 the helpers that use them. Rows are returned sorted by `index`; by default only rows with
-status "ok" (failed rows have null outputs).
+status "ok"; with status=None failed rows are included, their outputs NaN.
 """
 
 from __future__ import annotations
@@ -50,14 +50,16 @@ def column_to_numpy(col: pa.ChunkedArray, field: Optional[pa.Field] = None) -> n
     (float) or -1 (codes)."""
     col = col.combine_chunks()
     if pa.types.is_fixed_size_list(col.type):
+        # A null slot (a failed row) still owns n child values, which flatten() would
+        # skip: take the children slot by slot and mark null slots NaN.
         n = col.type.list_size
-        # `.values` keeps the child values of null slots (flatten() would drop them).
-        flat = col.values.slice(col.offset * n, len(col) * n).to_numpy(zero_copy_only=False)
+        values = col.values.slice(col.offset * n, len(col) * n)
+        floating = pa.types.is_floating(col.type.value_type)
+        # Codes stay int8 with -1 where the map is null; everything else is float64.
+        flat = values.to_numpy(zero_copy_only=False).astype(np.float64 if floating else np.int8, copy=True)
         out = flat.reshape(len(col), n)
-        nulls = col.is_null().to_numpy(zero_copy_only=False)
-        if nulls.any():
-            out = out.astype(np.float64) if pa.types.is_floating(col.type.value_type) else out.astype(np.int16)
-            out[nulls] = np.nan if pa.types.is_floating(col.type.value_type) else -1
+        if col.null_count:
+            out[col.is_null().to_numpy(zero_copy_only=False)] = np.nan if floating else -1
         meta = (field.metadata or {}) if field is not None else {}
         if b"shape" in meta:
             out = out.reshape((len(col),) + tuple(json.loads(meta[b"shape"].decode())))

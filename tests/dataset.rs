@@ -25,23 +25,7 @@ fn generate(campaign: &Path, out: &Path, extra: &[&str]) -> std::process::Output
 
 /// Every row of every shard in `dir`, without the wall-time column, in index order.
 fn content(dir: &Path) -> Vec<RecordBatch> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("shards"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
-        .collect();
-    files.sort();
-    let mut out = Vec::new();
-    for f in files {
-        let r = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap()).unwrap().build().unwrap();
-        for b in r {
-            let b = b.unwrap();
-            let keep: Vec<usize> =
-                (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
-            out.push(b.project(&keep).unwrap());
-        }
-    }
-    out
+    common::rows_without_wall_time(dir)
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -322,6 +306,11 @@ fn fields_are_stored_with_their_shape() {
     assert_eq!(q.value_length(), 32);
     let u = b.column_by_name("field.displacement").unwrap().as_fixed_size_list();
     assert_eq!(u.value_length(), 2 * 165);
+    // Each field carries its unit like the inputs.
+    for (name, unit) in [("field.Q_eff", "1"), ("field.displacement", "m")] {
+        let f = b.schema().field_with_name(name).unwrap().clone();
+        assert_eq!(f.metadata().get("unit").map(String::as_str), Some(unit), "{name}");
+    }
     // Q_eff at T_B = 60 °C lies between 0 and Q0 = 0.3 and is not uniform in y-blocks.
     let v = q.value(0);
     let v = v.as_primitive::<Float64Type>();

@@ -36,6 +36,24 @@ pub struct Manifest {
     pub cluster_shard: Option<String>,
     pub shards: Vec<ShardEntry>,
     pub complete: bool,
+    /// SHA-256 of stats.json and README.md, recorded in the complete manifest (written
+    /// after them), so `validate` finds an edited or replaced summary.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summaries_sha256: Option<SummariesSha256>,
+}
+
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct SummariesSha256 {
+    pub stats: String,
+    pub card: String,
+}
+
+impl SummariesSha256 {
+    /// The checksums of `dir`'s stats.json and README.md as they are on disk.
+    pub fn of(dir: &Path) -> Result<Self, String> {
+        let sha = |f: &str| file_sha256(&dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
+        Ok(Self { stats: sha("stats.json")?, card: sha("README.md")? })
+    }
 }
 
 /// Task I of N of a cluster run ("I/N"): it computes the shard files k with k mod N = I.
@@ -322,7 +340,8 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
     std::fs::write(&probe, b"")
         .map_err(|e| input(format!("--out {}: the folder is not writable: {e}", dir.display())))?;
     let _ = std::fs::remove_file(&probe);
-    // Leftovers of a killed run.
+    // Leftovers of a killed run or a full disk: the temporary names of write_atomic and
+    // write_shard (only ours: nothing else in the folder is touched).
     if let Ok(rd) = std::fs::read_dir(dir.join("shards")) {
         for e in rd.flatten() {
             if e.file_name().to_string_lossy().ends_with(".tmp") {
@@ -330,8 +349,14 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             }
         }
     }
+    for f in OWN_TEMPS {
+        let _ = std::fs::remove_file(dir.join(f));
+    }
     Ok(done)
 }
+
+/// The temporary files `write_atomic` leaves in a dataset folder when killed mid-write.
+const OWN_TEMPS: [&str; 5] = ["manifest.tmp", "stats.tmp", "README.tmp", "campaign.tmp", ".morphgen-writer.tmp"];
 
 /// True when `dir` holds only what a generation of campaign `c` writes before its first
 /// manifest: campaign.toml (same text), an empty or temp-only shards/ folder.
@@ -341,7 +366,7 @@ fn only_own_leftovers(dir: &Path, c: &Campaign) -> bool {
         let name = e.file_name().to_string_lossy().to_string();
         let ok = match name.as_str() {
             "campaign.toml" => std::fs::read_to_string(e.path()).is_ok_and(|t| t == c.text),
-            "campaign.tmp" | "manifest.tmp" | WRITER_FILE => true,
+            n if OWN_TEMPS.contains(&n) || n == WRITER_FILE => true,
             "shards" => std::fs::read_dir(e.path())
                 .map(|d| d.flatten().all(|f| f.file_name().to_string_lossy().ends_with(".tmp")))
                 .unwrap_or(false),
@@ -421,6 +446,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
             cluster_shard: opts.shard_label(),
             shards: entries.values().cloned().collect(),
             complete,
+            summaries_sha256: if complete { Some(SummariesSha256::of(dir).map_err(Error::Failure)?) } else { None },
         };
         let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Failure(e.to_string()))?;
         write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(Error::Failure)

@@ -48,6 +48,10 @@ pub struct DatasetStats {
     pub rows: u64,
     pub ok: u64,
     pub failed: u64,
+    /// Failed rows by `reason_class`.
+    #[serde(default)]
+    pub failures_by_class: BTreeMap<String, u64>,
+    /// Failed rows by reason with the numbers of each sample as `#`.
     pub failures_by_reason: BTreeMap<String, u64>,
     /// Per numeric column (curves: over all their values), ok and failed rows alike for
     /// inputs; outputs are null on failed rows and so count ok rows only.
@@ -114,6 +118,7 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
     }
     if let (Some(status), Some(reason)) = (b.column_by_name("status"), b.column_by_name("reason")) {
         let (status, reason) = (status.as_string::<i32>(), reason.as_string::<i32>());
+        let class = b.column_by_name("reason_class").and_then(|c| c.as_string_opt::<i32>());
         for r in 0..b.num_rows() {
             st.rows += 1;
             if status.value(r) == "ok" {
@@ -122,6 +127,8 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
                 st.failed += 1;
                 let why = if reason.is_valid(r) { reason_class(reason.value(r)) } else { "unknown".into() };
                 *st.failures_by_reason.entry(why).or_insert(0) += 1;
+                let class = class.filter(|c| c.is_valid(r)).map_or("unknown", |c| c.value(r));
+                *st.failures_by_class.entry(class.to_string()).or_insert(0) += 1;
             }
         }
     }
@@ -280,8 +287,18 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> Str
     }
     let _ = writeln!(
         s,
-        "\nAlso: `index`, `seed`, `split`, `status` (ok/failed), `reason`, `steps`, `newton_iterations`, `cutbacks`, `final_residual`, `wall_time_s` (the only column that differs between identical reruns).\n"
+        "\nAlso: `index`, `seed`, `split`, `status` (ok/failed), `reason`, `reason_class` (one of a fixed set, null when ok), `steps`, `newton_iterations`, `cutbacks`, `final_residual`, `wall_time_s` (the only column that differs between identical reruns).\n"
     );
+    let _ = writeln!(s, "## Failures by class\n");
+    if st.failures_by_class.is_empty() {
+        let _ = writeln!(s, "none\n");
+    } else {
+        let _ = writeln!(s, "| reason_class | rows |\n|---|---|");
+        for (r, n) in &st.failures_by_class {
+            let _ = writeln!(s, "| `{r}` | {n} |");
+        }
+        s.push('\n');
+    }
     let _ = writeln!(s, "## Failures by reason\n");
     if st.failures_by_reason.is_empty() {
         let _ = writeln!(s, "none\n");

@@ -1,7 +1,7 @@
 //! Parquet shards: the arrow schema of a campaign and the shard writer.
 //!
 //! One row per sample: index, seed, split, every scene parameter as its own column (unit
-//! in the field metadata), status and reason, the scalar outputs, each stored curve
+//! in the field metadata), status, reason and its class, the scalar outputs, each stored curve
 //! column as FixedSizeList<Float64, points> (the shape is in the type), solver statistics
 //! and wall time. zstd, byte-stream-split and no dictionary on floating-point columns,
 //! small row groups for random access, campaign TOML and versions in the file metadata.
@@ -87,25 +87,38 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
     }
     fields.push(Field::new("status", DataType::Utf8, false));
     fields.push(Field::new("reason", DataType::Utf8, true));
+    fields.push(Field::new("reason_class", DataType::Utf8, true).with_metadata(meta(&[(
+        "values",
+        crate::fe::stepping::ReasonClass::ALL.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", "),
+    )])));
+    let unit = |name: &str| crate::scene::units::of(name).map(|u| ("unit", u.to_string()));
     for name in &c.scalars {
-        fields.push(
-            Field::new(scalar_column(name), DataType::Float64, true).with_metadata(meta(&[("role", "output".into())])),
-        );
+        let m: Vec<(&str, String)> = std::iter::once(("role", "output".into())).chain(unit(name)).collect();
+        fields.push(Field::new(scalar_column(name), DataType::Float64, true).with_metadata(meta(&m)));
     }
     for co in &c.curves {
         for col in &co.columns {
             let item = Arc::new(Field::new("item", DataType::Float64, false));
             fields.push(
                 Field::new(curve_column(&co.name, col), DataType::FixedSizeList(item, co.points as i32), true)
-                    .with_metadata(meta(&[("role", "output curve".into()), ("points", co.points.to_string())])),
+                    .with_metadata(meta(
+                        &[("role", "output curve".into()), ("points", co.points.to_string())]
+                            .into_iter()
+                            .chain(unit(col))
+                            .collect::<Vec<_>>(),
+                    )),
             );
         }
     }
     for f in &c.fields {
         let item = Arc::new(Field::new("item", DataType::Float64, false));
         fields.push(
-            Field::new(field_column(&f.name), DataType::FixedSizeList(item, f.len as i32), true)
-                .with_metadata(meta(&[("role", "output field".into()), ("snapshot", f.snapshot.to_string())])),
+            Field::new(field_column(&f.name), DataType::FixedSizeList(item, f.len as i32), true).with_metadata(meta(
+                &[("role", "output field".into()), ("snapshot", f.snapshot.to_string())]
+                    .into_iter()
+                    .chain(unit(&f.name))
+                    .collect::<Vec<_>>(),
+            )),
         );
     }
     for a in &c.arrays {
@@ -251,6 +264,9 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
     cols.push(Arc::new(s.finish()));
     let mut s = StringBuilder::new();
     rows.iter().for_each(|r| s.append_option(r.reason.as_deref()));
+    cols.push(Arc::new(s.finish()));
+    let mut s = StringBuilder::new();
+    rows.iter().for_each(|r| s.append_option(r.reason_class.map(|c| c.as_str())));
     cols.push(Arc::new(s.finish()));
     for i in 0..c.scalars.len() {
         let mut b = Float64Builder::new();
