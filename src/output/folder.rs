@@ -6,7 +6,7 @@
 use crate::error::Error;
 use crate::output::{plot, vtu};
 use crate::params::{Params, Spec, Value};
-use crate::scene::{Curve, Scene, SceneOutput};
+use crate::scene::{Curve, Quantity, Scene, SceneOutput};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -127,35 +127,43 @@ fn write_contents(
         write_csv(&dir.join(&f), c).map_err(|e| io(e, &dir.join(&f)))?;
         files.push(f);
     }
+    // What each picture says (title, axes, legend), for readers and tests.
+    let mut pictures: std::collections::BTreeMap<String, plot::Drawn> = std::collections::BTreeMap::new();
     for p in &r.plots {
         let Some(c) = r.curves.iter().find(|c| c.name == p.curve) else { continue };
         if c.rows.is_empty() {
             continue;
         }
+        let name = |k: usize, column: &str| p.legend.get(k).cloned().unwrap_or_else(|| column.to_string());
         let series: Vec<plot::Series> = if p.shape {
             p.y.chunks(2)
-                .filter_map(|xy| {
+                .enumerate()
+                .filter_map(|(k, xy)| {
                     let (x, y) = (c.column(&xy[0])?, c.column(xy.get(1)?)?);
-                    let label = xy[0].trim_start_matches("x@").trim_start_matches("x_").to_string();
+                    let label = name(k, xy[0].trim_start_matches("x@").trim_start_matches("x_"));
                     Some(plot::Series { label, points: x.into_iter().zip(y).collect() })
                 })
                 .collect()
         } else {
             let x = c.column(&p.x).unwrap_or_default();
             p.y.iter()
-                .filter_map(|col| {
-                    Some(plot::Series { label: col.clone(), points: x.iter().copied().zip(c.column(col)?).collect() })
+                .enumerate()
+                .filter_map(|(k, col)| {
+                    Some(plot::Series { label: name(k, col), points: x.iter().copied().zip(c.column(col)?).collect() })
                 })
                 .collect()
         };
         let path = dir.join(&p.file);
         let res = if p.shape {
-            plot::shape_plot(&path, &p.title, &series)
+            plot::shape_plot(&path, &p.title, &p.x_axis, &p.y_axis, &series)
         } else {
-            plot::line_plot(&path, &p.title, &p.x, &p.y.join(", "), &series)
+            plot::line_plot(&path, &p.title, &p.x_axis, &p.y_axis, &series)
         };
         match res {
-            Ok(()) => files.push(p.file.clone()),
+            Ok(d) => {
+                files.push(p.file.clone());
+                pictures.insert(p.file.clone(), d);
+            }
             Err(e) => warnings.push(format!("plot {}: {e}", p.file)),
         }
     }
@@ -187,15 +195,25 @@ fn write_contents(
                 .collect();
             for (name, values) in s.cell_fields.iter().chain(&averaged) {
                 let f = format!("shape_{name}_{}.png", s.label);
+                let quantity = crate::scene::field_quantity(name).unwrap_or_else(|| Quantity::new(name, ""));
+                let mut title = format!("{} at {}", quantity.name, s.caption());
+                if let Some(first) = title.get(..1) {
+                    title = first.to_uppercase() + &title[1..];
+                }
                 match plot::field_plot(
                     &dir.join(&f),
-                    &format!("{name}, {}", s.label),
+                    &title,
                     mesh,
                     &s.displacement,
                     values,
-                    name,
+                    &Quantity::mm("x"),
+                    &Quantity::mm("y"),
+                    &quantity,
                 ) {
-                    Ok(()) => files.push(f),
+                    Ok(d) => {
+                        files.push(f.clone());
+                        pictures.insert(f, d);
+                    }
                     Err(e) => warnings.push(format!("plot {f}: {e}")),
                 }
             }
@@ -220,6 +238,7 @@ fn write_contents(
         "solve": r.report,
         "wall_time_s": wall,
         "files": files,
+        "pictures": pictures,
         "warnings": warnings,
     });
     let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Failure(e.to_string()))?;

@@ -22,6 +22,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::fe::mesh::{Mesh, Order};
+use crate::scene::Quantity;
 
 /// A named polyline or data series.
 pub struct Series {
@@ -59,33 +60,96 @@ const VIRIDIS: [(u8, u8, u8); 9] = [
     (253, 231, 37),
 ];
 
+/// The text of a picture as the plotting code drew it (title, axis descriptions, legend
+/// entries, colour bar label, and the same for each panel of a grid), so labels can be
+/// checked without reading pixels. `text` is false when no font was found and the
+/// picture holds no text at all.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Drawn {
+    pub title: String,
+    pub x_axis: String,
+    pub y_axis: String,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub legend: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub colorbar: Option<String>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub panels: Vec<Drawn>,
+    pub text: bool,
+}
+
+impl Drawn {
+    fn new(title: &str, x: &Quantity, y: &Quantity, font: Option<&'static str>) -> Self {
+        Drawn { title: title.into(), x_axis: x.label(), y_axis: y.label(), text: font.is_some(), ..Drawn::default() }
+    }
+}
+
 /// Line plot of several series with axes, labels and a legend (text only when a font
-/// is available). Ranges are automatic with a small margin.
-pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), String> {
+/// is available). Ranges are automatic with a small margin; the points are in stored
+/// units and drawn times each axis's scale.
+pub fn line_plot(path: &Path, title: &str, x: &Quantity, y: &Quantity, series: &[Series]) -> Result<Drawn, String> {
     check_series("line_plot", series)?;
-    render_png(path, |root| draw_line_plot(root, font(), title, x_label, y_label, series, false))
+    let series = scaled(series, x, y);
+    let mut drawn = Drawn::new(title, x, y, font());
+    drawn.legend = legend(&series, font());
+    render_png(path, |root| draw_line_plot(root, font(), title, &x.label(), &y.label(), &series, false))?;
+    Ok(drawn)
 }
 
 /// The deformed mesh (x + u), each element filled with the colour of its
-/// `cell_values` entry on a viridis scale, with a colour bar labelled `field_label`.
-/// The geometry keeps its aspect ratio.
+/// `cell_values` entry on a viridis scale, with a colour bar labelled with `field`.
+/// The geometry keeps its aspect ratio (`x` and `y` must share a scale).
+#[allow(clippy::too_many_arguments)]
 pub fn field_plot(
     path: &Path,
     title: &str,
     mesh: &Mesh,
     displacement: &[f64],
     cell_values: &[f64],
-    field_label: &str,
-) -> Result<(), String> {
-    let polygons = deformed_polygons(mesh, displacement)?;
+    x: &Quantity,
+    y: &Quantity,
+    field: &Quantity,
+) -> Result<Drawn, String> {
+    let mut polygons = deformed_polygons(mesh, displacement)?;
     check_values("field_plot: cell value", cell_values, mesh.n_elements())?;
-    render_png(path, |root| draw_field_plot(root, font(), title, &polygons, cell_values, field_label))
+    for p in polygons.iter_mut().flatten() {
+        *p = (p.0 * x.scale, p.1 * y.scale);
+    }
+    let values: Vec<f64> = cell_values.iter().map(|v| v * field.scale).collect();
+    let mut drawn = Drawn::new(title, x, y, font());
+    drawn.colorbar = Some(field.label());
+    render_png(path, |root| {
+        draw_field_plot(root, font(), title, &polygons, &values, [&x.label(), &y.label(), &field.label()])
+    })?;
+    Ok(drawn)
 }
 
 /// Several polylines (e.g. beam midlines at chosen temperatures) with equal aspect ratio.
-pub fn shape_plot(path: &Path, title: &str, series: &[Series]) -> Result<(), String> {
+pub fn shape_plot(path: &Path, title: &str, x: &Quantity, y: &Quantity, series: &[Series]) -> Result<Drawn, String> {
     check_series("shape_plot", series)?;
-    render_png(path, |root| draw_line_plot(root, font(), title, "x", "y", series, true))
+    let series = scaled(series, x, y);
+    let mut drawn = Drawn::new(title, x, y, font());
+    drawn.legend = legend(&series, font());
+    render_png(path, |root| draw_line_plot(root, font(), title, &x.label(), &y.label(), &series, true))?;
+    Ok(drawn)
+}
+
+fn scaled(series: &[Series], x: &Quantity, y: &Quantity) -> Vec<Series> {
+    series
+        .iter()
+        .map(|s| Series {
+            label: s.label.clone(),
+            points: s.points.iter().map(|p| (p.0 * x.scale, p.1 * y.scale)).collect(),
+        })
+        .collect()
+}
+
+/// The legend entries [`draw_line_plot`] draws.
+fn legend(series: &[Series], font: Option<&'static str>) -> Vec<String> {
+    if font.is_none() {
+        return Vec::new();
+    }
+    series.iter().filter(|s| !s.label.is_empty()).map(|s| s.label.clone()).collect()
 }
 
 /// The registered font family, if a usable font was found. Loaded once per process
@@ -467,7 +531,7 @@ fn draw_field_plot<DB: DrawingBackend>(
     title: &str,
     polygons: &[Vec<(f64, f64)>],
     values: &[f64],
-    field_label: &str,
+    [x_label, y_label, field_label]: [&str; 3],
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(draw_err)?;
     let area = titled(root, font, title)?;
@@ -477,7 +541,7 @@ fn draw_field_plot<DB: DrawingBackend>(
     let (left, xr, yr) = equal_aspect_layout(&main, font, bounds(polygons.iter().flatten()))?;
     let mut chart = build_chart(&main, font, left, xr, yr)?;
     let pixels = chart.plotting_area().dim_in_pixel();
-    draw_mesh(&mut chart, font, "x", "y")?;
+    draw_mesh(&mut chart, font, x_label, y_label)?;
 
     let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -613,6 +677,10 @@ mod tests {
         p.0 < 80 && p.1 < 80 && p.2 < 80
     }
 
+    fn q(name: &str, unit: &str) -> Quantity {
+        Quantity::new(name, unit)
+    }
+
     fn sample_series() -> Vec<Series> {
         vec![
             Series { label: "heating".into(), points: (0..50).map(|i| (i as f64, (i as f64 * 0.2).sin())).collect() },
@@ -642,7 +710,7 @@ mod tests {
     fn line_plot_writes_png() {
         let dir = TestDir::new("line");
         let path = dir.0.join("line.png");
-        line_plot(&path, "Tip deflection", "temperature [°C]", "deflection [mm]", &sample_series()).unwrap();
+        line_plot(&path, "Tip deflection", &q("temperature", "°C"), &q("deflection", "mm"), &sample_series()).unwrap();
         check_png(&path);
         let buf = render(|r| draw_line_plot(r, font(), "t", "x", "y", &sample_series(), false));
         let blue = count(&buf, |p| p == (31, 119, 180));
@@ -678,7 +746,7 @@ mod tests {
         let m = mesh(Order::Quadratic);
         let polys = deformed_polygons(&m, &bend(&m)).unwrap();
         let vals: Vec<f64> = (0..m.n_elements()).map(|e| e as f64).collect();
-        render(|r| draw_field_plot(r, None, "Title", &polys, &vals, "phi"));
+        render(|r| draw_field_plot(r, None, "Title", &polys, &vals, ["x", "y", "phi"]));
     }
 
     #[test]
@@ -694,13 +762,13 @@ mod tests {
     fn degenerate_ranges_are_fine() {
         let dir = TestDir::new("degenerate");
         let one = [Series { label: "one".into(), points: vec![(3.0, 4.0)] }];
-        line_plot(&dir.0.join("one.png"), "single point", "x", "y", &one).unwrap();
+        line_plot(&dir.0.join("one.png"), "single point", &q("x", "m"), &q("y", "m"), &one).unwrap();
         let flat = [Series { label: "flat".into(), points: (0..5).map(|i| (i as f64, 0.0)).collect() }];
-        line_plot(&dir.0.join("flat.png"), "constant", "x", "y", &flat).unwrap();
+        line_plot(&dir.0.join("flat.png"), "constant", &q("x", "m"), &q("y", "m"), &flat).unwrap();
         let tiny = [Series { label: "".into(), points: (0..5).map(|i| (i as f64 * 1e-9, 1e7 + i as f64)).collect() }];
-        line_plot(&dir.0.join("tiny.png"), "", "x", "y", &tiny).unwrap();
-        shape_plot(&dir.0.join("shape_one.png"), "point", &one).unwrap();
-        shape_plot(&dir.0.join("shape_flat.png"), "flat beam", &flat).unwrap();
+        line_plot(&dir.0.join("tiny.png"), "", &q("x", "m"), &q("y", "m"), &tiny).unwrap();
+        shape_plot(&dir.0.join("shape_one.png"), "point", &q("x", "m"), &q("y", "m"), &one).unwrap();
+        shape_plot(&dir.0.join("shape_flat.png"), "flat beam", &q("x", "m"), &q("y", "m"), &flat).unwrap();
         for n in ["one", "flat", "tiny", "shape_one", "shape_flat"] {
             check_png(&dir.0.join(format!("{n}.png")));
         }
@@ -713,27 +781,41 @@ mod tests {
         let dir = TestDir::new("bad");
         let path = dir.0.join("bad.png");
         let nan = [Series { label: "broken".into(), points: vec![(0.0, 1.0), (1.0, f64::NAN)] }];
-        let err = line_plot(&path, "t", "x", "y", &nan).unwrap_err();
+        let err = line_plot(&path, "t", &q("x", "m"), &q("y", "m"), &nan).unwrap_err();
         assert!(err.contains("broken") && err.contains("point 1"), "{err}");
-        assert!(shape_plot(&path, "t", &nan).is_err());
-        assert!(line_plot(&path, "t", "x", "y", &[]).is_err());
+        assert!(shape_plot(&path, "t", &q("x", "m"), &q("y", "m"), &nan).is_err());
+        assert!(line_plot(&path, "t", &q("x", "m"), &q("y", "m"), &[]).is_err());
         let huge = [Series { label: "h".into(), points: vec![(-f64::MAX, 0.0), (f64::MAX, 1.0)] }];
-        assert!(line_plot(&path, "t", "x", "y", &huge).is_err());
+        assert!(line_plot(&path, "t", &q("x", "m"), &q("y", "m"), &huge).is_err());
 
         let m = mesh(Order::Linear);
         let u = vec![0.0; 2 * m.n_nodes()];
         let mut vals = vec![1.0; m.n_elements()];
-        assert!(field_plot(&path, "t", &m, &u[1..], &vals, "f").unwrap_err().contains("displacement"));
-        assert!(field_plot(&path, "t", &m, &u, &vals[1..], "f").unwrap_err().contains("cell value"));
+        assert!(
+            field_plot(&path, "t", &m, &u[1..], &vals, &q("x", "m"), &q("y", "m"), &q("f", "1"))
+                .unwrap_err()
+                .contains("displacement")
+        );
+        assert!(
+            field_plot(&path, "t", &m, &u, &vals[1..], &q("x", "m"), &q("y", "m"), &q("f", "1"))
+                .unwrap_err()
+                .contains("cell value")
+        );
         vals[3] = f64::INFINITY;
-        assert!(field_plot(&path, "t", &m, &u, &vals, "f").unwrap_err().contains("cell value 3"));
+        assert!(
+            field_plot(&path, "t", &m, &u, &vals, &q("x", "m"), &q("y", "m"), &q("f", "1"))
+                .unwrap_err()
+                .contains("cell value 3")
+        );
         let mut u_nan = u.clone();
         u_nan[7] = f64::NAN;
         assert!(
-            field_plot(&path, "t", &m, &u_nan, &vec![1.0; m.n_elements()], "f").unwrap_err().contains("displacement")
+            field_plot(&path, "t", &m, &u_nan, &vec![1.0; m.n_elements()], &q("x", "m"), &q("y", "m"), &q("f", "1"))
+                .unwrap_err()
+                .contains("displacement")
         );
         let missing_dir = dir.0.join("no/such/dir/x.png");
-        assert!(line_plot(&missing_dir, "t", "x", "y", &sample_series()).is_err());
+        assert!(line_plot(&missing_dir, "t", &q("x", "m"), &q("y", "m"), &sample_series()).is_err());
         assert_eq!(std::fs::read_dir(&dir.0).unwrap().count(), 0, "nothing may be written");
     }
 
@@ -745,10 +827,10 @@ mod tests {
             let u = bend(&m);
             let vals: Vec<f64> = (0..m.n_elements()).map(|e| m.nodes[m.element(e)[0]][0]).collect();
             let path = dir.0.join(format!("field_{order:?}.png"));
-            field_plot(&path, "Bent strip", &m, &u, &vals, "reference x [mm]").unwrap();
+            field_plot(&path, "Bent strip", &m, &u, &vals, &q("x", "m"), &q("y", "m"), &q("reference x", "m")).unwrap();
             check_png(&path);
             let polys = deformed_polygons(&m, &u).unwrap();
-            let buf = render(|r| draw_field_plot(r, font(), "t", &polys, &vals, "x"));
+            let buf = render(|r| draw_field_plot(r, font(), "t", &polys, &vals, ["x", "y", "x"]));
             // Both ends of the scale appear in the elements (left part of the image).
             let main_w = SIZE.0 - COLORBAR_WIDTH;
             let near = |a: (u8, u8, u8), b: (u8, u8, u8)| {
@@ -781,7 +863,7 @@ mod tests {
                     .collect(),
             })
             .collect();
-        shape_plot(&keep.0.join("shape.png"), "Midlines", &beams).unwrap();
+        shape_plot(&keep.0.join("shape.png"), "Midlines", &q("x", "m"), &q("y", "m"), &beams).unwrap();
         check_png(&keep.0.join("shape.png"));
     }
 
@@ -793,7 +875,7 @@ mod tests {
         let vals = vec![5.0; m.n_elements()];
         let polys = deformed_polygons(&m, &u).unwrap();
         for f in [font(), None] {
-            let buf = render(|r| draw_field_plot(r, f, "t", &polys, &vals, "x"));
+            let buf = render(|r| draw_field_plot(r, f, "t", &polys, &vals, ["x", "y", "x"]));
             let mid = viridis(0.5);
             let (mut x0, mut x1, mut y0, mut y1) = (u32::MAX, 0, u32::MAX, 0);
             for y in 0..SIZE.1 {

@@ -35,6 +35,20 @@ pub struct Snapshot {
     pub displacement: Vec<f64>,
     pub point_fields: Vec<(String, Vec<f64>)>,
     pub cell_fields: Vec<(String, Vec<f64>)>,
+    /// The state in words for picture titles ("T_B/T_NI = 1.25"); the label when empty.
+    pub caption: String,
+}
+
+impl Snapshot {
+    pub fn captioned(mut self, caption: impl Into<String>) -> Self {
+        self.caption = caption.into();
+        self
+    }
+
+    /// What picture titles call this state.
+    pub fn caption(&self) -> &str {
+        if self.caption.is_empty() { &self.label } else { &self.caption }
+    }
 }
 
 /// Everything a scene run produces.
@@ -73,6 +87,64 @@ pub struct PlotSpec {
     pub y: Vec<String>,
     /// Draw as a shape (equal aspect, x/y pairs) rather than a graph.
     pub shape: bool,
+    /// What the axes show; the stored columns are multiplied by their `scale`.
+    pub x_axis: Quantity,
+    pub y_axis: Quantity,
+    /// The series in words, one per `y` column (per x/y pair of a shape); the column
+    /// names where missing.
+    pub legend: Vec<String>,
+}
+
+/// What an axis or colour bar of a picture shows: the quantity in words, the unit it is
+/// drawn in and the factor from the stored (SI) value to that unit, so a scene can keep
+/// its columns in metres and still draw a millimetre-sized part in mm.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Quantity {
+    pub name: String,
+    pub unit: String,
+    pub scale: f64,
+}
+
+impl Quantity {
+    pub fn new(name: &str, unit: &str) -> Self {
+        Self { name: name.into(), unit: unit.into(), scale: 1.0 }
+    }
+    pub fn scaled(name: &str, unit: &str, scale: f64) -> Self {
+        Self { name: name.into(), unit: unit.into(), scale }
+    }
+    /// A length stored in metres, drawn in millimetres.
+    pub fn mm(name: &str) -> Self {
+        Self::scaled(name, "mm", 1e3)
+    }
+    /// A ratio or other quantity of dimension one.
+    pub fn ratio(name: &str) -> Self {
+        Self::new(name, DIMENSIONLESS)
+    }
+    /// "bottom temperature T_B (°C)".
+    pub fn label(&self) -> String {
+        if self.unit.is_empty() { self.name.clone() } else { format!("{} ({})", self.name, self.unit) }
+    }
+}
+
+/// The unit shown for quantities of dimension one.
+pub const DIMENSIONLESS: &str = "–";
+
+/// The quantity of a snapshot field by its name (the names are also VTU and dataset
+/// column names, so they stay short; pictures say what they are).
+pub fn field_quantity(name: &str) -> Option<Quantity> {
+    let q = match name {
+        "T" => Quantity::new("temperature T", "°C"),
+        "Q_eff" => Quantity::ratio("effective order Q_eff"),
+        "G" => Quantity::scaled("shear modulus G", "MPa", 1e-6),
+        "I" => Quantity::new("light intensity I", "W/m²"),
+        "rho" => Quantity::ratio("degree of cure ρ"),
+        "c_a_ratio" => Quantity::ratio("chain density c_a/c̄_a"),
+        "G_ratio" => Quantity::ratio("stiffness G/Ḡ"),
+        "u_x_over_delta_fc" => Quantity::ratio("displacement u_x/δ̄_fc"),
+        "u_y_over_delta_fc" => Quantity::ratio("deflection −u_y/δ̄_fc"),
+        _ => return None,
+    };
+    Some(q)
 }
 
 /// The outputs a scene can put into a dataset row: scalar names and, per curve, its

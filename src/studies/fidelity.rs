@@ -326,6 +326,7 @@ impl Study {
     /// Error against cost, log–log: the presets as one polyline, each sweep as another.
     pub fn pareto(&self, path: &Path) -> Result<(), String> {
         use crate::output::plot::{Series, line_plot};
+        use crate::scene::Quantity;
         // The reference is the zero of the error axis: it has no point on a log scale.
         let point = |r: &Summary| (r.wall_mean_s.max(1e-9).log10(), r.headline_error.max(1e-16).log10());
         let mut series = vec![Series {
@@ -346,11 +347,12 @@ impl Study {
         series.extend(by_key.into_iter().map(|(label, points)| Series { label, points }));
         line_plot(
             path,
-            &format!("{}: error vs cost", self.scene),
-            "log10 wall time per sample / s",
-            &format!("log10 error of {}", self.headline),
+            &format!("{}: error against cost per preset and swept knob", self.scene),
+            &Quantity::new("log10 of the wall time per sample", "s"),
+            &Quantity::ratio(&format!("log10 of the relative error of {} against reference", self.headline)),
             &series,
         )
+        .map(|_| ())
     }
 
     /// Writes fidelity.md, fidelity.csv, fidelity.json and pareto.png into `dir`.

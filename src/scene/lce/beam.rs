@@ -13,7 +13,7 @@ use crate::material::lce::Material;
 use crate::material::lce::{Director, Effectiveness, Lce, OrderLaw};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
-use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 fn geometry_specs() -> Vec<Spec> {
@@ -138,7 +138,10 @@ fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, t_ni_ref: f64) -> 
                 row.extend_from_slice(&at(&tm.solid, col));
             }
             if fields {
-                snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time));
+                snapshots.push(
+                    tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / t_ni_ref), snaps[k], time)
+                        .captioned(format!("T_B/T_NI = {:.2}", snaps[k] / t_ni_ref)),
+                );
             }
         }
     });
@@ -324,22 +327,29 @@ fn run_reissner(
 }
 
 fn beam_plots(shape_cols: Vec<String>) -> Vec<PlotSpec> {
+    let legend = shape_cols.chunks(2).map(|xy| format!("T_B/T_NI = {}", xy[0].trim_start_matches("x@"))).collect();
     vec![
         PlotSpec {
             file: "midline.png".into(),
-            title: "Midline shapes".into(),
+            title: "Midline shapes while heating".into(),
             curve: "midline".into(),
             x: String::new(),
             y: shape_cols,
             shape: true,
+            x_axis: Quantity::mm("x"),
+            y_axis: Quantity::mm("y"),
+            legend,
         },
         PlotSpec {
             file: "tip_path.png".into(),
-            title: "Path of P = (L, 0)".into(),
+            title: "Path of the corner P = (L, 0) while heating".into(),
             curve: "tip_path".into(),
             x: String::new(),
             y: vec!["x_P".into(), "y_P".into()],
             shape: true,
+            x_axis: Quantity::mm("x"),
+            y_axis: Quantity::mm("y"),
+            legend: vec!["corner P".into()],
         },
     ]
 }

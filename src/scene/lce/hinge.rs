@@ -11,7 +11,7 @@ use crate::material::lce::Material;
 use crate::material::lce::{Director, Lce, OrderLaw};
 use crate::params::{Params, Spec, Unit};
 use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
-use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 pub struct LceHinge;
@@ -205,7 +205,10 @@ impl Scene for LceHinge {
                     profiles.rows.push(vec![tb, y, te, qe, f11 - 1.0]);
                 }
                 if fields {
-                    snapshots.push(tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / order.t_ni), snaps[k], time));
+                    snapshots.push(
+                        tm.snapshot(format!("TB_over_TNI_{:.2}", snaps[k] / order.t_ni), snaps[k], time)
+                            .captioned(format!("T_B/T_NI = {:.2}", snaps[k] / order.t_ni)),
+                    );
                 }
             }
         });
@@ -229,6 +232,9 @@ impl Scene for LceHinge {
                 x: "T_B".into(),
                 y: vec!["rotation_deg".into()],
                 shape: false,
+                x_axis: Quantity::new("bottom temperature T_B", "°C"),
+                y_axis: Quantity::new("tile rotation", "°"),
+                legend: vec!["rotation".into()],
             }],
         })
     }

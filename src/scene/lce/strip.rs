@@ -6,7 +6,7 @@ use crate::fe::stepping::{SolveReport, Status};
 use crate::material::lce::{Director, Effectiveness, Lce, OrderLaw};
 use crate::material::point;
 use crate::params::{Params, Spec, Unit};
-use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 const Q0_MAX: f64 = 0.999;
@@ -89,11 +89,18 @@ fn failed(reason: String) -> SceneOutput {
 fn strip_plot() -> PlotSpec {
     PlotSpec {
         file: "stretch_vs_T.png".into(),
-        title: "Free LCE strip".into(),
+        title: "Free LCE strip: stretches and effective order while cooling".into(),
         curve: "strip".into(),
         x: "T".into(),
         y: vec!["lambda_par".into(), "lambda_perp".into(), "Q_eff".into()],
         shape: false,
+        x_axis: Quantity::new("temperature T", "°C"),
+        y_axis: Quantity::ratio("stretch λ, order Q_eff"),
+        legend: vec![
+            "stretch along the director λ∥".into(),
+            "stretch across the director λ⊥".into(),
+            "effective order Q_eff".into(),
+        ],
     }
 }
 
@@ -200,11 +207,14 @@ impl Scene for LceStripCrosslink {
             strip_plot(),
             PlotSpec {
                 file: "contraction_vs_G.png".into(),
-                title: "Contraction at t_end vs shear modulus".into(),
+                title: "Contraction at the final temperature against shear modulus G".into(),
                 curve: "contraction_vs_g".into(),
                 x: "G".into(),
                 y: vec!["contraction".into(), "phi".into()],
                 shape: false,
+                x_axis: Quantity::scaled("shear modulus G", "MPa", 1e-6),
+                y_axis: Quantity::ratio("contraction 1 − λ∥, effectiveness φ"),
+                legend: vec!["contraction 1 − λ∥".into(), "effectiveness φ(G)".into()],
             },
         ];
         Ok(material_point_output(vec![c, vs_g], scalars, plots, n))

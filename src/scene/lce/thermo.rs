@@ -260,6 +260,7 @@ impl ThermoMechanical {
             displacement: self.solid.u.clone(),
             point_fields: vec![("T".into(), temp)],
             cell_fields: vec![("Q_eff".into(), self.cell_average(&q)), ("G".into(), self.cell_average(&g))],
+            caption: String::new(),
         }
     }
 }

@@ -17,7 +17,7 @@ use crate::process::vat::ProcessParams;
 use crate::process::vat::{Vat, gel_depth};
 use crate::scene::photo::params::cure_preset;
 use crate::scene::photo::point::report_from;
-use crate::scene::{Curve, PlotSpec, Scene, SceneOutput, Snapshot};
+use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
 fn vat_specs() -> Vec<Spec> {
@@ -114,6 +114,12 @@ impl Scene for PhotoCure {
             .map(|s| format!("t_star_{s:.2}"))
             .chain(std::iter::once("end".to_string()))
             .collect();
+        let captions: Vec<String> = p
+            .list("output.snapshots")
+            .iter()
+            .map(|s| format!("t/t_c = {s:.2}"))
+            .chain(std::iter::once("the end of the dark time".to_string()))
+            .collect();
         let fields = p.flag("output.fields");
         let mut vat =
             Vat::new(&mesh, &values, process.kinetics, process.absorbance, process.light, process.integrator)?;
@@ -146,6 +152,7 @@ impl Scene for PhotoCure {
                         ("c_a_ratio".into(), cell_average(&values, |k| law.chain_ratio(rho_q[k]))),
                         ("G_ratio".into(), cell_average(&values, |k| law.stiffness(rho_q[k]).g / law.g_bar)),
                     ],
+                    caption: captions.get(i).cloned().unwrap_or_default(),
                 });
             }
             Ok(())
@@ -189,19 +196,25 @@ impl Scene for PhotoCure {
         let plots = vec![
             PlotSpec {
                 file: "depth_profile.png".into(),
-                title: format!("Centre column (x = {:.2} mm): c_a/c̄_a and G/Ḡ vs ξ", xc * 1e3),
+                title: format!("Chain density, stiffness and cure through the depth at x = {:.2} mm", xc * 1e3),
                 curve: "depth_profile".into(),
                 x: "xi".into(),
                 y: vec!["c_a_ratio".into(), "G_ratio".into(), "rho".into()],
                 shape: false,
+                x_axis: Quantity::ratio("depth coordinate ξ = (h − d)/h"),
+                y_axis: Quantity::ratio("c_a/c̄_a, G/Ḡ, ρ"),
+                legend: vec!["chain density c_a/c̄_a".into(), "stiffness G/Ḡ".into(), "degree of cure ρ".into()],
             },
             PlotSpec {
                 file: "history.png".into(),
-                title: "Mean chain density C_a/C̄_a during the process".into(),
+                title: "Mean chain density and cure during the process".into(),
                 curve: "history".into(),
                 x: "t_star".into(),
                 y: vec!["mean_c_a_ratio".into(), "mean_rho".into()],
                 shape: false,
+                x_axis: Quantity::ratio("time over curing time t/t_c"),
+                y_axis: Quantity::ratio("C_a/C̄_a, ρ"),
+                legend: vec!["mean chain density C_a/C̄_a".into(), "mean degree of cure ρ".into()],
             },
         ];
         Ok(SceneOutput {

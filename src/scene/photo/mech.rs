@@ -54,7 +54,7 @@ use crate::scene::photo::part::{
     uniform_field,
 };
 use crate::scene::photo::point::report_from;
-use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
+use crate::scene::{Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
 fn output_specs() -> Vec<Spec> {
@@ -141,6 +141,11 @@ fn decl(test: LoadCase) -> OutputDecl {
 
 fn setup_label(speed: f64, intensity: f64) -> String {
     format!("v{}_I{}", fmt_num(speed * 1e3), fmt_num(intensity))
+}
+
+/// A process setup as picture legends name it.
+fn setup_words(speed: f64, intensity: f64) -> String {
+    format!("v = {} mm/s, I_m = {} W/m²", fmt_num(speed * 1e3), fmt_num(intensity))
 }
 
 fn fmt_num(v: f64) -> String {
@@ -358,8 +363,14 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
         Source::Process(pr) => setup_label(pr.laser.speed, pr.laser.i_max),
         Source::Uniform(r) => format!("uniform{}", fmt_num(*r)),
     };
+    let base_words = match &source {
+        Source::Process(pr) => setup_words(pr.laser.speed, pr.laser.i_max),
+        Source::Uniform(r) => format!("uniform G/Ḡ = {}", fmt_num(*r)),
+    };
     let prefix = if test == LoadCase::Cantilever { "dY" } else { "dX" };
     let mut cmp_cols = vec!["F".to_string(), format!("{prefix}_fc")];
+    let mut cmp_legend = vec!["fully cured".to_string()];
+    let mut prof_legend = Vec::new();
     let mut cmp_data: Vec<Vec<f64>> =
         vec![fc.points.iter().map(|lp| lp.force).collect(), fc.points.iter().map(|lp| delta(test, lp)).collect()];
     let mut prof_cols = vec!["xi".to_string()];
@@ -384,7 +395,9 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
     let outline = part.outline(&body);
     let mut shape = Curve::new("outline", &[]);
     let mut shape_data: Vec<Vec<f64>> = Vec::new();
-    let mut push_shape = |name: &str, solid: Option<&Solid>, cols: &mut Vec<String>| {
+    let mut shape_legend = Vec::new();
+    let mut push_shape = |name: &str, words: String, solid: Option<&Solid>, cols: &mut Vec<String>| {
+        shape_legend.push(words);
         cols.push(format!("x_{name}"));
         cols.push(format!("y_{name}"));
         let pos = |n: usize| solid.map_or(body.nodes[n], |s| s.position(n));
@@ -392,8 +405,8 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
         shape_data.push(outline.iter().map(|&n| pos(n)[1]).collect());
     };
     let mut shape_cols = Vec::new();
-    push_shape("undeformed", None, &mut shape_cols);
-    push_shape("fully_cured", Some(&fc.solid), &mut shape_cols);
+    push_shape("undeformed", "undeformed".into(), None, &mut shape_cols);
+    push_shape("fully_cured", "fully cured".into(), Some(&fc.solid), &mut shape_cols);
     let mut cmp_failures = 0usize;
     let n_fc = fc.points.len();
     if !setups.is_empty() {
@@ -426,16 +439,18 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
             ]);
             if ld.report.ok() && ld.points.len() == n_fc {
                 cmp_cols.push(format!("{prefix}_{}", st.label));
+                cmp_legend.push(setup_words(st.speed, st.intensity));
                 cmp_data.push(ld.points.iter().map(|lp| delta(test, lp)).collect());
-                push_shape(&st.label, Some(&ld.solid), &mut shape_cols);
+                push_shape(&st.label, setup_words(st.speed, st.intensity), Some(&ld.solid), &mut shape_cols);
             } else {
                 cmp_failures += 1;
             }
             prof_cols.push(format!("G_{}", st.label));
+            prof_legend.push(setup_words(st.speed, st.intensity));
             prof_data.push(column.iter().map(|&q| fld.g[q] / g_bar).collect());
         }
     } else {
-        push_shape(&base_label, Some(&loaded.solid), &mut shape_cols);
+        push_shape(&base_label, base_words.clone(), Some(&loaded.solid), &mut shape_cols);
     }
     s.insert("compare_failures".into(), cmp_failures as f64);
     shape.columns = shape_cols.clone();
@@ -444,25 +459,41 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
     let mut plots = Vec::new();
     let flagged = !path_ok || load_uncured;
     let note = if flagged { " — FLAGGED: load path through uncured material (ersatz G_min)" } else { "" };
-    let (cname, dcol, fccol, what) = match test {
-        LoadCase::Cantilever => ("load_deflection", "delta_y", "delta_y_fc", "F–δY at the load point"),
-        LoadCase::Tension => ("load_displacement", "delta_x", "delta_x_fc", "F–δX at (w, −h/2)"),
+    let (cname, dcol, fccol, what, moved) = match test {
+        LoadCase::Cantilever => (
+            "load_deflection",
+            "delta_y",
+            "delta_y_fc",
+            "Deflection of the load point",
+            "deflection δY of the load point",
+        ),
+        LoadCase::Tension => {
+            ("load_displacement", "delta_x", "delta_x_fc", "Displacement of (w, −h/2)", "displacement δX of (w, −h/2)")
+        }
     };
+    let load = Quantity::new("load F", "N");
+    let depth = Quantity::ratio("depth coordinate ξ = (h − |Y|)/h");
     plots.push(PlotSpec {
         file: format!("{cname}.png"),
-        title: format!("{what}, {base_label} vs fully cured{note}"),
+        title: format!("{what} under load, {base_words} and fully cured{note}"),
         curve: cname.into(),
         x: "F".into(),
         y: vec![dcol.into(), fccol.into()],
         shape: false,
+        x_axis: load.clone(),
+        y_axis: Quantity::mm(moved),
+        legend: vec![base_words.clone(), "fully cured".into()],
     });
     plots.push(PlotSpec {
         file: "depth_profile.png".into(),
-        title: format!("G/Ḡ and c_a/c̄_a at x = {:.2} mm vs ξ = (h − |Y|)/h", xc * 1e3),
+        title: format!("Stiffness, chain density and cure through the depth at x = {:.2} mm", xc * 1e3),
         curve: "depth_profile".into(),
         x: "xi".into(),
         y: vec!["G_ratio".into(), "c_a_ratio".into(), "rho".into()],
         shape: false,
+        x_axis: depth.clone(),
+        y_axis: Quantity::ratio("G/Ḡ, c_a/c̄_a, ρ"),
+        legend: vec!["stiffness G/Ḡ".into(), "chain density c_a/c̄_a".into(), "degree of cure ρ".into()],
     });
     if !setups.is_empty() {
         let mut cmp = Curve::new("comparison", &[]);
@@ -473,19 +504,25 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
         prof.rows = transpose(&prof_data);
         plots.push(PlotSpec {
             file: "comparison.png".into(),
-            title: format!("{what}: displacement (m) vs F (N), setups and fully cured"),
+            title: format!("{what} under load: process setups and fully cured"),
             curve: "comparison".into(),
             x: "F".into(),
             y: cmp_cols[1..].to_vec(),
             shape: false,
+            x_axis: load,
+            y_axis: Quantity::mm(moved),
+            legend: cmp_legend,
         });
         plots.push(PlotSpec {
             file: "comparison_profile.png".into(),
-            title: format!("G/Ḡ at x = {:.2} mm vs ξ = (h − |Y|)/h", xc * 1e3),
+            title: format!("Stiffness through the depth at x = {:.2} mm per process setup", xc * 1e3),
             curve: "comparison_profile".into(),
             x: "xi".into(),
             y: prof_cols[1..].to_vec(),
             shape: false,
+            x_axis: depth,
+            y_axis: Quantity::ratio("stiffness G/Ḡ"),
+            legend: prof_legend,
         });
         curves.push(cmp);
         curves.push(prof);
@@ -498,6 +535,9 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
         x: String::new(),
         y: shape_cols,
         shape: true,
+        x_axis: Quantity::mm("x"),
+        y_axis: Quantity::mm("y"),
+        legend: shape_legend,
     });
     curves.push(shape);
 
@@ -521,6 +561,11 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
                 displacement: sol.u.clone(),
                 point_fields: vec![(uname.into(), (0..n).map(|a| sign * sol.u[2 * a + comp] / scale).collect())],
                 cell_fields: vec![("G_ratio".into(), part.cell_field(&body, &values, |k| fld.g[k] / g_bar, bar_ratio))],
+                caption: format!(
+                    "F = {:.3} N, {}",
+                    sol.load_factor * part.force,
+                    if label == "part" { base_words.as_str() } else { "fully cured" }
+                ),
             });
         }
     }

@@ -31,7 +31,7 @@ use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::ProcessParams;
 use crate::process::vat::cure_part;
 use crate::scene::photo::part::{LoadCase, Part, PartField, process_at, relaxation_ratio, uniform_field};
-use crate::scene::{Curve, OutputDecl, PlotSpec, Scene, SceneOutput, Snapshot};
+use crate::scene::{Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::sync::Mutex;
@@ -416,7 +416,7 @@ impl Scene for PhotoOptimize {
         let mut plots = vec![PlotSpec {
             file: "paths.png".into(),
             title: format!(
-                "{} search paths in (v′, I′_m) from ({}, {})",
+                "Searches minimising {} in the normalised process plane from (v′, I′_m) = ({}, {})",
                 if objective == Objective::H1 { "h_1a" } else { "h_2β" },
                 start[0],
                 start[1]
@@ -425,6 +425,11 @@ impl Scene for PhotoOptimize {
             x: String::new(),
             y: pcols,
             shape: true,
+            x_axis: Quantity::ratio("normalised speed v′"),
+            y_axis: Quantity::ratio("normalised intensity I′_m"),
+            legend: std::iter::once("design box".to_string())
+                .chain(wl.iter().map(|a| format!("weight a = {a}")))
+                .collect(),
         }];
         let mut curves = vec![map, path_c, optima.clone(), pp];
         // Objective maps as families of lines h(v′) at fixed I′_m, one picture per weight.
@@ -432,6 +437,7 @@ impl Scene for PhotoOptimize {
             let mut c = Curve::new(&format!("map_a{label}"), &[]);
             let mut cc = vec!["v_prime".to_string()];
             cc.extend((0..n).map(|j| format!("Ip={}", fmt_w(j as f64 / (n - 1) as f64))));
+            let legend = (0..n).map(|j| format!("I′_m = {}", fmt_w(j as f64 / (n - 1) as f64))).collect();
             c.columns = cc.clone();
             for i in 0..n {
                 let mut row = vec![i as f64 / (n - 1) as f64];
@@ -440,11 +446,14 @@ impl Scene for PhotoOptimize {
             }
             plots.push(PlotSpec {
                 file: format!("map_a{label}.png"),
-                title: format!("objective, weight {label}: h vs v′ at fixed I′_m"),
+                title: format!("Objective at weight a = {label} along the speed, one line per intensity"),
                 curve: c.name.clone(),
                 x: "v_prime".into(),
                 y: cc[1..].to_vec(),
                 shape: false,
+                x_axis: Quantity::ratio("normalised speed v′"),
+                y_axis: Quantity::ratio("objective h"),
+                legend,
             });
             curves.push(c);
         }
@@ -496,6 +505,7 @@ impl Scene for PhotoOptimize {
                         (0..nn).map(|k| l.solid.u[2 * k] / scale).collect(),
                     )],
                     cell_fields: vec![("c_a_ratio".into(), ca)],
+                    caption: format!("the optimum for weight a = {label}"),
                 });
                 mesh_out = Some(body);
             }

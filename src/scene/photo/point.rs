@@ -10,7 +10,7 @@ use crate::fe::stepping::{SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::kinetics::{self, ImplicitSettings, Integrator, Kinetics, Stats, integrate_point};
 
-use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 /// SolveReport summing the kinetics work counters.
@@ -97,6 +97,7 @@ impl Scene for PhotoPoint {
             e => e,
         };
         let mut columns = vec!["t".to_string()];
+        let mut legend = Vec::new();
         let mut data: Vec<Vec<f64>> = Vec::new();
         let mut stats = Stats::default();
         let mut scalars = BTreeMap::new();
@@ -126,6 +127,7 @@ impl Scene for PhotoPoint {
                 let name = if o { format!("{}_O2", label(i0)) } else { label(i0) };
                 scalars.insert(format!("{name}_end"), rho.last().copied().unwrap_or(f64::NAN));
                 columns.push(name);
+                legend.push(format!("I_0 = {i0} W/m², oxygen {}", if o { "on" } else { "off" }));
                 data.push(rho);
             }
         }
@@ -137,11 +139,14 @@ impl Scene for PhotoPoint {
         }
         let plots = vec![PlotSpec {
             file: "rho_vs_t.png".into(),
-            title: "PEGDA point cure: degree of cure".into(),
+            title: "PEGDA point cure: degree of cure over time".into(),
             curve: "cure".into(),
             x: "t".into(),
             y: columns[1..].to_vec(),
             shape: false,
+            x_axis: Quantity::new("time t", "s"),
+            y_axis: Quantity::ratio("degree of cure ρ"),
+            legend,
         }];
         Ok(SceneOutput {
             scalars,
