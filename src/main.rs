@@ -42,7 +42,7 @@ enum Command {
     Merge(MergeArgs),
     /// Re-run one stored sample, report bit-identity, write its pictures and VTU.
     SpotCheck(SpotCheckArgs),
-    /// Counts, failures by reason, parameter coverage and output statistics.
+    /// Counts, failures by reason, parameter coverage and output statistics (--plots: redraw the pictures).
     Inspect(InspectArgs),
     /// Check checksums, schema and completeness.
     Validate(ValidateArgs),
@@ -155,6 +155,9 @@ struct SpotCheckArgs {
 #[derive(clap::Args)]
 struct InspectArgs {
     dataset: PathBuf,
+    /// Also redraw the dataset's pictures (DATASET/plots/) from its shards.
+    #[arg(long)]
+    plots: bool,
 }
 
 #[derive(clap::Args)]
@@ -372,6 +375,12 @@ fn cmd_generate(args: GenerateArgs) -> Result<(), Error> {
         100.0 * s.write_s / s.wall_s.max(1e-9),
         out.display()
     );
+    if let Some((index, wall)) = s.slowest {
+        say!(
+            "slowest sample: index {index}, {wall:.3} s (re-run it: morphgen spot-check {} --index {index})",
+            out.display()
+        );
+    }
     Ok(())
 }
 
@@ -416,9 +425,16 @@ fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
 }
 
 fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
-    let InspectArgs { dataset } = args;
+    let InspectArgs { dataset, plots } = args;
     let s = morphgen::dataset::query::inspect(&dataset).map_err(Error::Input)?;
     say!("{s}");
+    if plots {
+        let pictures = morphgen::dataset::query::redraw_pictures(&dataset).map_err(Error::Failure)?;
+        say!("pictures ({}):", pictures.len());
+        for p in &pictures {
+            say!("  {}", dataset.join(&p.file).display());
+        }
+    }
     Ok(())
 }
 

@@ -6,6 +6,9 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+/// The unit shown for quantities of dimension one.
+pub const DIMENSIONLESS: &str = "–";
+
 /// Physical dimension of a parameter and the units accepted for it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum Unit {
@@ -103,6 +106,32 @@ impl Unit {
             Unit::DoseConstant => &[("m2/J", 1.0, 0.0), ("m^2/J", 1.0, 0.0), ("cm2/mJ", 0.1, 0.0)],
             Unit::Acceleration => &[("m/s2", 1.0, 0.0), ("m/s^2", 1.0, 0.0), ("g", 9.80665, 0.0)],
         }
+    }
+
+    /// The unit to show values of about `magnitude` (SI) in, and its factor (SI = shown ×
+    /// factor): the first accepted unit in which the magnitude reads between 1 and 1000
+    /// (0.002 m as 2 mm, 2e6 Pa as 2 MPa), else the SI unit. Spelled for pictures (°C, µm, m²).
+    pub fn display(self, magnitude: f64) -> (String, f64) {
+        let candidates: Vec<(&str, f64)> = self
+            .table()
+            .iter()
+            .filter(|(u, _, o)| *o == 0.0 && !u.contains('^') && !["cm", "C", "°C", "µm"].contains(u))
+            .map(|(u, f, _)| (*u, *f))
+            .collect();
+        let m = magnitude.abs();
+        let pick = candidates
+            .iter()
+            .find(|(_, f)| m > 0.0 && (1.0..1000.0).contains(&(m / f)))
+            .or(candidates.first())
+            .copied()
+            .unwrap_or((self.si(), 1.0));
+        let pretty = match pick.0 {
+            "1" => DIMENSIONLESS.to_string(),
+            u => {
+                u.replace("degC", "°C").replace("um", "µm").replace("m2", "m²").replace("m3", "m³").replace("s2", "s²")
+            }
+        };
+        (pretty, pick.1)
     }
 
     fn accepted(self) -> String {

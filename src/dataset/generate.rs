@@ -3,7 +3,7 @@
 //! crash, `--shard I/N` for cluster runs, then statistics and the dataset card.
 
 use super::campaign::Campaign;
-use super::{row, stats, writer};
+use super::{pictures, row, stats, writer};
 use crate::error::Error;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -360,6 +360,18 @@ impl Options {
     }
 }
 
+/// The dataset's pictures; a picture that cannot be drawn is a warning, never a failed
+/// dataset (the rows are what matters).
+pub fn draw_pictures(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Vec<pictures::Picture> {
+    match pictures::draw(dir, c, files) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("warning: dataset pictures not drawn: {e}");
+            Vec::new()
+        }
+    }
+}
+
 /// Summary of a generation.
 #[derive(Debug, serde::Serialize)]
 pub struct Summary {
@@ -370,6 +382,49 @@ pub struct Summary {
     pub shards_reused: u64,
     pub wall_s: f64,
     pub write_s: f64,
+    /// (index, wall time in s) of the slowest sample computed by this run.
+    pub slowest: Option<(u64, f64)>,
+}
+
+/// Running failure counts by reason class, for the progress bar.
+#[derive(Default)]
+struct FailureTally {
+    /// Failures in shards reused by `--resume` (their reasons are not read).
+    reused: u64,
+    by_class: BTreeMap<String, u64>,
+}
+
+impl FailureTally {
+    fn add(&mut self, class: String) {
+        *self.by_class.entry(class).or_insert(0) += 1;
+    }
+
+    /// "failed 5 (2.5 %): 3 newton did not converge at step #…; 2 invalid sample: …".
+    fn message(&self, done: u64) -> String {
+        const SHOWN: usize = 3;
+        let total = self.reused + self.by_class.values().sum::<u64>();
+        let mut ranked: Vec<(&String, &u64)> = self.by_class.iter().collect();
+        ranked.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        let mut parts: Vec<String> = ranked
+            .iter()
+            .take(SHOWN)
+            .map(|(class, n)| {
+                let short: String = if class.chars().count() > 40 {
+                    class.chars().take(39).chain(['…']).collect()
+                } else {
+                    class.to_string()
+                };
+                format!("{n} {short}")
+            })
+            .collect();
+        if ranked.len() > SHOWN {
+            parts.push(format!("{} other reasons", ranked.len() - SHOWN));
+        }
+        if self.reused > 0 {
+            parts.push(format!("{} in reused shards", self.reused));
+        }
+        format!("failed {total} ({:.1} %): {}", 100.0 * total as f64 / done.max(1) as f64, parts.join("; "))
+    }
 }
 
 pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Error> {
@@ -407,7 +462,10 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
     );
     pb.set_position(reused_rows);
     let mut failed: u64 = entries.values().map(|e| e.failed).sum();
+    // Failures of this run by reason class as they happen; reused shards only count.
+    let tally = std::sync::Mutex::new(FailureTally { reused: failed, ..FailureTally::default() });
     pb.set_message(format!("failed {failed}"));
+    let mut slowest: Option<(u64, f64)> = None;
     let (mut written, mut computed, mut write_s) = (0u64, 0u64, 0.0f64);
     let write_manifest = |entries: &BTreeMap<u64, ShardEntry>, complete: bool| -> Result<(), Error> {
         let m = Manifest {
@@ -437,13 +495,23 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
                 .map(|i| {
                     let r = row::compute(c, i);
                     pb.inc(1);
+                    if r.status != "ok" {
+                        let why = r.reason.as_deref().map_or_else(|| "unknown".into(), stats::reason_class);
+                        let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
+                        t.add(why);
+                        pb.set_message(t.message(pb.position()));
+                    }
                     r
                 })
                 .collect()
         });
         let nf = rows.iter().filter(|r| r.status != "ok").count() as u64;
         failed += nf;
-        pb.set_message(format!("failed {failed}"));
+        for r in &rows {
+            if slowest.is_none_or(|(_, t)| r.wall_time_s > t) {
+                slowest = Some((r.index, r.wall_time_s));
+            }
+        }
         let tw = std::time::Instant::now();
         let rel = shard_file(k);
         let path = dir.join(&rel);
@@ -461,7 +529,8 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
     let st = stats::compute(&files).map_err(Error::Failure)?;
     let text = serde_json::to_string_pretty(&st).map_err(|e| Error::Failure(e.to_string()))?;
     write_atomic(&dir.join("stats.json"), text.as_bytes()).map_err(Error::Failure)?;
-    let card = stats::card(c, &st, opts.shard_label().as_deref());
+    let pictures = draw_pictures(dir, c, &files);
+    let card = stats::card(c, &st, opts.shard_label().as_deref(), &pictures);
     write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(Error::Failure)?;
     write_manifest(&entries, true)?;
     let _ = std::fs::remove_file(dir.join(WRITER_FILE));
@@ -474,5 +543,6 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
         shards_reused: entries.len() as u64 - computed,
         wall_s: t0.elapsed().as_secs_f64(),
         write_s,
+        slowest,
     })
 }

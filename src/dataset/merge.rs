@@ -412,7 +412,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     let st = stats::compute(&files).map_err(fail)?;
     let text = serde_json::to_string_pretty(&st).map_err(|e| fail(e.to_string()))?;
     generate::write_atomic(&tmp.path.join("stats.json"), text.as_bytes()).map_err(fail)?;
-    generate::write_atomic(&tmp.path.join("README.md"), stats::card(&c, &st, None).as_bytes()).map_err(fail)?;
+    let pictures = generate::draw_pictures(&tmp.path, &c, &files);
+    generate::write_atomic(&tmp.path.join("README.md"), stats::card(&c, &st, None, &pictures).as_bytes())
+        .map_err(fail)?;
     let m = &first.manifest;
     let manifest = Manifest {
         morphgen_version: m.morphgen_version.clone(),

@@ -1,10 +1,11 @@
 //! The dataset engine: campaigns, samplers, parallel fan-out, Parquet shards, resume,
-//! manifests, statistics and the dataset card.
+//! manifests, statistics, the dataset card and its pictures.
 
 pub mod campaign;
 pub mod design;
 pub mod generate;
 pub mod merge;
+pub mod pictures;
 pub mod query;
 pub mod row;
 pub mod stats;

@@ -1,6 +1,7 @@
 //! Reading datasets back: `spot-check` (find a row with a polars lazy scan, re-run it,
 //! report bit-identity, write its pictures), `inspect` (counts, failures, coverage,
-//! output statistics) and `validate` (checksums, schema, completeness).
+//! output statistics, `--plots` redraws the pictures) and `validate` (checksums, schema,
+//! completeness).
 
 use super::campaign::Campaign;
 use super::generate::{self, Manifest};
@@ -161,6 +162,15 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         s.push_str(&one_row_listing(&df)?);
     }
     Ok(s)
+}
+
+/// Redraws the dataset's pictures (`plots/`) from the shards its manifest lists, holding
+/// the folder's lock so a generation writing it is not raced.
+pub fn redraw_pictures(dir: &Path) -> Result<Vec<super::pictures::Picture>, String> {
+    let (c, m) = load_campaign(dir)?;
+    let _lock = generate::lock_out(dir).map_err(|e| e.to_string())?;
+    let files: Vec<PathBuf> = m.shards.iter().map(|e| dir.join(&e.file)).collect();
+    super::pictures::draw(dir, &c, &files)
 }
 
 /// A one-row frame of aggregates as "name = value" lines (wide tables wrap unreadably).

@@ -3,6 +3,7 @@
 
 use super::campaign::Campaign;
 use super::design::Distribution;
+use super::pictures::Picture;
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, Int64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
@@ -158,8 +159,9 @@ fn describe_dist(c: &Campaign, key: &str, d: &Distribution) -> String {
     }
 }
 
-/// The dataset card (README.md in the dataset folder).
-pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> String {
+/// The dataset card (README.md in the dataset folder), linking `pictures` by their paths
+/// relative to the folder.
+pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>, pictures: &[Picture]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# morphgen dataset: {}\n", c.scene.name());
     let _ = writeln!(s, "{}\n", c.scene.about());
@@ -181,6 +183,18 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>) -> Str
         env!("CARGO_PKG_VERSION"),
         super::writer::SCHEMA_VERSION
     );
+    if !pictures.is_empty() {
+        let _ = writeln!(s, "## Pictures\n");
+        for p in pictures {
+            let _ = writeln!(s, "{}\n\n![{}]({})\n", p.caption, p.drawn.title.replace(['[', ']'], ""), p.file);
+        }
+        let _ = writeln!(
+            s,
+            "Drawn from the shards at the end of the run; `morphgen inspect <this folder> --plots` redraws them. What each one shows (title, axes, legend) is in `{}/{}`.\n",
+            super::pictures::FOLDER,
+            super::pictures::INDEX
+        );
+    }
     let _ = writeln!(
         s,
         "## Sampled parameters\n\n| column | distribution | observed min | observed max |\n|---|---|---|---|"

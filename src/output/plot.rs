@@ -30,11 +30,11 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
-const SIZE: (u32, u32) = (900, 600);
+pub(super) const SIZE: (u32, u32) = (900, 600);
 const FONT_FAMILY: &str = "morphgen-sans";
 const COLORBAR_WIDTH: u32 = 150;
 /// Matplotlib's tab10: distinguishable lines for a handful of series.
-const PALETTE: [RGBColor; 10] = [
+pub(super) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -66,8 +66,11 @@ const VIRIDIS: [(u8, u8, u8); 9] = [
 /// picture holds no text at all.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Drawn {
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub title: String,
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub x_axis: String,
+    #[serde(skip_serializing_if = "String::is_empty")]
     pub y_axis: String,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub legend: Vec<String>,
@@ -154,7 +157,7 @@ fn legend(series: &[Series], font: Option<&'static str>) -> Vec<String> {
 
 /// The registered font family, if a usable font was found. Loaded once per process
 /// because registration leaks the font bytes (plotters wants `&'static [u8]`).
-fn font() -> Option<&'static str> {
+pub(super) fn font() -> Option<&'static str> {
     static FONT: OnceLock<Option<&'static str>> = OnceLock::new();
     *FONT.get_or_init(load_font)
 }
@@ -207,22 +210,31 @@ fn render_png(
     path: &Path,
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
 ) -> Result<(), String> {
+    render_png_sized(path, SIZE, draw)
+}
+
+/// [`render_png`] for a picture of `size` pixels.
+pub(super) fn render_png_sized(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<(), String> {
     let tmp = crate::atomic::temp_sibling(path, "png").map_err(|e| e.to_string())?;
     crate::atomic::replace(path, &tmp, false, |tmp| {
         // The backend saves itself when dropped, even after a failed draw, so it must
         // be gone (end of this closure) before a failed write's temporary file is removed.
-        let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
         draw(&root).map_err(std::io::Error::other)?;
         root.present().map_err(std::io::Error::other)
     })
     .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
+pub(super) fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
     format!("plot drawing failed: {e}")
 }
 
-fn text(font: &'static str, size: f64) -> TextStyle<'static> {
+pub(super) fn text(font: &'static str, size: f64) -> TextStyle<'static> {
     TextStyle::from((font, size).into_font())
 }
 
@@ -288,7 +300,7 @@ fn deformed_polygons(mesh: &Mesh, displacement: &[f64]) -> Result<Vec<Vec<(f64, 
 
 /// Data range with a 5 % margin; a degenerate (single value) range is widened around
 /// the value so plotters gets a non-empty interval.
-fn padded_range(lo: f64, hi: f64) -> Result<Range<f64>, String> {
+pub(super) fn padded_range(lo: f64, hi: f64) -> Result<Range<f64>, String> {
     let span = hi - lo;
     if !span.is_finite() {
         return Err(format!("data range [{lo}, {hi}] is too large to plot"));
@@ -335,7 +347,7 @@ fn equal_aspect(b: [f64; 4], pixels: (u32, u32)) -> Result<(Range<f64>, Range<f6
 /// float noise such as 0.30000000000000004). Exponent form for tiny or huge values,
 /// unless the data sit on a large offset (1e7 + small changes), where only fixed point
 /// can show the differences.
-fn tick_formatter(r: &Range<f64>) -> impl Fn(&f64) -> String + use<> {
+pub(super) fn tick_formatter(r: &Range<f64>) -> impl Fn(&f64) -> String + use<> {
     // Plotters' tick steps are 1, 2 or 5 × 10^e with at most ~10 ticks, so a tenth of
     // the span bounds the decimal exponent that the labels need.
     let step = ((r.end - r.start).abs() / 10.0).max(f64::MIN_POSITIVE);
@@ -359,7 +371,7 @@ fn tick_formatter(r: &Range<f64>) -> impl Fn(&f64) -> String + use<> {
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// Puts the title above `root` and returns the area left for the chart.
-fn titled<DB: DrawingBackend>(
+pub(super) fn titled<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     font: Option<&'static str>,
     title: &str,
@@ -513,7 +525,7 @@ fn scale_position(v: f64, lo: f64, hi: f64) -> f64 {
     if span > 0.0 { (0.5 * v - 0.5 * lo) / span } else { 0.5 }
 }
 
-fn format_value(v: f64) -> String {
+pub(super) fn format_value(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".into()

@@ -126,8 +126,7 @@ impl Quantity {
     }
 }
 
-/// The unit shown for quantities of dimension one.
-pub const DIMENSIONLESS: &str = "–";
+pub use crate::params::DIMENSIONLESS;
 
 /// The quantity of a snapshot field by its name (the names are also VTU and dataset
 /// column names, so they stay short; pictures say what they are).
