@@ -546,3 +546,31 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
         slowest,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::FailureTally;
+
+    #[test]
+    fn progress_names_failures_by_reason_class() {
+        let mut t = FailureTally { reused: 2, ..FailureTally::default() };
+        for class in [
+            "newton: residual # after # iterations",
+            "invalid sample: key `x`",
+            "newton: residual # after # iterations",
+        ] {
+            t.add(class.to_string());
+        }
+        assert_eq!(
+            t.message(50),
+            "failed 5 (10.0 %): 2 newton: residual # after # iterations; 1 invalid sample: key `x`; 2 in reused shards"
+        );
+        for class in ["c", "d", "a very long reason class that goes on and on about a step"] {
+            t.add(class.to_string());
+        }
+        let m = t.message(100);
+        assert!(m.starts_with("failed 8 (8.0 %): 2 newton"), "{m}");
+        assert!(m.contains("; 2 other reasons;"), "only the three largest classes are named: {m}");
+        assert!(!m.contains("goes on and on about a step"), "{m}");
+    }
+}

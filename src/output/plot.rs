@@ -72,6 +72,11 @@ pub struct Drawn {
     pub x_axis: String,
     #[serde(skip_serializing_if = "String::is_empty")]
     pub y_axis: String,
+    /// Extent of the data in drawn units (after the axis scale), [min, max].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub x_range: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub y_range: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub legend: Vec<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -82,8 +87,23 @@ pub struct Drawn {
 }
 
 impl Drawn {
-    fn new(title: &str, x: &Quantity, y: &Quantity, font: Option<&'static str>) -> Self {
-        Drawn { title: title.into(), x_axis: x.label(), y_axis: y.label(), text: font.is_some(), ..Drawn::default() }
+    fn new<'a>(
+        title: &str,
+        x: &Quantity,
+        y: &Quantity,
+        font: Option<&'static str>,
+        points: impl Iterator<Item = &'a (f64, f64)>,
+    ) -> Self {
+        let b = bounds(points);
+        Drawn {
+            title: title.into(),
+            x_axis: x.label(),
+            y_axis: y.label(),
+            x_range: Some([b[0], b[1]]),
+            y_range: Some([b[2], b[3]]),
+            text: font.is_some(),
+            ..Drawn::default()
+        }
     }
 }
 
@@ -93,7 +113,7 @@ impl Drawn {
 pub fn line_plot(path: &Path, title: &str, x: &Quantity, y: &Quantity, series: &[Series]) -> Result<Drawn, String> {
     check_series("line_plot", series)?;
     let series = scaled(series, x, y);
-    let mut drawn = Drawn::new(title, x, y, font());
+    let mut drawn = Drawn::new(title, x, y, font(), series.iter().flat_map(|s| s.points.iter()));
     drawn.legend = legend(&series, font());
     render_png(path, |root| draw_line_plot(root, font(), title, &x.label(), &y.label(), &series, false))?;
     Ok(drawn)
@@ -119,7 +139,7 @@ pub fn field_plot(
         *p = (p.0 * x.scale, p.1 * y.scale);
     }
     let values: Vec<f64> = cell_values.iter().map(|v| v * field.scale).collect();
-    let mut drawn = Drawn::new(title, x, y, font());
+    let mut drawn = Drawn::new(title, x, y, font(), polygons.iter().flatten());
     drawn.colorbar = Some(field.label());
     render_png(path, |root| {
         draw_field_plot(root, font(), title, &polygons, &values, [&x.label(), &y.label(), &field.label()])
@@ -131,7 +151,7 @@ pub fn field_plot(
 pub fn shape_plot(path: &Path, title: &str, x: &Quantity, y: &Quantity, series: &[Series]) -> Result<Drawn, String> {
     check_series("shape_plot", series)?;
     let series = scaled(series, x, y);
-    let mut drawn = Drawn::new(title, x, y, font());
+    let mut drawn = Drawn::new(title, x, y, font(), series.iter().flat_map(|s| s.points.iter()));
     drawn.legend = legend(&series, font());
     render_png(path, |root| draw_line_plot(root, font(), title, &x.label(), &y.label(), &series, true))?;
     Ok(drawn)
@@ -728,6 +748,47 @@ mod tests {
         let blue = count(&buf, |p| p == (31, 119, 180));
         let orange = count(&buf, |p| p == (255, 127, 14));
         assert!(blue > 500 && orange > 200, "series not drawn: {blue} {orange}");
+    }
+
+    #[test]
+    fn pictures_describe_their_labels_and_scaled_extent() {
+        let dir = TestDir::new("describe");
+        // A 2 mm deflection stored in metres, drawn in mm against °C.
+        let series = [
+            Series {
+                label: "heating".into(),
+                points: (0..=10).map(|i| (20.0 + 6.0 * i as f64, 2e-4 * i as f64)).collect(),
+            },
+            Series { label: "cooling".into(), points: vec![(80.0, 2e-3), (20.0, 1e-3)] },
+        ];
+        let x = Quantity::new("bottom temperature T_B", "°C");
+        let y = Quantity::mm("tip deflection");
+        let d = line_plot(&dir.0.join("l.png"), "Tip deflection at T_B/T_NI = 1.25", &x, &y, &series).unwrap();
+        check_png(&dir.0.join("l.png"));
+        assert_eq!(d.title, "Tip deflection at T_B/T_NI = 1.25");
+        assert_eq!((d.x_axis.as_str(), d.y_axis.as_str()), ("bottom temperature T_B (°C)", "tip deflection (mm)"));
+        assert_eq!(d.x_range, Some([20.0, 80.0]));
+        let [lo, hi] = d.y_range.unwrap();
+        assert!(lo == 0.0 && (hi - 2.0).abs() < 1e-12, "deflection drawn in mm: {lo}..{hi}");
+        assert_eq!(d.text, font().is_some());
+        if d.text {
+            assert_eq!(d.legend, ["heating", "cooling"]);
+        } else {
+            assert!(d.legend.is_empty(), "no legend is drawn without a font");
+        }
+
+        let m = mesh(Order::Linear);
+        let vals: Vec<f64> = (0..m.n_elements()).map(|e| 1e5 * (1 + e) as f64).collect();
+        let g = Quantity::scaled("shear modulus G", "MPa", 1e-6);
+        let (mx, my) = (Quantity::mm("x"), Quantity::mm("y"));
+        // The 2 × 0.25 test strip read as metres is a 2000 mm × 250 mm body in the picture.
+        let d = field_plot(&dir.0.join("f.png"), "G", &m, &vec![0.0; 2 * m.n_nodes()], &vals, &mx, &my, &g).unwrap();
+        assert_eq!(d.colorbar.as_deref(), Some("shear modulus G (MPa)"));
+        assert_eq!((d.x_axis.as_str(), d.y_axis.as_str()), ("x (mm)", "y (mm)"));
+        assert_eq!((d.x_range, d.y_range), (Some([0.0, 2000.0]), Some([0.0, 250.0])));
+        assert!(d.legend.is_empty());
+        let d = shape_plot(&dir.0.join("s.png"), "Midlines", &mx, &my, &series).unwrap();
+        assert_eq!(d.x_range, Some([20_000.0, 80_000.0]));
     }
 
     #[test]
