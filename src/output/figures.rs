@@ -250,17 +250,26 @@ fn draw_stacked_histogram<DB: DrawingBackend>(
     classes: &Classes,
     labels: &PanelLabels,
 ) -> Result<(), String> {
-    let bins = ((values.len() as f64).sqrt().round() as usize).clamp(5, 30);
+    // Bins span the data, not the padded axis: half-empty end bins would read as thin
+    // coverage at the edges of the design.
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (bins, data) = if hi > lo {
+        (((values.len() as f64).sqrt().round() as usize).clamp(5, 30), lo..hi)
+    } else {
+        let w = 0.05 * (xr.end - xr.start);
+        (1, lo - w..lo + w)
+    };
     let mut counts = vec![vec![0usize; classes.names.len()]; bins];
     for (v, k) in values.iter().zip(classes.of) {
-        counts[bin_of(*v, xr, bins)][*k] += 1;
+        counts[bin_of(*v, &data, bins)][*k] += 1;
     }
     let top = counts.iter().map(|c| c.iter().sum::<usize>()).max().unwrap_or(0).max(1) as f64;
     let mut chart = panel_chart(area, f, xr.clone(), 0.0..1.1 * top)?;
     panel_mesh(&mut chart, f, (log, false), labels)?;
-    let w = (xr.end - xr.start) / bins as f64;
+    let w = (data.end - data.start) / bins as f64;
     for (b, c) in counts.iter().enumerate() {
-        let x0 = xr.start + b as f64 * w;
+        let x0 = data.start + b as f64 * w;
         let mut base = 0.0;
         for (k, &m) in c.iter().enumerate().filter(|(_, m)| **m > 0) {
             let color = class_color(k, classes.muted_first);
