@@ -131,6 +131,10 @@ fn assert_equals_single_run(merged: &Path, single: &Path) {
     assert!(json(&merged.join("manifest.json"))["cluster_shard"].is_null());
     assert_eq!(stats_sans_wall(merged), stats_sans_wall(single));
     assert_eq!(std::fs::read(merged.join("README.md")).unwrap(), std::fs::read(single.join("README.md")).unwrap());
+    // The pictures depend on the rows only, so the merged ones are the single run's.
+    let pictures = snapshot(&merged.join("plots"));
+    assert!(pictures.contains_key(Path::new("coverage.png")), "{:?}", pictures.keys());
+    assert!(pictures == snapshot(&single.join("plots")), "merged pictures differ from the single run's");
     assert_eq!(std::fs::read(merged.join("campaign.toml")).unwrap(), STRIP.as_bytes());
 }
 

@@ -395,6 +395,10 @@ struct FailureTally {
 }
 
 impl FailureTally {
+    fn any(&self) -> bool {
+        self.reused > 0 || !self.by_class.is_empty()
+    }
+
     fn add(&mut self, class: String) {
         *self.by_class.entry(class).or_insert(0) += 1;
     }
@@ -495,10 +499,12 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
                 .map(|i| {
                     let r = row::compute(c, i);
                     pb.inc(1);
+                    let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
                     if r.status != "ok" {
-                        let why = r.reason.as_deref().map_or_else(|| "unknown".into(), stats::reason_class);
-                        let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
-                        t.add(why);
+                        t.add(r.reason.as_deref().map_or_else(|| "unknown".into(), stats::reason_class));
+                    }
+                    // Every row moves the failure rate, not only a failed one.
+                    if t.any() {
                         pb.set_message(t.message(pb.position()));
                     }
                     r
