@@ -3,7 +3,7 @@
 //! crash, `--shard I/N` for cluster runs, then statistics and the dataset card.
 
 use super::campaign::Campaign;
-use super::{row, stats, writer};
+use super::{pictures, row, stats, writer};
 use crate::error::Error;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -385,6 +385,18 @@ impl Options {
     }
 }
 
+/// The dataset's pictures; a picture that cannot be drawn is a warning, never a failed
+/// dataset (the rows are what matters).
+pub fn draw_pictures(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Vec<pictures::Picture> {
+    match pictures::draw(dir, c, files) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("warning: dataset pictures not drawn: {e}");
+            Vec::new()
+        }
+    }
+}
+
 /// Summary of a generation.
 #[derive(Debug, serde::Serialize)]
 pub struct Summary {
@@ -395,6 +407,53 @@ pub struct Summary {
     pub shards_reused: u64,
     pub wall_s: f64,
     pub write_s: f64,
+    /// (index, wall time in s) of the slowest sample computed by this run.
+    pub slowest: Option<(u64, f64)>,
+}
+
+/// Running failure counts by reason class, for the progress bar.
+#[derive(Default)]
+struct FailureTally {
+    /// Failures in shards reused by `--resume` (their reasons are not read).
+    reused: u64,
+    by_class: BTreeMap<String, u64>,
+}
+
+impl FailureTally {
+    fn any(&self) -> bool {
+        self.reused > 0 || !self.by_class.is_empty()
+    }
+
+    fn add(&mut self, class: String) {
+        *self.by_class.entry(class).or_insert(0) += 1;
+    }
+
+    /// "failed 5 (2.5 %): 3 newton did not converge at step #…; 2 invalid sample: …".
+    fn message(&self, done: u64) -> String {
+        const SHOWN: usize = 3;
+        let total = self.reused + self.by_class.values().sum::<u64>();
+        let mut ranked: Vec<(&String, &u64)> = self.by_class.iter().collect();
+        ranked.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        let mut parts: Vec<String> = ranked
+            .iter()
+            .take(SHOWN)
+            .map(|(class, n)| {
+                let short: String = if class.chars().count() > 40 {
+                    class.chars().take(39).chain(['…']).collect()
+                } else {
+                    class.to_string()
+                };
+                format!("{n} {short}")
+            })
+            .collect();
+        if ranked.len() > SHOWN {
+            parts.push(format!("{} other reasons", ranked.len() - SHOWN));
+        }
+        if self.reused > 0 {
+            parts.push(format!("{} in reused shards", self.reused));
+        }
+        format!("failed {total} ({:.1} %): {}", 100.0 * total as f64 / done.max(1) as f64, parts.join("; "))
+    }
 }
 
 pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Error> {
@@ -432,7 +491,10 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
     );
     pb.set_position(reused_rows);
     let mut failed: u64 = entries.values().map(|e| e.failed).sum();
+    // Failures of this run by reason class as they happen; reused shards only count.
+    let tally = std::sync::Mutex::new(FailureTally { reused: failed, ..FailureTally::default() });
     pb.set_message(format!("failed {failed}"));
+    let mut slowest: Option<(u64, f64)> = None;
     let (mut written, mut computed, mut write_s) = (0u64, 0u64, 0.0f64);
     let write_manifest = |entries: &BTreeMap<u64, ShardEntry>, complete: bool| -> Result<(), Error> {
         let m = Manifest {
@@ -463,13 +525,25 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
                 .map(|i| {
                     let r = row::compute(c, i);
                     pb.inc(1);
+                    let mut t = tally.lock().unwrap_or_else(|e| e.into_inner());
+                    if r.status != "ok" {
+                        t.add(r.reason.as_deref().map_or_else(|| "unknown".into(), stats::reason_class));
+                    }
+                    // Every row moves the failure rate, not only a failed one.
+                    if t.any() {
+                        pb.set_message(t.message(pb.position()));
+                    }
                     r
                 })
                 .collect()
         });
         let nf = rows.iter().filter(|r| r.status != "ok").count() as u64;
         failed += nf;
-        pb.set_message(format!("failed {failed}"));
+        for r in &rows {
+            if slowest.is_none_or(|(_, t)| r.wall_time_s > t) {
+                slowest = Some((r.index, r.wall_time_s));
+            }
+        }
         let tw = std::time::Instant::now();
         let rel = shard_file(k);
         let path = dir.join(&rel);
@@ -487,7 +561,8 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
     let st = stats::compute(&files).map_err(Error::Failure)?;
     let text = serde_json::to_string_pretty(&st).map_err(|e| Error::Failure(e.to_string()))?;
     write_atomic(&dir.join("stats.json"), text.as_bytes()).map_err(Error::Failure)?;
-    let card = stats::card(c, &st, opts.shard_label().as_deref());
+    let pictures = draw_pictures(dir, c, &files);
+    let card = stats::card(c, &st, opts.shard_label().as_deref(), &pictures);
     write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(Error::Failure)?;
     write_manifest(&entries, true)?;
     let _ = std::fs::remove_file(dir.join(WRITER_FILE));
@@ -500,5 +575,34 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
         shards_reused: entries.len() as u64 - computed,
         wall_s: t0.elapsed().as_secs_f64(),
         write_s,
+        slowest,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FailureTally;
+
+    #[test]
+    fn progress_names_failures_by_reason_class() {
+        let mut t = FailureTally { reused: 2, ..FailureTally::default() };
+        for class in [
+            "newton: residual # after # iterations",
+            "invalid sample: key `x`",
+            "newton: residual # after # iterations",
+        ] {
+            t.add(class.to_string());
+        }
+        assert_eq!(
+            t.message(50),
+            "failed 5 (10.0 %): 2 newton: residual # after # iterations; 1 invalid sample: key `x`; 2 in reused shards"
+        );
+        for class in ["c", "d", "a very long reason class that goes on and on about a step"] {
+            t.add(class.to_string());
+        }
+        let m = t.message(100);
+        assert!(m.starts_with("failed 8 (8.0 %): 2 newton"), "{m}");
+        assert!(m.contains("; 2 other reasons;"), "only the three largest classes are named: {m}");
+        assert!(!m.contains("goes on and on about a step"), "{m}");
+    }
 }

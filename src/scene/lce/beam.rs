@@ -13,7 +13,7 @@ use crate::material::lce::Material;
 use crate::material::lce::{Director, Effectiveness, Lce, OrderLaw};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::scene::lce::thermo::{self, Heating, ThermoMechanical};
-use crate::scene::{Curve, PlotSpec, Scene, SceneOutput};
+use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput};
 use std::collections::BTreeMap;
 
 pub(crate) fn geometry_specs() -> Vec<Spec> {
@@ -73,6 +73,8 @@ pub(crate) struct Record {
     pub key: &'static str,
     pub labels: Vec<String>,
     pub pictures: Vec<String>,
+    /// Picture captions in words.
+    pub captions: Vec<String>,
     pub grid: Option<Vec<f64>>,
     pub track: [f64; 2],
 }
@@ -87,6 +89,7 @@ impl Record {
             key: "output.shape_ratios",
             labels: ratios.iter().map(|r| r.to_string()).collect(),
             pictures: ratios.iter().map(|r| format!("TB_over_TNI_{r:.2}")).collect(),
+            captions: ratios.iter().map(|r| format!("T_B/T_NI = {r:.2}")).collect(),
             grid: None,
             track: [p.real("geometry.length"), 0.0],
         }
@@ -177,7 +180,7 @@ pub(crate) fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, rec: &R
                 row.extend_from_slice(&at(&tm.solid, col));
             }
             if fields {
-                snapshots.push(tm.snapshot(rec.pictures[k].clone(), snaps[k], time));
+                snapshots.push(tm.snapshot(rec.pictures[k].clone(), snaps[k], time).captioned(rec.captions[k].clone()));
             }
         }
     });
@@ -372,22 +375,29 @@ pub(crate) fn run_reissner(
 }
 
 fn beam_plots(shape_cols: Vec<String>) -> Vec<PlotSpec> {
+    let legend = shape_cols.chunks(2).map(|xy| format!("T_B/T_NI = {}", xy[0].trim_start_matches("x@"))).collect();
     vec![
         PlotSpec {
             file: "midline.png".into(),
-            title: "Midline shapes".into(),
+            title: "Midline shapes while heating".into(),
             curve: "midline".into(),
             x: String::new(),
             y: shape_cols,
             shape: true,
+            x_axis: Quantity::mm("x"),
+            y_axis: Quantity::mm("y"),
+            legend,
         },
         PlotSpec {
             file: "tip_path.png".into(),
-            title: "Path of P = (L, 0)".into(),
+            title: "Path of the corner P = (L, 0) while heating".into(),
             curve: "tip_path".into(),
             x: String::new(),
             y: vec!["x_P".into(), "y_P".into()],
             shape: true,
+            x_axis: Quantity::mm("x"),
+            y_axis: Quantity::mm("y"),
+            legend: vec!["corner P".into()],
         },
     ]
 }

@@ -12,7 +12,9 @@ use crate::fe::mesh::{Axis, Mesh};
 use crate::material::inks;
 use crate::material::lce::{Director, Effectiveness, Lce, Material, OrderLaw};
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::scene::{ArrayDecl, ArrayOut, Curve, Fidelity, Headline, OutputDecl, PlotSpec, Preset, Scene, SceneOutput};
+use crate::scene::{
+    ArrayDecl, ArrayOut, Curve, Fidelity, Headline, OutputDecl, PlotSpec, Preset, Quantity, Scene, SceneOutput,
+};
 
 /// Letters of `design.voxels`, in the order of the codes stored in datasets (0, 1, 2, 3).
 pub const ALPHABET: &str = "xyzp";
@@ -231,6 +233,7 @@ impl Scene for LceVoxelBeam {
         let rec = Record {
             labels: temps.iter().map(|t| format!("{t}C")).collect(),
             pictures: temps.iter().map(|t| format!("TB_{t}C")).collect(),
+            captions: temps.iter().map(|t| format!("T_B = {t} °C")).collect(),
             temps,
             key: "output.shape_temperatures",
             grid: Some((0..n_pts).map(|j| j as f64 * ds).collect()),
@@ -292,13 +295,26 @@ fn shape_outputs(out: &mut SceneOutput, rec: &Record, ds: f64) {
         }
         kappa.extend(kk);
     }
+    for plot in out.plots.iter_mut() {
+        match plot.file.as_str() {
+            "midline.png" => plot.legend = rec.captions.clone(),
+            "tip_path.png" => {
+                plot.title = "Path of the midline tip (L, h/2) while heating".into();
+                plot.legend = vec!["midline tip".into()];
+            }
+            _ => {}
+        }
+    }
     out.plots.push(PlotSpec {
         file: "curvature.png".into(),
-        title: "Midline curvature".into(),
+        title: "Midline curvature along the beam".into(),
         curve: "curvature".into(),
         x: "s".into(),
         y: curv.columns[1..].to_vec(),
         shape: false,
+        x_axis: Quantity::mm("arc length s"),
+        y_axis: Quantity::new("curvature κ", "1/m"),
+        legend: rec.captions.clone(),
     });
     out.curves.push(curv);
     out.arrays.push(ArrayOut { name: "shape".into(), shape: vec![k_n, n, 2], values: shape });
