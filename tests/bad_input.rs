@@ -171,12 +171,12 @@ fn cases() -> Vec<Case> {
         scene_cfg(
             "unknown scene",
             "scene = \"lce_blob\"\n",
-            "error: {D}/c.toml: key `scene`: unknown scene \"lce_blob\"; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
+            "error: {D}/c.toml: key `scene`: unknown scene \"lce_blob\"; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, lce_voxel_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
         ),
         scene_cfg(
             "scene not a string",
             "scene = 3\n",
-            "error: {D}/c.toml: key `scene`: expected a scene name string, found integer `3`; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
+            "error: {D}/c.toml: key `scene`: expected a scene name string, found integer `3`; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, lce_voxel_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
         ),
         scene_cfg(
             "missing scene",
@@ -242,7 +242,7 @@ fn cases() -> Vec<Case> {
             "scenes: unknown scene",
             "",
             &["scenes", "lce_blob"],
-            "error: unknown scene \"lce_blob\"; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
+            "error: unknown scene \"lce_blob\"; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, lce_voxel_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
         ),
         // Campaigns (morphgen generate).
         campaign(
@@ -261,25 +261,25 @@ fn cases() -> Vec<Case> {
             "campaign: unknown scene",
             "scene = \"lce_strip\"",
             "scene = \"lce_blob\"",
-            "error: {D}/c.toml: key `campaign.scene`: unknown scene \"lce_blob\"; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
+            "error: {D}/c.toml: key `campaign.scene`: unknown scene \"lce_blob\"; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, lce_voxel_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
         ),
         campaign(
             "campaign: scene not a string",
             "scene = \"lce_strip\"",
             "scene = 3",
-            "error: {D}/c.toml: key `campaign.scene`: expected a scene name string, found integer `3`; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
+            "error: {D}/c.toml: key `campaign.scene`: expected a scene name string, found integer `3`; scenes: lce_strip, lce_strip_crosslink, lce_hinge, lce_beam, lce_crosslink_beam, lce_voxel_beam, photo_point, photo_cure, photo_cantilever, photo_tension, photo_optimize",
         ),
         campaign(
             "campaign: unknown design",
             "design = \"lhs\"",
             "design = \"halton\"",
-            "error: {D}/c.toml: key `campaign.design`: value \"halton\" is not allowed; allowed one of iid, lhs, sobol",
+            "error: {D}/c.toml: key `campaign.design`: value \"halton\" is not allowed; allowed one of iid, lhs, sobol, table",
         ),
         campaign(
             "campaign: unknown key",
             "seed = 1",
             "seed = 1\nthreads = 4",
-            "error: {D}/c.toml: unknown key `campaign.threads`; keys of [campaign]: name, scene, samples, seed, design, shard_rows, row_group_rows, fidelity, max_steps, max_sample_seconds",
+            "error: {D}/c.toml: unknown key `campaign.threads`; keys of [campaign]: name, scene, samples, seed, design, shard_rows, row_group_rows, fidelity, table, table_keys, max_steps, max_sample_seconds",
         ),
         campaign(
             "campaign: samples wrong type",

@@ -69,6 +69,10 @@ fn pins() -> Vec<Pin> {
         pin("lce_beam.toml", "corner_y_end", ReferenceRun(-0.00512368588036263), 4e-2),
         // draft run 3.628606e-03, error 1.8e-03
         pin("lce_crosslink_beam.toml", "corner_y_end", ReferenceRun(0.0036353286376776396), 4e-3),
+        // draft run 1.341516e-03, error 4.9e-03
+        pin("lce_voxel_beam.toml", "tip_y_end", ReferenceRun(0.0013349362668175506), 1e-2),
+        // draft run 1.188323e-03, error 7.0e-02 (one Q9 cell per voxel, 10 K steps)
+        pin("voxel_beam.toml", "tip_y_end", ReferenceRun(0.0011111152039407438), 1e-1),
         // draft run 8.334517e-01, error 6.2e-06
         pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 2e-5),
         // draft run 2.663211e-01, error 1.9e-04
@@ -121,6 +125,11 @@ fn check_declared_outputs(file: &str, sc: &dyn Scene, out: &SceneOutput) {
             assert!(c.columns.iter().any(|x| x == col), "{file}: curve {name} lacks declared column {col}");
         }
         assert!(!c.rows.is_empty(), "{file}: curve {name} is empty");
+    }
+    for a in sc.arrays() {
+        let got = out.arrays.iter().find(|x| x.name == a.name);
+        let got = got.unwrap_or_else(|| panic!("{file}: {} declares array {}, the run has none", sc.name(), a.name));
+        assert_eq!(got.values.len(), got.shape.iter().product::<usize>(), "{file}: array {}", a.name);
     }
 }
 

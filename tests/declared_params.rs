@@ -52,7 +52,13 @@ fn perturbed(spec: &Spec, v: &Value) -> Option<Value> {
             *first = pick(*first, *min, *max, *open)?;
             Some(Value::RealList(ys))
         }
-        (Kind::Pattern { alphabet, .. }, Value::TextList(ts)) => {
+        (Kind::RealGrid { min, max, .. }, Value::RealList(xs)) => {
+            let mut ys = xs.clone();
+            let first = ys.first_mut()?;
+            *first = pick(*first, *min, *max, false)?;
+            Some(Value::RealList(ys))
+        }
+        (Kind::Pattern { alphabet, .. } | Kind::Codes { alphabet, .. }, Value::TextList(ts)) => {
             let mut ts = ts.clone();
             let s = ts.first_mut()?;
             let c0 = s.chars().next()?;
@@ -232,6 +238,28 @@ fn cases() -> Vec<Case> {
                     ("heating.t_end", "\"70 degC\""),
                     ("output.shape_ratios", "[1.2]"),
                     ("design.t_ni_blocks", "[\"50 degC\", \"60 degC\", \"55 degC\", \"45 degC\"]"),
+                ],
+            ],
+            exempt: vec![],
+        },
+        Case {
+            scene: "lce_voxel_beam",
+            contexts: vec![
+                vec![("heating.t_end", "\"70 degC\""), ("output.shape_temperatures", "[\"70 degC\"]")],
+                // Inks and every director code, heated from below.
+                vec![
+                    ("heating.t_end", "\"70 degC\""),
+                    ("output.shape_temperatures", "[\"70 degC\"]"),
+                    ("heating.mode", "\"conduction\""),
+                    ("design.voxels", "[\"xyzpxyzpxyzpxyzp\", \"zzxxyyppxxyyzzpp\"]"),
+                    ("design.inks", "[\"mlhmmlhmmlhmmlhm\", \"hmlhmlhmlhmlhmlh\"]"),
+                ],
+                // Per-voxel T_NI and G (through φ(G)).
+                vec![
+                    ("heating.t_end", "\"70 degC\""),
+                    ("output.shape_temperatures", "[\"70 degC\"]"),
+                    ("design.t_ni", &*Box::leak(format!("[{}]", vec!["\"45 degC\""; 32].join(", ")).into_boxed_str())),
+                    ("design.g", &*Box::leak(format!("[{}]", vec!["\"0.3 MPa\""; 32].join(", ")).into_boxed_str())),
                 ],
             ],
             exempt: vec![],

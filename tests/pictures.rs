@@ -180,10 +180,7 @@ fn a_small_campaign_has_pictures_linked_from_its_card_and_redrawn_by_inspect() {
     let failures = &pictures[1]["drawn"];
     let classes: Vec<&str> = failures["legend"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
     assert_eq!(classes[0], format!("ok ({ok})"));
-    assert!(
-        classes[1].starts_with("invalid sample: key `output.snapshot_ratios`") && count(classes[1]) == failed,
-        "{classes:?}"
-    );
+    assert!(classes[1].starts_with("invalid_sample ") && count(classes[1]) == failed, "{classes:?}");
     let outputs = &pictures[2]["drawn"];
     let hist: Vec<&str> = outputs["panels"].as_array().unwrap().iter().map(|p| p["x_axis"].as_str().unwrap()).collect();
     assert_eq!(hist, ["out.rotation_end_deg"]);

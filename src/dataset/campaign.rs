@@ -43,7 +43,8 @@ pub struct ArrayField {
 }
 
 impl ArrayField {
-    pub fn len(&self) -> usize {
+    /// Values per row.
+    pub fn values(&self) -> usize {
         self.shape.iter().product()
     }
 }
@@ -285,7 +286,9 @@ impl Campaign {
         // The shape of a voxel map is the same in every row (fixed-size columns).
         for spec in &specs {
             let Some(keys) = spec.grid_shape() else { continue };
-            let varied = |k: &str| sampled.iter().any(|s| s.key == k) || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k));
+            let varied = |k: &str| {
+                sampled.iter().any(|s| s.key == k) || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k))
+            };
             if let Some(k) = keys.iter().find(|k| varied(k)) {
                 return Err(format!(
                     "key `{k}`: sets the shape of `{}`, which must be the same in every row; allowed: set it in [fixed]",
@@ -478,7 +481,11 @@ impl Campaign {
             let d = s.dist.dims();
             // Structured samplers draw beyond their coordinates from their own stream.
             let mut rng = None;
-            let mut next = || super::design::unit(rng.get_or_insert_with(|| super::design::stream(self.seed, index, &format!("map:{}", s.key))));
+            let mut next = || {
+                super::design::unit(
+                    rng.get_or_insert_with(|| super::design::stream(self.seed, index, &format!("map:{}", s.key))),
+                )
+            };
             let v = match s.dist.draw(&u[at..at + d], &mut next) {
                 Draw::Real(x) => match spec.kind {
                     Kind::Integer { .. } => Value::Integer(x.round() as i64),
@@ -510,7 +517,8 @@ impl Campaign {
 
     /// Whether `key` varies between rows (sampled, or a column of the design table).
     pub fn is_sampled(&self, key: &str) -> bool {
-        self.sampled.iter().any(|s| s.key == key) || self.table.as_ref().is_some_and(|t| t.keys.iter().any(|k| k == key))
+        self.sampled.iter().any(|s| s.key == key)
+            || self.table.as_ref().is_some_and(|t| t.keys.iter().any(|k| k == key))
     }
 }
 
@@ -597,7 +605,10 @@ fn parse_inline_table(
         .collect::<Result<Vec<_>, _>>()?;
     let only = match c.get("table_keys") {
         None => None,
-        Some(v) => Some(strings(v, "table_keys").map_err(|_| "key `campaign.table_keys`: expected a list of parameter keys".to_string())?),
+        Some(v) => Some(
+            strings(v, "table_keys")
+                .map_err(|_| "key `campaign.table_keys`: expected a list of parameter keys".to_string())?,
+        ),
     };
     super::table::parse_rows(&header, &rows, specs, only.as_deref(), scene)
 }
@@ -639,17 +650,19 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
             ));
         }
     }
-    let pv = get(def, "probabilities", &ctx)?
-        .as_table()
-        .ok_or_else(|| format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}"))?;
+    let pv = get(def, "probabilities", &ctx)?.as_table().ok_or_else(|| {
+        format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}")
+    })?;
     let mut letters = Vec::new();
     let mut probs = Vec::new();
     for (letter, p) in pv {
-        let ch = letter.chars().next().filter(|c| letter.chars().count() == 1 && alphabet.contains(*c)).ok_or_else(|| {
-            format!("key `{ctx}.probabilities.{letter}`: not a letter of the alphabet \"{alphabet}\"")
-        })?;
+        let ch = letter.chars().next().filter(|c| letter.chars().count() == 1 && alphabet.contains(*c)).ok_or_else(
+            || format!("key `{ctx}.probabilities.{letter}`: not a letter of the alphabet \"{alphabet}\""),
+        )?;
         let x = p.as_float().or_else(|| p.as_integer().map(|i| i as f64)).filter(|x| (0.0..=1.0).contains(x));
-        let x = x.ok_or_else(|| format!("key `{ctx}.probabilities.{letter}`: value `{p}` is out of range; allowed [0, 1]"))?;
+        let x = x.ok_or_else(|| {
+            format!("key `{ctx}.probabilities.{letter}`: value `{p}` is out of range; allowed [0, 1]")
+        })?;
         letters.push(ch);
         probs.push(x);
     }
@@ -672,7 +685,9 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
     if dist == "categorical_grid" {
         let uniform_rows = match def.get("uniform_rows") {
             None => false,
-            Some(v) => v.as_bool().ok_or_else(|| format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"))?,
+            Some(v) => {
+                v.as_bool().ok_or_else(|| format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"))?
+            }
         };
         return Ok(Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows });
     }
@@ -697,15 +712,27 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
                 ));
             }
             check_keys(def, &ctx, &["dist", "element"])?;
-            let el = get(def, "element", &ctx)?
-                .as_table()
-                .ok_or_else(|| format!("key `{ctx}.element`: expected a table such as {{ dist = \"uniform\", low = …, high = … }}"))?;
-            let one = Spec { kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(min), ..spec.clone() };
+            let el = get(def, "element", &ctx)?.as_table().ok_or_else(|| {
+                format!("key `{ctx}.element`: expected a table such as {{ dist = \"uniform\", low = …, high = … }}")
+            })?;
+            let one =
+                Spec { kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(min), ..spec.clone() };
             let element = parse_dist(&one, el, base).map_err(|e| e.replace(&ctx, &format!("{ctx}.element")))?;
-            if !matches!(element, Distribution::Uniform { .. } | Distribution::LogUniform { .. } | Distribution::TruncatedNormal { .. } | Distribution::Grid { .. }) {
-                return Err(format!("key `{ctx}.element.dist`: allowed one of uniform, log_uniform, truncated_normal, grid"));
+            if !matches!(
+                element,
+                Distribution::Uniform { .. }
+                    | Distribution::LogUniform { .. }
+                    | Distribution::TruncatedNormal { .. }
+                    | Distribution::Grid { .. }
+            ) {
+                return Err(format!(
+                    "key `{ctx}.element.dist`: allowed one of uniform, log_uniform, truncated_normal, grid"
+                ));
             }
-            return Ok(Distribution::PerVoxel { element: Box::new(element), len: spec.grid_shape().map_or(0, |[r, c]| (base.integer(r) * base.integer(c)) as usize) });
+            return Ok(Distribution::PerVoxel {
+                element: Box::new(element),
+                len: spec.grid_shape().map_or(0, |[r, c]| (base.integer(r) * base.integer(c)) as usize),
+            });
         }
         _ => {}
     }

@@ -83,6 +83,25 @@ impl Letters {
         // Round-off can leave the sum a little below 1: the last letter with p > 0.
         self.letters.iter().zip(&self.probs).rev().find(|(_, p)| **p > 0.0).map_or(self.letters[0], |(c, _)| *c)
     }
+
+    /// A letter other than `prev`, from the others' renormalised probabilities (`prev`
+    /// itself when no other letter has p > 0).
+    pub fn pick_other(&self, prev: char, u: f64) -> char {
+        let rest: f64 = self.letters.iter().zip(&self.probs).filter(|(c, _)| **c != prev).map(|(_, p)| p).sum();
+        if rest <= 0.0 {
+            return prev;
+        }
+        let mut acc = 0.0;
+        let mut last = prev;
+        for (c, p) in self.letters.iter().zip(&self.probs).filter(|(c, p)| **c != prev && **p > 0.0) {
+            acc += p / rest;
+            last = *c;
+            if u < acc {
+                return *c;
+            }
+        }
+        last
+    }
 }
 
 /// A distribution on one parameter, in SI.
@@ -127,8 +146,10 @@ pub enum Distribution {
         uniform_rows: bool,
     },
     /// A voxel map whose rows are runs of equal voxels along x: run lengths geometric
-    /// with mean `mean_run` voxels, each run's letter drawn from `letters` (so a run can
-    /// continue the previous one's letter). Drawn from the sample's own stream.
+    /// with mean `mean_run` voxels (cut at the row's end); the first run's letter drawn
+    /// from `letters`, each next one from the other letters in proportion to their
+    /// probabilities, so a run ends where its letter changes. Drawn from the sample's own
+    /// stream.
     CategoricalRuns {
         letters: Letters,
         rows: usize,
@@ -214,9 +235,12 @@ impl Distribution {
                 let q = 1.0 / mean_run;
                 let part = (0..r)
                     .map(|_| {
-                        let mut row = Vec::with_capacity(c);
+                        let mut row: Vec<char> = Vec::with_capacity(c);
                         while row.len() < c {
-                            let letter = letters.pick(rng());
+                            let letter = match row.last() {
+                                Some(prev) => letters.pick_other(*prev, rng()),
+                                None => letters.pick(rng()),
+                            };
                             let len = if q >= 1.0 {
                                 1
                             } else {

@@ -102,12 +102,12 @@ fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, (ReasonClass, Str
             .arrays
             .iter()
             .find(|x| x.name == a.decl.name)
-            .ok_or_else(|| format!("scene did not produce array {}", a.decl.name))?;
+            .ok_or_else(|| other(format!("scene did not produce array {}", a.decl.name)))?;
         if v.shape != a.shape {
-            return Err(format!("array {} has shape {:?}, the campaign's {:?}", a.decl.name, v.shape, a.shape));
+            return Err(other(format!("array {} has shape {:?}, the campaign's {:?}", a.decl.name, v.shape, a.shape)));
         }
         if let Some(bad) = v.values.iter().find(|x| !x.is_finite()) {
-            return Err(format!("non-finite value {bad} in array {}", a.decl.name));
+            return Err(non_finite(format!("non-finite value {bad} in array {}", a.decl.name)));
         }
         arrays.push(Some(v.values.clone()));
     }

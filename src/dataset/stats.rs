@@ -234,7 +234,11 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>, pictur
         "## Sampled parameters\n\n| column | distribution | observed min | observed max |\n|---|---|---|---|"
     );
     if let Some(t) = &c.table {
-        let _ = writeln!(s, "| {} | the rows of the design table in campaign.toml | | |", t.keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", "));
+        let _ = writeln!(
+            s,
+            "| {} | the rows of the design table in campaign.toml | | |",
+            t.keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+        );
     }
     for p in &c.sampled {
         let o = st.columns.get(&p.key);
@@ -290,11 +294,10 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>, pictur
         let dims = a.shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
         let _ = writeln!(
             s,
-            "| `{}` | fixed_size_list<float64> of {} ({}), null on failure; {} in {}, axes: {} | ({dims}) |",
+            "| `{}` | fixed_size_list<float64> of {} ({}), null on failure; values in {}, axes: {} | ({dims}) |",
             super::writer::array_column(a.decl.name),
-            a.len(),
+            a.values(),
             a.decl.doc,
-            "values",
             a.decl.unit,
             a.decl.axes
         );

@@ -20,8 +20,18 @@ use std::path::Path;
 
 /// Columns of a morphgen dataset that are not scene parameters (ignored in a table read
 /// from a dataset shard).
-const DATASET_COLUMNS: &[&str] =
-    &["index", "seed", "split", "status", "reason", "steps", "newton_iterations", "cutbacks", "final_residual", "wall_time_s"];
+const DATASET_COLUMNS: &[&str] = &[
+    "index",
+    "seed",
+    "split",
+    "status",
+    "reason",
+    "steps",
+    "newton_iterations",
+    "cutbacks",
+    "final_residual",
+    "wall_time_s",
+];
 
 fn is_dataset_column(name: &str) -> bool {
     DATASET_COLUMNS.contains(&name) || ["out.", "curve.", "field.", "array."].iter().any(|p| name.starts_with(p))
@@ -99,7 +109,11 @@ fn read_parquet(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<Strin
         for (name, col) in header.iter().zip(batch.columns()) {
             let spec = specs.iter().find(|s| s.key == name);
             for (i, row) in rows[n0..].iter_mut().enumerate() {
-                row.push(if is_dataset_column(name) { String::new() } else { cell_of(col, i, spec, base).map_err(|e| ctx(&format!("column `{name}`: {e}")))? });
+                row.push(if is_dataset_column(name) {
+                    String::new()
+                } else {
+                    cell_of(col, i, spec, base).map_err(|e| ctx(&format!("column `{name}`: {e}")))?
+                });
             }
         }
     }
@@ -220,7 +234,10 @@ pub fn parse_rows(
         Some(keys) => {
             for k in keys {
                 let col = header.iter().position(|h| h == k).ok_or_else(|| {
-                    format!("key `campaign.table_keys`: the table has no column `{k}`; its columns: {}", header.join(", "))
+                    format!(
+                        "key `campaign.table_keys`: the table has no column `{k}`; its columns: {}",
+                        header.join(", ")
+                    )
                 })?;
                 picked.push(col);
             }
@@ -243,9 +260,10 @@ pub fn parse_rows(
     let mut keys = Vec::new();
     let mut key_specs = Vec::new();
     for &i in &picked {
-        let spec = specs.iter().find(|s| s.key == header[i]).ok_or_else(|| {
-            format!("key `campaign.table_keys`: `{}` is not a parameter of scene {scene}", header[i])
-        })?;
+        let spec = specs
+            .iter()
+            .find(|s| s.key == header[i])
+            .ok_or_else(|| format!("key `campaign.table_keys`: `{}` is not a parameter of scene {scene}", header[i]))?;
         keys.push(header[i].clone());
         key_specs.push(spec);
     }
@@ -253,7 +271,8 @@ pub fn parse_rows(
     for (r, row) in cells.iter().enumerate() {
         let mut vals = Vec::with_capacity(picked.len());
         for (&i, spec) in picked.iter().zip(&key_specs) {
-            let cell = row.get(i).ok_or_else(|| format!("key `campaign.table`: row {r} has no column `{}`", header[i]))?;
+            let cell =
+                row.get(i).ok_or_else(|| format!("key `campaign.table`: row {r} has no column `{}`", header[i]))?;
             vals.push(cell_value(spec, cell).map_err(|e| format!("key `campaign.table`: row {r}: {e}"))?);
         }
         rows.push(vals);

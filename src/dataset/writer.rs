@@ -10,7 +10,8 @@ use super::campaign::Campaign;
 use super::row::Row;
 use crate::params::{Kind, Value};
 use arrow_array::builder::{
-    BooleanBuilder, FixedSizeListBuilder, Float64Builder, Int8Builder, Int64Builder, ListBuilder, StringBuilder, UInt64Builder,
+    BooleanBuilder, FixedSizeListBuilder, Float64Builder, Int8Builder, Int64Builder, ListBuilder, StringBuilder,
+    UInt64Builder,
 };
 use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{DataType, Field, Schema};
@@ -125,15 +126,14 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
         let item = Arc::new(Field::new("item", DataType::Float64, false));
         let shape = a.shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
         fields.push(
-            Field::new(array_column(a.decl.name), DataType::FixedSizeList(item, a.len() as i32), true).with_metadata(
-                meta(&[
+            Field::new(array_column(a.decl.name), DataType::FixedSizeList(item, a.values() as i32), true)
+                .with_metadata(meta(&[
                     ("role", "output array".into()),
                     ("shape", format!("[{shape}]")),
                     ("unit", a.decl.unit.into()),
                     ("axes", a.decl.axes.into()),
                     ("doc", a.decl.doc.into()),
-                ]),
-            ),
+                ])),
         );
     }
     for n in ["steps", "newton_iterations", "cutbacks"] {
@@ -218,8 +218,11 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
                         Some(Value::TextList(v)) => v,
                         _ => return Err(format!("row {}: {} is not a voxel map", r.index, spec.key)),
                     };
-                    let codes: Vec<i8> =
-                        v.iter().flat_map(|row| row.chars()).filter_map(|ch| alphabet.find(ch).map(|k| k as i8)).collect();
+                    let codes: Vec<i8> = v
+                        .iter()
+                        .flat_map(|row| row.chars())
+                        .filter_map(|ch| alphabet.find(ch).map(|k| k as i8))
+                        .collect();
                     if codes.is_empty() {
                         b.values().append_slice(&vec![0; len]);
                         b.append(false);
@@ -227,7 +230,12 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
                         b.values().append_slice(&codes);
                         b.append(true);
                     } else {
-                        return Err(format!("row {}: {} has {} voxels, the campaign {len}", r.index, spec.key, codes.len()));
+                        return Err(format!(
+                            "row {}: {} has {} voxels, the campaign {len}",
+                            r.index,
+                            spec.key,
+                            codes.len()
+                        ));
                     }
                 }
                 Arc::new(b.finish())
@@ -284,7 +292,7 @@ pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordB
         cols.push(fixed_list(rows.iter().map(|r| r.fields[i].as_deref()), f.len));
     }
     for (i, a) in c.arrays.iter().enumerate() {
-        cols.push(fixed_list(rows.iter().map(|r| r.arrays[i].as_deref()), a.len()));
+        cols.push(fixed_list(rows.iter().map(|r| r.arrays[i].as_deref()), a.values()));
     }
     for f in [|r: &Row| r.steps, |r: &Row| r.newton_iterations, |r: &Row| r.cutbacks] {
         let mut b = UInt64Builder::new();

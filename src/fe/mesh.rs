@@ -205,7 +205,10 @@ impl Mesh {
         let xs: Vec<f64> = (0..gx).map(|i| self.nodes[self.grid_node(i, 0)][0]).collect();
         let ys: Vec<f64> = (0..gy).map(|j| self.nodes[self.grid_node(0, j)][1]).collect();
         let (wx, wy) = (self.axis_weights(&xs, p[0]), self.axis_weights(&ys, p[1]));
-        wx.iter().flat_map(|&(i, a)| wy.iter().map(move |&(j, b)| (i, j, a * b))).map(|(i, j, w)| (self.grid_node(i, j), w)).collect()
+        wx.iter()
+            .flat_map(|&(i, a)| wy.iter().map(move |&(j, b)| (i, j, a * b)))
+            .map(|(i, j, w)| (self.grid_node(i, j), w))
+            .collect()
     }
 
     /// 1-D Lagrange weights at `v` on the grid line coordinates `c` (exactly one node
@@ -329,7 +332,10 @@ mod tests {
         let x = Axis::from_widths(0.0, &[0.4, 1.6], &[1, 3]);
         let y = Axis::from_widths(0.0, &[0.3, 0.7], &[1, 2]);
         for (order, f) in [
-            (Order::Quadratic, (|x: f64, y: f64| 1.0 + x * x * y - 3.0 * y * y * x + 0.5 * x * x * y * y) as fn(f64, f64) -> f64),
+            (
+                Order::Quadratic,
+                (|x: f64, y: f64| 1.0 + x * x * y - 3.0 * y * y * x + 0.5 * x * x * y * y) as fn(f64, f64) -> f64,
+            ),
             (Order::Linear, (|x: f64, y: f64| 0.5 - 4.0 * y + 2.0 * x * y) as fn(f64, f64) -> f64),
         ] {
             let m = Mesh::structured(&x, &y, order, |_, _| 0);

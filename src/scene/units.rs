@@ -7,9 +7,9 @@
 pub fn of(name: &str) -> Option<&'static str> {
     Some(match name {
         // Lengths and displacements, m.
-        "corner_x_end" | "corner_y_end" | "mid_tip_x_end" | "mid_tip_y_end" | "x_P" | "y_P" | "delta_x_end"
-        | "delta_y_end" | "delta_y_fc_end" | "delta_x_fc_end" | "delta_fc" | "delta_x" | "delta_y" | "delta_y_fc"
-        | "delta_x_fc" | "cure_depth" | "uncured_depth" | "depth" | "displacement" => "m",
+        "corner_x_end" | "corner_y_end" | "mid_tip_x_end" | "mid_tip_y_end" | "tip_x_end" | "tip_y_end" | "x_P"
+        | "y_P" | "delta_x_end" | "delta_y_end" | "delta_y_fc_end" | "delta_x_fc_end" | "delta_fc" | "delta_x"
+        | "delta_y" | "delta_y_fc" | "delta_x_fc" | "cure_depth" | "uncured_depth" | "depth" | "displacement" => "m",
         "T_B" | "T_B_end" | "T_hinge_mean" | "T" => "degC",
         "time" | "t" | "t_c" => "s",
         "rotation_end_deg" | "rotation_deg" => "deg",

@@ -223,7 +223,8 @@ fn beam_output(
         scalars.insert("corner_y_end".into(), last[3]);
     }
     let shape_cols: Vec<String> = cols[1..].to_vec();
-    SceneOutput { arrays: Vec::new(),
+    SceneOutput {
+        arrays: Vec::new(),
         scalars,
         curves: vec![Curve { name: "midline".into(), columns: cols, rows }, path],
         mesh: None,

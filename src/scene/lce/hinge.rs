@@ -219,7 +219,8 @@ impl Scene for LceHinge {
         }
         scalars.insert("n_elements".into(), tm.solid.mesh.n_elements() as f64);
         scalars.insert("n_equations".into(), tm.solid.dofs.n_eq as f64);
-        Ok(SceneOutput { arrays: Vec::new(),
+        Ok(SceneOutput {
+            arrays: Vec::new(),
             scalars,
             curves: vec![rot, profiles],
             mesh: Some(tm.solid.mesh.clone()),

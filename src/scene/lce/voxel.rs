@@ -177,7 +177,13 @@ impl Scene for LceVoxelBeam {
                 400.0,
                 "bottom temperatures T_B of the recorded shapes (K of them)",
             ),
-            Spec::integer("output.shape_points", 33, 3, 1025, "midline points N, equally spaced in reference arc length"),
+            Spec::integer(
+                "output.shape_points",
+                33,
+                3,
+                1025,
+                "midline points N, equally spaced in reference arc length",
+            ),
         ]);
         s
     }

@@ -221,7 +221,8 @@ impl Scene for PhotoCure {
                 legend: vec!["mean chain density C_a/C̄_a".into(), "mean degree of cure ρ".into()],
             },
         ];
-        Ok(SceneOutput { arrays: Vec::new(),
+        Ok(SceneOutput {
+            arrays: Vec::new(),
             scalars,
             curves: vec![profile, history],
             mesh: Some(mesh),

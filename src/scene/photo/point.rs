@@ -152,7 +152,8 @@ impl Scene for PhotoPoint {
             y_axis: Quantity::ratio("degree of cure ρ"),
             legend,
         }];
-        Ok(SceneOutput { arrays: Vec::new(),
+        Ok(SceneOutput {
+            arrays: Vec::new(),
             scalars,
             curves: vec![curve],
             mesh: None,
