@@ -92,6 +92,8 @@ fn pins() -> Vec<Pin> {
         // draft run -4.943008e-03, error 2.0e-02
         pin("fidelity/lce_beam.toml", "corner_y_end", ReferenceRun(-0.005045948192128236), 5e-2),
         // draft run 1.903970e-03, error 1.2e-03
+        // draft run -1.845580e-03, error 5.0e-02 (one Q9 cell per voxel)
+        pin("fidelity/lce_voxel_beam.toml", "tip_y_end", ReferenceRun(-0.001943693727605243), 1e-1),
         pin("fidelity/lce_crosslink_beam.toml", "corner_y_end", ReferenceRun(0.00190174390636773), 3e-3),
         // draft run 1.951423e-01, error 2.6e-03
         pin("fidelity/photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.19463120242886237), 6e-3),

@@ -184,6 +184,11 @@ const PHOTO_VARIANT_KEYS: &[&str] = &[
     "kinetics.dt_explicit",
 ];
 
+/// A TOML list of `item` repeated `n` times (per-voxel lists).
+fn repeated(item: &str, n: usize) -> &'static str {
+    Box::leak(format!("[{}]", vec![item; n].join(", ")).into_boxed_str())
+}
+
 /// `kv` added to every context.
 fn with(
     kv: (&'static str, &'static str),
@@ -258,8 +263,10 @@ fn cases() -> Vec<Case> {
                 vec![
                     ("heating.t_end", "\"70 degC\""),
                     ("output.shape_temperatures", "[\"70 degC\"]"),
-                    ("design.t_ni", &*Box::leak(format!("[{}]", vec!["\"45 degC\""; 32].join(", ")).into_boxed_str())),
-                    ("design.g", &*Box::leak(format!("[{}]", vec!["\"0.3 MPa\""; 32].join(", ")).into_boxed_str())),
+                    ("design.voxels", "[\"xxxxxxxxxxxxxxxx\", \"yyyyyyyyyyyyyyyy\"]"),
+                    ("design.t_ni", repeated("\"45 degC\"", 32)),
+                    // Voxels below and above the optimal modulus Ḡ: both branches of φ(G).
+                    ("design.g", repeated("\"0.3 MPa\", \"1 MPa\"", 16)),
                 ],
             ],
             exempt: vec![],

@@ -351,6 +351,15 @@ fn a_table_campaign_reruns_a_datasets_designs() {
     std::fs::write(d.join("a.toml"), &src).unwrap();
     let st = bin().args(["generate", "a.toml", "--out", "a", "--quiet"]).current_dir(&d).status().unwrap();
     assert!(st.success());
+    // The dataset's pictures show a few designs beside their shapes, linked from its card.
+    let index: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("a/plots/pictures.json")).unwrap()).unwrap();
+    let mosaic = index.as_array().unwrap().iter().find(|p| p["file"] == "plots/designs.png").expect("no designs.png");
+    let legend: Vec<&str> = mosaic["drawn"]["legend"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
+    assert_eq!(legend[3], "p: passive");
+    assert_eq!(mosaic["drawn"]["panels"].as_array().unwrap().len(), 8, "4 designs, map and shape each");
+    assert_eq!(mosaic["drawn"]["panels"][1]["x_axis"], "x (mm)");
+    assert!(std::fs::read_to_string(d.join("a/README.md")).unwrap().contains("plots/designs.png"));
     let shard = d.join("a/shards/part-00000.parquet");
     let fixed = src[src.find("[fixed.design]").unwrap()..src.find("[sample.").unwrap()].to_string();
     let table = |file: &str, keys: &str| {

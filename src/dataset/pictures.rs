@@ -171,6 +171,100 @@ fn take(
     Ok(())
 }
 
+/// Designs in the voxel mosaic at most.
+const MOSAIC_DESIGNS: usize = 4;
+
+/// For a campaign that varies a voxel map and stores the `shape` array: the first few ok
+/// designs (by index) beside the midline each takes at the last recorded temperature.
+fn mosaic(c: &Campaign, files: &[PathBuf], out: &Path) -> Result<Option<Picture>, String> {
+    let Some(spec) = c.specs.iter().find(|s| matches!(s.kind, Kind::Codes { .. }) && c.is_sampled(s.key)) else {
+        return Ok(None);
+    };
+    let Kind::Codes { alphabet, shape: [rk, ck], .. } = spec.kind else { return Ok(None) };
+    let Some(arr) = c.arrays.iter().find(|a| a.decl.name == "shape" && a.shape.len() == 3) else { return Ok(None) };
+    let (k_n, n) = (arr.shape[0], arr.shape[1]);
+    let (rows, cols) = (c.base.integer(rk) as usize, c.base.integer(ck) as usize);
+    let shape_col = writer::array_column("shape");
+    let mut items = Vec::new();
+    for f in files {
+        let file = std::fs::File::open(f).map_err(|e| format!("cannot open {}: {e}", f.display()))?;
+        let b =
+            ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+        let wanted = ["index", "status", spec.key, shape_col.as_str()];
+        let roots: Vec<usize> = b
+            .schema()
+            .fields()
+            .iter()
+            .enumerate()
+            .filter(|(_, x)| wanted.contains(&x.name().as_str()))
+            .map(|(i, _)| i)
+            .collect();
+        let mask = ProjectionMask::roots(b.parquet_schema(), roots);
+        let reader = b.with_projection(mask).build().map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+        for batch in reader {
+            let batch = batch.map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+            let col =
+                |name: &str| batch.column_by_name(name).ok_or_else(|| format!("{}: no column {name}", f.display()));
+            let index = col("index")?.as_primitive_opt::<UInt64Type>().ok_or("index is not u64")?.clone();
+            let status = col("status")?.as_string_opt::<i32>().ok_or("status is not text")?.clone();
+            let codes = col(spec.key)?.as_fixed_size_list_opt().ok_or("a voxel map is not a fixed-size list")?.clone();
+            let shapes = col(&shape_col)?.as_fixed_size_list_opt().ok_or("an array is not a fixed-size list")?.clone();
+            for r in 0..batch.num_rows() {
+                if items.len() == MOSAIC_DESIGNS {
+                    break;
+                }
+                if status.value(r) != "ok" || !codes.is_valid(r) || !shapes.is_valid(r) {
+                    continue;
+                }
+                let v = shapes.value(r);
+                let xy = v.as_primitive::<Float64Type>().values();
+                let last = &xy[(k_n - 1) * n * 2..k_n * n * 2];
+                items.push(figures::MosaicItem {
+                    label: format!("sample {}", index.value(r)),
+                    rows,
+                    cols,
+                    codes: codes.value(r).as_primitive::<arrow_array::types::Int8Type>().values().to_vec(),
+                    shape: last.chunks(2).map(|p| (p[0] * 1e3, p[1] * 1e3)).collect(),
+                });
+            }
+        }
+        if items.len() == MOSAIC_DESIGNS {
+            break;
+        }
+    }
+    if items.is_empty() {
+        return Ok(None);
+    }
+    let letters: Vec<String> = alphabet.chars().map(|ch| letter_name(spec.key, ch)).collect();
+    let t_last = c.base.list("output.shape_temperatures").last().copied();
+    let at = t_last.map_or(String::new(), |t| format!(" at T_B = {t} °C"));
+    let title = format!("Voxel designs (`{}`, bottom row at the bottom) and their midlines{at}", spec.key);
+    let drawn = figures::mosaic(&out.join("designs.png"), &title, &letters, &items, "(mm)")?;
+    Ok(Some(Picture {
+        file: format!("{FOLDER}/designs.png"),
+        caption: format!(
+            "The first {} ok designs: the voxel map coloured by letter beside the midline it takes{at}.",
+            items.len()
+        ),
+        drawn,
+    }))
+}
+
+/// A voxel letter in words for the mosaic legend.
+fn letter_name(key: &str, ch: char) -> String {
+    let words = match (key, ch) {
+        ("design.voxels", 'x') => "x: director along the beam",
+        ("design.voxels", 'y') => "y: director through the thickness",
+        ("design.voxels", 'z') => "z: director out of plane",
+        ("design.voxels", 'p') => "p: passive",
+        ("design.inks", 'm') => "m: material order law",
+        ("design.inks", 'l') => "l: LTNI ink",
+        ("design.inks", 'h') => "h: HTNI ink",
+        _ => return ch.to_string(),
+    };
+    words.to_string()
+}
+
 /// Linear-interpolated quantile `p` of sorted values.
 fn quantile(sorted: &[f64], p: f64) -> f64 {
     let pos = p * (sorted.len() - 1) as f64;
@@ -274,6 +368,9 @@ pub fn draw(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Result<Vec<Picture>,
     }
 
     pics.extend(fans(c, &d, &out, &thinned)?);
+    if let Some(p) = mosaic(c, files, &out)? {
+        pics.push(p);
+    }
     write_index(&out, &pics)?;
     remove_stale(&out, &pics);
     Ok(pics)

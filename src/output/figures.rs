@@ -555,3 +555,110 @@ mod tests {
         assert_eq!(two_digits(2e6), "2.0e6");
     }
 }
+
+/// One design of a mosaic: its voxel codes (row-major, row 0 at the bottom) and the
+/// midline it takes, in drawn units (mm).
+pub struct MosaicItem {
+    pub label: String,
+    pub rows: usize,
+    pub cols: usize,
+    pub codes: Vec<i8>,
+    pub shape: Vec<(f64, f64)>,
+}
+
+/// A few voxel designs beside the shapes they take: per design, the map coloured by
+/// letter (left) and its midline (right, equal scales); the legend names the letters.
+pub fn mosaic(
+    path: &Path,
+    title: &str,
+    letters: &[String],
+    items: &[MosaicItem],
+    shape_label: &str,
+) -> Result<Drawn, String> {
+    if items.is_empty() {
+        return Err("mosaic: no designs".into());
+    }
+    for it in items {
+        if it.codes.len() != it.rows * it.cols || it.codes.iter().any(|c| *c < 0 || *c as usize >= letters.len()) {
+            return Err(format!(
+                "mosaic: design {:?} has codes outside its {} × {} map or alphabet",
+                it.label, it.rows, it.cols
+            ));
+        }
+        if it.shape.iter().any(|p| !p.0.is_finite() || !p.1.is_finite()) || it.shape.is_empty() {
+            return Err(format!("mosaic: design {:?} has no finite shape", it.label));
+        }
+    }
+    let f = font();
+    let row_h = 170u32;
+    let size = (1000, 80 + 36 + row_h * items.len() as u32);
+    let mut drawn = Drawn { title: title.into(), text: f.is_some(), ..Drawn::default() };
+    if f.is_some() {
+        drawn.legend = letters.to_vec();
+    }
+    let (xs, ys): (Vec<f64>, Vec<f64>) = items.iter().flat_map(|it| it.shape.iter().copied()).unzip();
+    let (xr, yr) = (finite_range(&xs)?, finite_range(&ys)?);
+    for it in items {
+        drawn.panels.push(Drawn { title: it.label.clone(), text: f.is_some(), ..Drawn::default() });
+        drawn.panels.push(Drawn {
+            title: it.label.clone(),
+            x_axis: format!("x {shape_label}"),
+            y_axis: format!("y {shape_label}"),
+            text: f.is_some(),
+            ..Drawn::default()
+        });
+    }
+    render_png_sized(path, size, |root| {
+        root.fill(&WHITE).map_err(draw_err)?;
+        let area = titled(root, f, title)?;
+        let (top, grid) = area.split_vertically(36);
+        if let Some(f) = f {
+            let style = text(f, 15.0).pos(Pos::new(HPos::Left, VPos::Center));
+            let mut x = 20i32;
+            for (k, name) in letters.iter().enumerate() {
+                top.draw(&Rectangle::new([(x, 9), (x + 14, 23)], PALETTE[k % PALETTE.len()].filled()))
+                    .map_err(draw_err)?;
+                top.draw(&Text::new(name.clone(), (x + 20, 16), style.clone())).map_err(draw_err)?;
+                x += 20 + top.estimate_text_size(name, &style).map_err(draw_err)?.0 as i32 + 24;
+            }
+        }
+        for (it, cell) in items.iter().zip(grid.split_evenly((items.len(), 1))) {
+            let (map_area, shape_area) = cell.split_horizontally(480);
+            let mut chart = ChartBuilder::on(&map_area)
+                .margin(12)
+                .caption(&it.label, text(f.unwrap_or("sans-serif"), 14.0))
+                .build_cartesian_2d(0f64..it.cols as f64, 0f64..it.rows as f64)
+                .map_err(draw_err)?;
+            chart
+                .draw_series(it.codes.iter().enumerate().map(|(k, c)| {
+                    let (j, i) = ((k / it.cols) as f64, (k % it.cols) as f64);
+                    Rectangle::new([(i, j), (i + 1.0, j + 1.0)], PALETTE[*c as usize % PALETTE.len()].filled())
+                }))
+                .map_err(draw_err)?;
+            let mut chart = ChartBuilder::on(&shape_area)
+                .margin(12)
+                .x_label_area_size(if f.is_some() { 36 } else { 5 })
+                .y_label_area_size(if f.is_some() { 60 } else { 5 })
+                .build_cartesian_2d(xr.clone(), yr.clone())
+                .map_err(draw_err)?;
+            let (fx, fy) = (tick_formatter(&xr), tick_formatter(&yr));
+            let (dx, dy) = (format!("x {shape_label}"), format!("y {shape_label}"));
+            let mut mesh = chart.configure_mesh();
+            mesh.disable_mesh();
+            if let Some(f) = f {
+                mesh.label_style(text(f, 12.0))
+                    .axis_desc_style(text(f, 13.0))
+                    .x_desc(dx.as_str())
+                    .y_desc(dy.as_str())
+                    .x_label_formatter(&fx)
+                    .y_label_formatter(&fy);
+            }
+            mesh.draw().map_err(draw_err)?;
+            chart
+                .draw_series(LineSeries::new(it.shape.iter().copied(), PALETTE[0].stroke_width(2)))
+                .map_err(draw_err)?;
+        }
+        Ok(())
+    })?;
+    Ok(drawn)
+}
