@@ -183,11 +183,11 @@ fn a_small_campaign_has_pictures_linked_from_its_card_and_redrawn_by_inspect() {
     assert!(classes[1].starts_with("invalid_sample ") && count(classes[1]) == failed, "{classes:?}");
     let outputs = &pictures[2]["drawn"];
     let hist: Vec<&str> = outputs["panels"].as_array().unwrap().iter().map(|p| p["x_axis"].as_str().unwrap()).collect();
-    assert_eq!(hist, ["out.rotation_end_deg"]);
+    assert_eq!(hist, ["out.rotation_end_deg (deg)"]);
     let fan = &pictures[3]["drawn"];
     assert_eq!(
         (fan["x_axis"].as_str(), fan["y_axis"].as_str()),
-        (Some("curve.rotation.T_B"), Some("curve.rotation.rotation_deg"))
+        (Some("curve.rotation.T_B (°C)"), Some("curve.rotation.rotation_deg (deg)"))
     );
     assert!(fan["legend"][0].as_str().unwrap().contains(&format!("of {ok} ok samples")), "{}", fan["legend"]);
 

@@ -171,6 +171,14 @@ fn take(
     Ok(())
 }
 
+/// A column name with its output's unit, e.g. "out.tip_y_end (m)".
+fn with_unit(column: String, output: &str) -> String {
+    match crate::scene::units::of(output) {
+        Some("1") | None => column,
+        Some(u) => format!("{column} ({})", u.replace("degC", "°C")),
+    }
+}
+
 /// Designs in the voxel mosaic at most.
 const MOSAIC_DESIGNS: usize = 4;
 
@@ -352,7 +360,7 @@ pub fn draw(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Result<Vec<Picture>,
         .iter()
         .zip(&d.scalars)
         .map(|(name, v)| Histogram {
-            label: writer::scalar_column(name),
+            label: with_unit(writer::scalar_column(name), name),
             values: v.iter().flatten().copied().collect(),
         })
         .filter(|h| !h.values.is_empty())
@@ -414,7 +422,11 @@ fn fans(c: &Campaign, d: &Data, out: &Path, thinned: &str) -> Result<Vec<Picture
         let cols = &d.curves[k0..k0 + co.columns.len()];
         k0 += co.columns.len();
         let (x_name, x_col, ys) = if co.columns.len() > 1 {
-            (writer::curve_column(&co.name, &co.columns[0]), Some(&cols[0]), 1..co.columns.len())
+            (
+                with_unit(writer::curve_column(&co.name, &co.columns[0]), &co.columns[0]),
+                Some(&cols[0]),
+                1..co.columns.len(),
+            )
         } else {
             ("stored point".to_string(), None, 0..1)
         };
@@ -422,7 +434,7 @@ fn fans(c: &Campaign, d: &Data, out: &Path, thinned: &str) -> Result<Vec<Picture
             if pics.len() >= MAX_FANS {
                 return Ok(pics);
             }
-            let y_name = writer::curve_column(&co.name, &co.columns[j]);
+            let y_name = with_unit(writer::curve_column(&co.name, &co.columns[j]), &co.columns[j]);
             let at = |r: usize, col: &[Option<Vec<f64>>], p: usize| col[r].as_ref().map(|v| v[p]);
             let xs = |r: usize, p: usize| x_col.map_or(Some(p as f64), |xc| at(r, xc, p));
             let mut fan = Fan {

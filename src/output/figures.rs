@@ -423,139 +423,6 @@ pub fn fan_plot(path: &Path, title: &str, x_label: &str, y_label: &str, fan: &Fa
     Ok(drawn)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn scratch(name: &str) -> std::path::PathBuf {
-        let d = std::env::temp_dir().join(format!("morphgen-figures-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
-    }
-
-    /// Width and height from the PNG header.
-    fn png_size(path: &Path) -> (u32, u32) {
-        let b = std::fs::read(path).unwrap();
-        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
-        let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
-        (be(16), be(20))
-    }
-
-    fn axes() -> Vec<GridAxis> {
-        vec![
-            GridAxis { label: "material.t_ni (°C)".into(), values: vec![40.0, 50.0, 60.0, 70.0], log: false },
-            GridAxis { label: "material.g (MPa, log scale)".into(), values: vec![-1.0, -0.5, 0.0, 0.3], log: true },
-            GridAxis { label: "geometry.hinge_width (mm)".into(), values: vec![0.5, 1.0, 1.5, 2.0], log: false },
-        ]
-    }
-
-    #[test]
-    fn pair_plot_describes_every_panel_and_counts_each_class() {
-        let d = scratch("pair");
-        let names = ["ok".to_string(), "failed".to_string()];
-        let of = [0, 1, 0, 0];
-        let classes = Classes { names: &names, of: &of, muted_first: false };
-        let drawn = pair_plot(&d.join("p.png"), "Design coverage", &axes(), &classes).unwrap();
-        assert_eq!(drawn.panels.len(), 9);
-        assert_eq!(drawn.panels[0].y_axis, COUNT_AXIS, "the diagonal holds histograms");
-        assert_eq!(drawn.panels[1].x_axis, "material.g (MPa, log scale)");
-        assert_eq!(drawn.panels[1].y_axis, "material.t_ni (°C)");
-        assert_eq!(drawn.panels[7].x_axis, "material.g (MPa, log scale)");
-        assert_eq!(drawn.panels[7].y_axis, "geometry.hinge_width (mm)");
-        if drawn.text {
-            assert_eq!(drawn.legend, ["ok (3)", "failed (1)"]);
-        }
-        assert_eq!(png_size(&d.join("p.png")), (3 * 300 + 20, 3 * 300 + 80));
-        let one = &axes()[..1];
-        let drawn = pair_plot(&d.join("one.png"), "One input", one, &classes).unwrap();
-        assert_eq!(drawn.panels.len(), 1);
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    #[test]
-    fn bad_figure_inputs_are_errors_and_write_nothing() {
-        let d = scratch("bad");
-        let names = ["ok".to_string()];
-        let classes = Classes { names: &names, of: &[0, 0, 0, 0], muted_first: true };
-        let mut a = axes();
-        a[1].values.pop();
-        assert!(pair_plot(&d.join("a.png"), "t", &a, &classes).unwrap_err().contains("3 values for 4 samples"));
-        let mut a = axes();
-        a[2].values[1] = f64::NAN;
-        assert!(pair_plot(&d.join("b.png"), "t", &a, &classes).unwrap_err().contains("non-finite"));
-        let unnamed = Classes { names: &names, of: &[0, 2, 0, 0], muted_first: true };
-        assert!(pair_plot(&d.join("c.png"), "t", &axes(), &unnamed).unwrap_err().contains("class 2"));
-        assert!(histogram_grid(&d.join("h.png"), "t", &[]).is_err());
-        let empty = [Histogram { label: "out.x".into(), values: vec![] }];
-        assert!(histogram_grid(&d.join("h.png"), "t", &empty).unwrap_err().contains("out.x"));
-        let fan = Fan {
-            x: vec![0.0, 1.0],
-            lo: vec![0.0],
-            median: vec![0.0, 1.0],
-            hi: vec![1.0, 2.0],
-            band_label: "band".into(),
-            samples: vec![],
-        };
-        assert!(fan_plot(&d.join("f.png"), "t", "x", "y", &fan).is_err());
-        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "nothing may be written");
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    #[test]
-    fn fan_and_histograms_describe_what_they_drew() {
-        let d = scratch("fan");
-        let x: Vec<f64> = (0..10).map(|i| 25.0 + 10.0 * i as f64).collect();
-        let fan = Fan {
-            lo: x.iter().map(|t| 0.5 * (t - 25.0)).collect(),
-            median: x.iter().map(|t| t - 25.0).collect(),
-            hi: x.iter().map(|t| 2.0 * (t - 25.0)).collect(),
-            x: x.clone(),
-            band_label: "5–95 % of 40 ok samples".into(),
-            samples: vec![
-                Series { label: "samples 0, 8".into(), points: x.iter().map(|t| (*t, 0.7 * (t - 25.0))).collect() },
-                Series { label: String::new(), points: x.iter().map(|t| (*t, 1.5 * (t - 25.0))).collect() },
-            ],
-        };
-        let drawn = fan_plot(
-            &d.join("f.png"),
-            "rotation_deg against T_B",
-            "curve.rotation.T_B",
-            "curve.rotation.rotation_deg",
-            &fan,
-        )
-        .unwrap();
-        assert_eq!(
-            (drawn.x_axis.as_str(), drawn.y_axis.as_str()),
-            ("curve.rotation.T_B", "curve.rotation.rotation_deg")
-        );
-        if drawn.text {
-            assert_eq!(drawn.legend, ["5–95 % of 40 ok samples", "samples 0, 8", "median"]);
-        }
-        let h = [
-            Histogram { label: "out.a".into(), values: vec![1.0, 2.0, 2.5] },
-            Histogram { label: "out.b".into(), values: vec![3.0; 4] },
-            Histogram { label: "out.c".into(), values: vec![-1.0, 1.0] },
-            Histogram { label: "out.d".into(), values: vec![0.0] },
-        ];
-        let drawn = histogram_grid(&d.join("h.png"), "Scalar outputs", &h).unwrap();
-        let labels: Vec<&str> = drawn.panels.iter().map(|p| p.x_axis.as_str()).collect();
-        assert_eq!(labels, ["out.a", "out.b", "out.c", "out.d"]);
-        assert!(drawn.panels.iter().all(|p| p.y_axis == COUNT_AXIS));
-        assert_eq!(png_size(&d.join("h.png")), (3 * 420, 2 * 300 + 50));
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    #[test]
-    fn log_ticks_read_as_values() {
-        assert_eq!(two_digits(10f64.powf(-0.5)), "0.32");
-        assert_eq!(two_digits(1.0), "1");
-        assert_eq!(two_digits(10f64.powf(0.5)), "3.2");
-        assert_eq!(two_digits(10f64.powf(2.5)), "316");
-        assert_eq!(two_digits(2e6), "2.0e6");
-    }
-}
-
 /// One design of a mosaic: its voxel codes (row-major, row 0 at the bottom) and the
 /// midline it takes, in drawn units (mm).
 pub struct MosaicItem {
@@ -661,4 +528,160 @@ pub fn mosaic(
         Ok(())
     })?;
     Ok(drawn)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("morphgen-figures-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// Width and height from the PNG header.
+    fn png_size(path: &Path) -> (u32, u32) {
+        let b = std::fs::read(path).unwrap();
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+        let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        (be(16), be(20))
+    }
+
+    fn axes() -> Vec<GridAxis> {
+        vec![
+            GridAxis { label: "material.t_ni (°C)".into(), values: vec![40.0, 50.0, 60.0, 70.0], log: false },
+            GridAxis { label: "material.g (MPa, log scale)".into(), values: vec![-1.0, -0.5, 0.0, 0.3], log: true },
+            GridAxis { label: "geometry.hinge_width (mm)".into(), values: vec![0.5, 1.0, 1.5, 2.0], log: false },
+        ]
+    }
+
+    #[test]
+    fn pair_plot_describes_every_panel_and_counts_each_class() {
+        let d = scratch("pair");
+        let names = ["ok".to_string(), "failed".to_string()];
+        let of = [0, 1, 0, 0];
+        let classes = Classes { names: &names, of: &of, muted_first: false };
+        let drawn = pair_plot(&d.join("p.png"), "Design coverage", &axes(), &classes).unwrap();
+        assert_eq!(drawn.panels.len(), 9);
+        assert_eq!(drawn.panels[0].y_axis, COUNT_AXIS, "the diagonal holds histograms");
+        assert_eq!(drawn.panels[1].x_axis, "material.g (MPa, log scale)");
+        assert_eq!(drawn.panels[1].y_axis, "material.t_ni (°C)");
+        assert_eq!(drawn.panels[7].x_axis, "material.g (MPa, log scale)");
+        assert_eq!(drawn.panels[7].y_axis, "geometry.hinge_width (mm)");
+        if drawn.text {
+            assert_eq!(drawn.legend, ["ok (3)", "failed (1)"]);
+        }
+        assert_eq!(png_size(&d.join("p.png")), (3 * 300 + 20, 3 * 300 + 80));
+        let one = &axes()[..1];
+        let drawn = pair_plot(&d.join("one.png"), "One input", one, &classes).unwrap();
+        assert_eq!(drawn.panels.len(), 1);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn bad_figure_inputs_are_errors_and_write_nothing() {
+        let d = scratch("bad");
+        let names = ["ok".to_string()];
+        let classes = Classes { names: &names, of: &[0, 0, 0, 0], muted_first: true };
+        let mut a = axes();
+        a[1].values.pop();
+        assert!(pair_plot(&d.join("a.png"), "t", &a, &classes).unwrap_err().contains("3 values for 4 samples"));
+        let mut a = axes();
+        a[2].values[1] = f64::NAN;
+        assert!(pair_plot(&d.join("b.png"), "t", &a, &classes).unwrap_err().contains("non-finite"));
+        let unnamed = Classes { names: &names, of: &[0, 2, 0, 0], muted_first: true };
+        assert!(pair_plot(&d.join("c.png"), "t", &axes(), &unnamed).unwrap_err().contains("class 2"));
+        assert!(histogram_grid(&d.join("h.png"), "t", &[]).is_err());
+        let empty = [Histogram { label: "out.x".into(), values: vec![] }];
+        assert!(histogram_grid(&d.join("h.png"), "t", &empty).unwrap_err().contains("out.x"));
+        let fan = Fan {
+            x: vec![0.0, 1.0],
+            lo: vec![0.0],
+            median: vec![0.0, 1.0],
+            hi: vec![1.0, 2.0],
+            band_label: "band".into(),
+            samples: vec![],
+        };
+        assert!(fan_plot(&d.join("f.png"), "t", "x", "y", &fan).is_err());
+        let letters = ["x".to_string(), "p".to_string()];
+        let item = |codes: Vec<i8>| MosaicItem {
+            label: "sample 0".into(),
+            rows: 2,
+            cols: 2,
+            codes,
+            shape: vec![(0.0, 0.25), (4.0, 1.0), (8.0, 3.0)],
+        };
+        assert!(
+            mosaic(&d.join("m.png"), "t", &letters, &[item(vec![0, 1, 2, 0])], "(mm)")
+                .unwrap_err()
+                .contains("alphabet")
+        );
+        assert!(mosaic(&d.join("m.png"), "t", &letters, &[item(vec![0, 1, 0])], "(mm)").is_err());
+        assert!(mosaic(&d.join("m.png"), "t", &letters, &[], "(mm)").is_err());
+        assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "nothing may be written");
+        let drawn =
+            mosaic(&d.join("m.png"), "Designs", &letters, &[item(vec![0, 1, 1, 0]), item(vec![1; 4])], "(mm)").unwrap();
+        assert_eq!(drawn.panels.len(), 4);
+        assert_eq!(drawn.panels[1].y_axis, "y (mm)");
+        if drawn.text {
+            assert_eq!(drawn.legend, letters);
+        }
+        std::fs::remove_file(d.join("m.png")).unwrap();
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn fan_and_histograms_describe_what_they_drew() {
+        let d = scratch("fan");
+        let x: Vec<f64> = (0..10).map(|i| 25.0 + 10.0 * i as f64).collect();
+        let fan = Fan {
+            lo: x.iter().map(|t| 0.5 * (t - 25.0)).collect(),
+            median: x.iter().map(|t| t - 25.0).collect(),
+            hi: x.iter().map(|t| 2.0 * (t - 25.0)).collect(),
+            x: x.clone(),
+            band_label: "5–95 % of 40 ok samples".into(),
+            samples: vec![
+                Series { label: "samples 0, 8".into(), points: x.iter().map(|t| (*t, 0.7 * (t - 25.0))).collect() },
+                Series { label: String::new(), points: x.iter().map(|t| (*t, 1.5 * (t - 25.0))).collect() },
+            ],
+        };
+        let drawn = fan_plot(
+            &d.join("f.png"),
+            "rotation_deg against T_B",
+            "curve.rotation.T_B",
+            "curve.rotation.rotation_deg",
+            &fan,
+        )
+        .unwrap();
+        assert_eq!(
+            (drawn.x_axis.as_str(), drawn.y_axis.as_str()),
+            ("curve.rotation.T_B", "curve.rotation.rotation_deg")
+        );
+        if drawn.text {
+            assert_eq!(drawn.legend, ["5–95 % of 40 ok samples", "samples 0, 8", "median"]);
+        }
+        let h = [
+            Histogram { label: "out.a".into(), values: vec![1.0, 2.0, 2.5] },
+            Histogram { label: "out.b".into(), values: vec![3.0; 4] },
+            Histogram { label: "out.c".into(), values: vec![-1.0, 1.0] },
+            Histogram { label: "out.d".into(), values: vec![0.0] },
+        ];
+        let drawn = histogram_grid(&d.join("h.png"), "Scalar outputs", &h).unwrap();
+        let labels: Vec<&str> = drawn.panels.iter().map(|p| p.x_axis.as_str()).collect();
+        assert_eq!(labels, ["out.a", "out.b", "out.c", "out.d"]);
+        assert!(drawn.panels.iter().all(|p| p.y_axis == COUNT_AXIS));
+        assert_eq!(png_size(&d.join("h.png")), (3 * 420, 2 * 300 + 50));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn log_ticks_read_as_values() {
+        assert_eq!(two_digits(10f64.powf(-0.5)), "0.32");
+        assert_eq!(two_digits(1.0), "1");
+        assert_eq!(two_digits(10f64.powf(0.5)), "3.2");
+        assert_eq!(two_digits(10f64.powf(2.5)), "316");
+        assert_eq!(two_digits(2e6), "2.0e6");
+    }
 }
