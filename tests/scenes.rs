@@ -216,3 +216,30 @@ fn midline_is_at_half_thickness_on_uneven_layers() {
     // contraction back over a length of about h).
     assert!((tip[1] - l * lam).abs() < 1e-2 * l * (1.0 - lam).abs(), "x(L) {} vs L λ∥ {}", tip[1], l * lam);
 }
+
+/// An ink preset is the whole order law: an order-law key set beside it is refused, not
+/// silently replaced; at its default it is accepted.
+#[test]
+fn hinge_ink_preset_refuses_order_law_keys() {
+    let sc = scene::find("lce_hinge").unwrap();
+    let short = [("heating.t_end", "\"90 degC\""), ("output.snapshot_ratios", "[1.1]"), ("output.fields", "false")];
+    for (key, value) in [("material.t_ni", "\"60 degC\""), ("material.q0", "0.4"), ("material.c", "\"12 K\"")] {
+        let mut set = short.to_vec();
+        set.extend([("material.ink", "\"ltni\""), (key, value)]);
+        let err =
+            sc.run(&params(sc.as_ref(), &set)).err().unwrap_or_else(|| panic!("{key} beside an ink was accepted"));
+        assert!(err.starts_with(&format!("key `{key}`")) && err.contains("material.ink = \"ltni\""), "{err}");
+        // The same key is used with the custom order law.
+        let mut custom = short.to_vec();
+        custom.push((key, value));
+        assert!(sc.run(&params(sc.as_ref(), &custom)).is_ok());
+    }
+    let set = [
+        ("heating.t_end", "\"130 degC\""),
+        ("output.snapshot_ratios", "[1.1]"),
+        ("output.fields", "false"),
+        ("material.ink", "\"htni\""),
+    ];
+    let out = sc.run(&params(sc.as_ref(), &set));
+    assert!(out.as_ref().is_ok_and(|o| o.report.ok()), "{:?}", out.map(|o| o.report.status));
+}

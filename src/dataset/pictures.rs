@@ -105,25 +105,28 @@ fn read(c: &Campaign, files: &[PathBuf]) -> Result<Data, String> {
     wanted.extend(scalars.iter().map(String::as_str));
     wanted.extend(curves.iter().map(String::as_str));
     for f in files {
-        let file = std::fs::File::open(f).map_err(|e| format!("cannot open {}: {e}", f.display()))?;
-        let b =
-            ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
-        let roots: Vec<usize> = b
-            .schema()
-            .fields()
-            .iter()
-            .enumerate()
-            .filter(|(_, x)| wanted.contains(&x.name().as_str()))
-            .map(|(i, _)| i)
-            .collect();
-        let mask = ProjectionMask::roots(b.parquet_schema(), roots);
-        let reader = b.with_projection(mask).build().map_err(|e| format!("cannot read {}: {e}", f.display()))?;
-        for batch in reader {
+        for batch in columns_of(f, &wanted)? {
             let batch = batch.map_err(|e| format!("cannot read {}: {e}", f.display()))?;
             take(&mut d, &batch, &inputs, &scalars, &curves).map_err(|e| format!("{}: {e}", f.display()))?;
         }
     }
     Ok(d)
+}
+
+/// The batches of shard `f` holding only the `wanted` columns.
+fn columns_of(f: &Path, wanted: &[&str]) -> Result<parquet::arrow::arrow_reader::ParquetRecordBatchReader, String> {
+    let file = std::fs::File::open(f).map_err(|e| format!("cannot open {}: {e}", f.display()))?;
+    let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+    let roots: Vec<usize> = b
+        .schema()
+        .fields()
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| wanted.contains(&x.name().as_str()))
+        .map(|(i, _)| i)
+        .collect();
+    let mask = ProjectionMask::roots(b.parquet_schema(), roots);
+    b.with_projection(mask).build().map_err(|e| format!("cannot read {}: {e}", f.display()))
 }
 
 fn take(
@@ -195,21 +198,7 @@ fn mosaic(c: &Campaign, files: &[PathBuf], out: &Path) -> Result<Option<Picture>
     let shape_col = writer::array_column("shape");
     let mut items = Vec::new();
     for f in files {
-        let file = std::fs::File::open(f).map_err(|e| format!("cannot open {}: {e}", f.display()))?;
-        let b =
-            ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
-        let wanted = ["index", "status", spec.key, shape_col.as_str()];
-        let roots: Vec<usize> = b
-            .schema()
-            .fields()
-            .iter()
-            .enumerate()
-            .filter(|(_, x)| wanted.contains(&x.name().as_str()))
-            .map(|(i, _)| i)
-            .collect();
-        let mask = ProjectionMask::roots(b.parquet_schema(), roots);
-        let reader = b.with_projection(mask).build().map_err(|e| format!("cannot read {}: {e}", f.display()))?;
-        for batch in reader {
+        for batch in columns_of(f, &["index", "status", spec.key, shape_col.as_str()])? {
             let batch = batch.map_err(|e| format!("cannot read {}: {e}", f.display()))?;
             let col =
                 |name: &str| batch.column_by_name(name).ok_or_else(|| format!("{}: no column {name}", f.display()));

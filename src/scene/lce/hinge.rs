@@ -100,7 +100,21 @@ impl Scene for LceHinge {
         let heating = Heating::from_params(p)?;
         let order = match p.text("material.ink") {
             "custom" => OrderLaw { q0: p.real("material.q0"), t_ni: p.real("material.t_ni"), c: p.real("material.c") },
-            name => inks::preset(name).ok_or_else(|| format!("key `material.ink`: no preset \"{name}\""))?,
+            name => {
+                // The preset is the whole order law: an order-law key set beside it would
+                // be silently ignored, so it is refused.
+                let specs = self.specs();
+                for key in ["material.q0", "material.t_ni", "material.c"] {
+                    let default = specs.iter().find(|s| s.key == key).map(|s| &s.default);
+                    if p.values.get(key) != default {
+                        return Err(format!(
+                            "key `{key}`: value {} is set while material.ink = \"{name}\" gives the whole order law (q0, t_ni, c); allowed: material.ink = \"custom\" to use {key}, or leave {key} at its default",
+                            p.real(key)
+                        ));
+                    }
+                }
+                inks::preset(name).ok_or_else(|| format!("key `material.ink`: no preset \"{name}\""))?
+            }
         };
         let (w, h, lt) = (p.real("geometry.hinge_width"), p.real("geometry.thickness"), p.real("geometry.tile_length"));
         let (nx, ny, nt) = (
