@@ -285,6 +285,8 @@ impl Distribution {
                 let t = if *n == 1 { 0.0 } else { k as f64 / (*n - 1) as f64 };
                 Draw::Real(low + t * (high - low))
             }
+            // A voxel map at one corner of its box (every coordinate u), for checks that
+            // try the ends of each sampled range.
             d => d.draw(&vec![u; d.dims()], &mut || u),
         }
     }

@@ -56,8 +56,8 @@ impl DesignTable {
     }
 }
 
-/// Reads `path` (`.csv` or `.parquet`) into column names and rows of cell strings.
-/// `shape_of(key)` gives the (rows, columns) of a voxel map for list-of-code columns.
+/// Reads `path` (`.csv` or `.parquet`) into column names and rows of cell strings; a
+/// Parquet list of codes becomes its map's letters, row length from `base`'s shape keys.
 pub fn read_file(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     match ext {
