@@ -163,6 +163,7 @@ const MECH: &[&[(&str, &str)]] = &[
     &[("material.network", "\"mooney_rivlin\"")],
     &[("cure.source", "\"uniform\""), ("cure.uniform_ratio", "0.5")],
     &[("compare.speeds", "[\"2 mm/s\"]"), ("compare.intensities", "[\"200 W/m2\"]")],
+    &[("load.kind", "\"patch\"")],
 ];
 
 /// Keys of the process and network models that act only when a variant is selected.
@@ -319,6 +320,7 @@ fn cases() -> Vec<Case> {
                 ),
             ]
             .into_iter()
+            .chain([("load.patch_width", "acts only with load.kind = \"patch\"; checked in photo_tension")])
             .chain(PHOTO_VARIANT_KEYS.iter().map(|k| (*k, "acts only in a model variant; checked in photo_tension")))
             .collect(),
         },

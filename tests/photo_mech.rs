@@ -4,7 +4,7 @@
 
 use morphgen::fe::stepping::Status;
 use morphgen::params::Params;
-use morphgen::scene::photo::part::{LoadCase, Part};
+use morphgen::scene::photo::part::{LoadCase, Part, segment_weights};
 use morphgen::scene::{self, Scene, SceneOutput};
 
 const G_BAR: f64 = 267e6;
@@ -164,6 +164,128 @@ fn slender_cantilever_matches_beam_theory() {
     assert!((fe / timo - 1.0).abs() < 0.1, "FE {fe} vs Timoshenko {timo}");
 }
 
+/// The consistent nodal forces of a patch load reproduce the moments of the uniform
+/// traction they replace: Σ w_m s_m^k = ∫_a^b s^k ds/(b − a) for k = 0, 1, 2, exactly for
+/// Q9 edges (quadratic shape functions interpolate s² exactly; Q4 edges only up to k = 1),
+/// also when the segment ends inside an edge.
+#[test]
+fn patch_weights_integrate_the_uniform_traction() {
+    let nodes: Vec<usize> = (0..9).collect();
+    let s: Vec<f64> = (0..9).map(|k| 0.25 * k as f64).collect();
+    for (st, kmax) in [(2usize, 2i32), (1, 1)] {
+        for (a, b) in [(0.0, 2.0), (0.3, 1.1), (0.6, 0.7), (1.5, 2.0), (0.0, 0.45)] {
+            let w = segment_weights(&nodes, &s, st, a, b);
+            for k in 0..=kmax {
+                let fe: f64 = w.iter().map(|&(n, x)| x * s[n].powi(k)).sum();
+                let exact = (b.powi(k + 1) - a.powi(k + 1)) / ((k + 1) as f64 * (b - a));
+                assert!((fe - exact).abs() < 1e-14, "st {st} [{a}, {b}] moment {k}: {fe} vs {exact}");
+            }
+            // Only nodes of edges the segment touches carry load.
+            assert!(w.iter().all(|&(n, _)| s[n] >= a - 0.5 - 1e-12 && s[n] <= b + 0.5 + 1e-12), "{w:?}");
+        }
+    }
+}
+
+fn patch_delta(test: &str, cells: (usize, usize), over: &[(&str, &str)]) -> f64 {
+    let (cx, cy) = (cells.0.to_string(), cells.1.to_string());
+    let mut o = vec![
+        ("cure.source", "\"uniform\""),
+        ("output.points", "1"),
+        ("output.fields", "false"),
+        ("solver.initial_step", "1.0"),
+        ("solver.max_step", "1.0"),
+        ("mesh.cells_x", cx.as_str()),
+        ("mesh.cells_y", cy.as_str()),
+    ];
+    o.extend_from_slice(over);
+    let out = run(test, &o);
+    assert!(out.report.ok(), "{test} {cells:?}: {:?}", out.report.status);
+    let key = if test == "photo_cantilever" { "delta_y_end" } else { "delta_x_end" };
+    out.scalars[key]
+}
+
+/// Under the patch load δ itself converges with the mesh; under the point load it does not.
+/// The 30 × 10 mm fully cured cantilever at 0.02 N (δ/L = 1e-4: linear range), Q9 15 × 5,
+/// 30 × 10, 60 × 20: the patch (2 mm of the end face at the top corner, δ = mean over it)
+/// gives successive differences that shrink by 2.99 (measured; observed order 1.6, 1.5 on
+/// the next pair, docs/fidelity.md), asserted within [2, 4], i.e. an order between 1 — the
+/// compliance error of the clamped corners' singularity is O(h^2λ), λ > 1/2 — and 2. The
+/// point load's differences do not shrink (ratio 1.07: δ grows like log(1/h)), asserted
+/// below 1.3. The Richardson limit of the patch series is checked against Timoshenko
+/// (κ = 5/6) as a consistency check only (L/h = 3 is not slender, the clamped root adds
+/// compliance): measured +0.7 %, within 2 %.
+#[test]
+fn patch_load_deflection_converges_with_the_mesh() {
+    let meshes = [(15, 5), (30, 10), (60, 20)];
+    let patch: Vec<f64> = meshes
+        .iter()
+        .map(|&m| patch_delta("photo_cantilever", m, &[("load.force", "\"0.02 N\""), ("load.kind", "\"patch\"")]))
+        .collect();
+    let point: Vec<f64> = meshes
+        .iter()
+        .map(|&m| patch_delta("photo_cantilever", m, &[("load.force", "\"0.02 N\""), ("load.kind", "\"point\"")]))
+        .collect();
+    let ratio = |d: &[f64]| (d[1] - d[0]) / (d[2] - d[1]);
+    println!("patch δ {patch:?}, ratio {:.3}; point δ {point:?}, ratio {:.3}", ratio(&patch), ratio(&point));
+    assert!(patch[1] > patch[0] && patch[2] > patch[1], "patch δ not monotone: {patch:?}");
+    assert!((2.0..4.0).contains(&ratio(&patch)), "patch: differences shrink by {}", ratio(&patch));
+    assert!(ratio(&point) < 1.3, "point: differences shrink by {}", ratio(&point));
+    let order = ratio(&patch).log2();
+    let limit = patch[2] + (patch[2] - patch[1]) / (2f64.powf(order) - 1.0);
+    let (g, l, t, h, f): (f64, f64, f64, f64, f64) = (G_BAR, 0.03, 1e-3, 0.01, 0.02);
+    let timo = f * l.powi(3) / (3.0 * 3.0 * g * t * h.powi(3) / 12.0) + f * l / (5.0 / 6.0 * g * t * h);
+    println!("Richardson limit {limit:.6e} (order {order:.2}), Timoshenko {timo:.6e}, ratio {:.4}", limit / timo);
+    assert!((limit / timo - 1.0).abs() < 0.02, "limit {limit} vs Timoshenko {timo}");
+}
+
+/// A slender fully cured cantilever (30 × 1 mm) loaded by a uniform shear traction over
+/// its whole end face (patch width = h: δ is the mean end deflection) equals Timoshenko's
+/// beam, δ = F L³/(3 E I) + F L/(κ G A), E = 3G, κ = 5/6, at δ/L = 1e-3. Expected
+/// deviations: the fully clamped root (stiffer, ~0.2 %) and the end-load distribution
+/// (uniform rather than parabolic shear, ≤ 0.1 % at L/h = 30); measured −0.23 % (both
+/// widths), tolerance 0.5 %. A 0.5 mm patch at the top corner gives the same within 0.5 %
+/// too: on a slender part the end section moves as a whole.
+#[test]
+fn slender_patch_loaded_cantilever_matches_timoshenko() {
+    let (g, l, t, h, f): (f64, f64, f64, f64, f64) = (G_BAR, 0.03, 1e-3, 1e-3, 2e-4);
+    let timo = f * l.powi(3) / (3.0 * 3.0 * g * t * h.powi(3) / 12.0) + f * l / (5.0 / 6.0 * g * t * h);
+    for width in ["\"1 mm\"", "\"0.5 mm\""] {
+        let fe = patch_delta(
+            "photo_cantilever",
+            (60, 2),
+            &[
+                ("geometry.height", "\"1 mm\""),
+                ("load.force", "\"2e-4 N\""),
+                ("load.kind", "\"patch\""),
+                ("load.patch_width", width),
+            ],
+        );
+        println!("slender cantilever, patch {width}: FE {fe:.6e}, Timoshenko {timo:.6e}, ratio {:.5}", fe / timo);
+        assert!((fe / timo - 1.0).abs() < 5e-3, "patch {width}: FE {fe} vs Timoshenko {timo}");
+    }
+}
+
+/// On a tied right edge (`tie_x`: one shared u_x) the mean over any patch is that u_x, and
+/// the resultant is the same force, so the homogeneous uniaxial test gives the same δX
+/// under the patch as under the point load (to the Newton tolerance); with the rotating
+/// bar the tension patch converges too (differences shrink by more than 2).
+#[test]
+fn tension_patch_load_is_consistent_and_converges() {
+    let uni = [("bar.kind", "\"tie_x\""), ("support.left", "\"roller\""), ("load.force", "\"500 N\"")];
+    let point = patch_delta("photo_tension", (8, 4), &uni);
+    let mut o = uni.to_vec();
+    o.push(("load.kind", "\"patch\""));
+    let patch = patch_delta("photo_tension", (8, 4), &o);
+    assert!((patch - point).abs() < 1e-8 * point, "tie_x: patch {patch} vs point {point}");
+    let d: Vec<f64> = [(15, 5), (30, 10), (60, 20)]
+        .iter()
+        .map(|&m| patch_delta("photo_tension", m, &[("load.force", "\"5 N\""), ("load.kind", "\"patch\"")]))
+        .collect();
+    let ratio = (d[1] - d[0]) / (d[2] - d[1]);
+    println!("tension patch δX {d:?}, ratio {ratio:.3}");
+    assert!(ratio > 2.0, "tension patch: differences shrink by {ratio}");
+}
+
 /// The cured part: F–δ is monotone, never stiffer than the fully cured part, and the
 /// thesis' ordering holds: slower scan and higher intensity give a stiffer part
 /// (A1 stiffest, A4 softest).
@@ -309,6 +431,17 @@ fn bad_inputs_are_rejected_with_key_value_and_range() {
         (vec![("load.x", "\"40 mm\"")], "load.x", "(0, 0.03] m"),
         (vec![("load.x", "\"0 mm\"")], "load.x", "(0, 0.03] m"),
         (vec![("geometry.height", "\"5 mm\""), ("load.y", "\"-8 mm\"")], "load.y", "[-0.005, 0] m"),
+        (vec![("load.kind", "\"patch\""), ("load.patch_width", "\"12 mm\"")], "load.patch_width", "(0, 0.01] m"),
+        (
+            vec![("load.kind", "\"patch\""), ("load.x", "\"15 mm\""), ("load.y", "\"-5 mm\"")],
+            "load.kind",
+            "on the boundary",
+        ),
+        (
+            vec![("load.kind", "\"patch\""), ("load.x", "\"1 mm\""), ("load.patch_width", "\"3 mm\"")],
+            "load.patch_width",
+            "(0, 0.002) m",
+        ),
         (
             vec![
                 ("compare.speeds", "[\"1 mm/s\", \"2 mm/s\"]"),

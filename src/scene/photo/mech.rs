@@ -50,8 +50,8 @@ use crate::scene::photo::cure::qp_column;
 use crate::scene::photo::params::mech_preset;
 use crate::scene::photo::part::Part;
 use crate::scene::photo::part::{
-    LoadCase, LoadPoint, Loaded, PartField, Source, field_of, positive_list, process_at, relaxation_ratio, source_from,
-    uniform_field,
+    LoadCase, LoadKind, LoadPoint, Loaded, PartField, Source, field_of, positive_list, process_at, relaxation_ratio,
+    source_from, uniform_field,
 };
 use crate::scene::photo::point::report_from;
 use crate::scene::{Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
@@ -461,17 +461,32 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
     let mut plots = Vec::new();
     let flagged = !path_ok || load_uncured;
     let note = if flagged { " — FLAGGED: load path through uncured material (ersatz G_min)" } else { "" };
-    let (cname, dcol, fccol, what, moved) = match test {
-        LoadCase::Cantilever => (
+    let patch = matches!(part.load_kind, LoadKind::Patch { .. });
+    let (cname, dcol, fccol, what, moved) = match (test, patch) {
+        (LoadCase::Cantilever, false) => (
             "load_deflection",
             "delta_y",
             "delta_y_fc",
             "Deflection of the load point",
             "deflection δY of the load point",
         ),
-        LoadCase::Tension => {
+        (LoadCase::Cantilever, true) => (
+            "load_deflection",
+            "delta_y",
+            "delta_y_fc",
+            "Mean deflection of the load patch",
+            "mean deflection δY of the load patch",
+        ),
+        (LoadCase::Tension, false) => {
             ("load_displacement", "delta_x", "delta_x_fc", "Displacement of (w, −h/2)", "displacement δX of (w, −h/2)")
         }
+        (LoadCase::Tension, true) => (
+            "load_displacement",
+            "delta_x",
+            "delta_x_fc",
+            "Mean displacement of the load patch",
+            "mean displacement δX of the load patch",
+        ),
     };
     let load = Quantity::new("load F", "N");
     let depth = Quantity::ratio("depth coordinate ξ = (h − |Y|)/h");

@@ -49,6 +49,69 @@ pub enum Bar {
     TieXY,
 }
 
+/// How the force is put on the part.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LoadKind {
+    /// The whole force on the node nearest the load point. In 2D the displacement under a
+    /// point force is log-singular, so the δ reported there grows like log(1/h) with
+    /// refinement; only ratios to a part loaded the same way (δ/δ̄) converge.
+    Point,
+    /// A uniform traction over a boundary segment of this width (m) centred on the load
+    /// point and shifted to lie on its face, as consistent nodal forces (the edge shape
+    /// functions integrated over the segment); δ is the mean displacement over the
+    /// segment, which converges with the mesh.
+    Patch { width: f64 },
+}
+
+/// The boundary segment a patch load acts on: a grid column (x fixed) or row (y fixed) of
+/// the body mesh and the interval [from, to] of the other coordinate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchSegment {
+    pub along_y: bool,
+    /// Grid column (along_y) or row index of the face in the body mesh.
+    pub line: usize,
+    pub from: f64,
+    pub to: f64,
+}
+
+/// Consistent nodal weights of a unit uniform traction over [a, b] of one grid line:
+/// `nodes` ordered along it with coordinates `s`, `st` grid steps per cell edge (1: Q4,
+/// 2: Q9). w_m = ∫_a^b N_m ds / (b − a), so the weights sum to 1 and Σ w_m u_m is the mean
+/// of the FE displacement over the segment. Gauss–Legendre with 3 points on each overlap
+/// of the segment with an edge integrates the (at most quadratic) N_m exactly, also on an
+/// edge the segment covers only in part.
+pub fn segment_weights(nodes: &[usize], s: &[f64], st: usize, a: f64, b: f64) -> Vec<(usize, f64)> {
+    let gauss = [(-(0.6f64).sqrt(), 5.0 / 9.0), (0.0, 8.0 / 9.0), ((0.6f64).sqrt(), 5.0 / 9.0)];
+    let mut w = vec![0.0; nodes.len()];
+    let n_cells = (nodes.len() - 1) / st;
+    for k in 0..n_cells {
+        let (s0, s1) = (s[k * st], s[k * st + st]);
+        let (lo, hi) = (a.max(s0), b.min(s1));
+        if hi <= lo {
+            continue;
+        }
+        for (g, wg) in gauss {
+            let x = 0.5 * (lo + hi) + 0.5 * (hi - lo) * g;
+            let eta = 2.0 * (x - s0) / (s1 - s0) - 1.0;
+            let n: &[f64] = if st == 1 {
+                &[0.5 * (1.0 - eta), 0.5 * (1.0 + eta)]
+            } else {
+                &[0.5 * eta * (eta - 1.0), 1.0 - eta * eta, 0.5 * eta * (eta + 1.0)]
+            };
+            for (m, nm) in n.iter().enumerate() {
+                w[k * st + m] += nm * wg * 0.5 * (hi - lo) / (b - a);
+            }
+        }
+    }
+    nodes.iter().zip(w).filter(|(_, x)| *x != 0.0).map(|(n, x)| (*n, x)).collect()
+}
+
+/// The interval of width `b` centred on `c`, shifted to lie inside [lo, hi].
+fn place(c: f64, b: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let start = (c - 0.5 * b).clamp(lo, hi - b);
+    (start, start + b)
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Loading {
     /// Clamped at x = 0, downward force at `point` (nearest node).
@@ -70,6 +133,7 @@ pub struct Part {
     pub network: Network,
     pub g_bar: f64,
     pub loading: Loading,
+    pub load_kind: LoadKind,
     /// Largest force, N (load factor 1).
     pub force: f64,
     pub newton: NewtonSettings,
@@ -95,7 +159,7 @@ impl From<CureField> for PartField {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoadPoint {
     pub force: f64,
-    /// Displacement of the monitored node.
+    /// Displacement of the load: the loaded node (point load) or the mean over the patch.
     pub u: [f64; 2],
     /// Rotation of the right edge (chord of its end nodes), degrees, counter-clockwise.
     pub rotation_deg: f64,
@@ -106,7 +170,8 @@ pub struct Loaded {
     pub points: Vec<LoadPoint>,
     pub report: SolveReport,
     pub solid: Solid,
-    pub monitor: usize,
+    /// Loaded nodes of the body mesh and their share of the force (summing to 1).
+    pub monitor: Vec<(usize, f64)>,
 }
 
 const PART: u32 = 0;
@@ -161,6 +226,76 @@ impl Part {
             Loading::Cantilever { point } => point,
             Loading::Tension { y, .. } => [self.width, y],
         }
+    }
+
+    /// The face segment of a patch load (`None` for a point load), or why the load point
+    /// admits none. The cantilever's patch lies on the end face x = w when the point is on
+    /// it (corners included: the lever arm stays w), otherwise on the top or bottom face;
+    /// the tension patch lies on the right edge of the part x = w, where the bar is attached.
+    pub fn patch(&self) -> Result<Option<PatchSegment>, String> {
+        let LoadKind::Patch { width: b } = self.load_kind else { return Ok(None) };
+        let (w, h) = (self.width, self.height);
+        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let [x, y] = self.load_target();
+        let on = |a: f64, c: f64| (a - c).abs() <= 1e-12 * w.max(h);
+        let vertical = || {
+            if b > h * (1.0 + 1e-12) {
+                return Err(format!(
+                    "key `load.patch_width`: value {b} m is longer than the loaded face x = w; allowed (0, {h}] m"
+                ));
+            }
+            let (from, to) = place(y, b.min(h), -h, 0.0);
+            Ok(Some(PatchSegment { along_y: true, line: self.right_column(), from, to }))
+        };
+        match self.loading {
+            Loading::Tension { .. } => vertical(),
+            Loading::Cantilever { .. } if on(x, w) => vertical(),
+            Loading::Cantilever { .. } if on(y, 0.0) || on(y, -h) => {
+                let (from, to) = place(x, b, 0.0, w);
+                // The clamped edge would take part of the force as a reaction.
+                let allowed = (2.0 * x).min(w);
+                if from <= 0.0 || b >= w {
+                    return Err(format!(
+                        "key `load.patch_width`: value {b} m with load.x = {x} m reaches the clamped edge x = 0; allowed (0, {allowed}) m"
+                    ));
+                }
+                let line = if on(y, 0.0) { self.cells.1 * st } else { 0 };
+                Ok(Some(PatchSegment { along_y: false, line, from, to }))
+            }
+            Loading::Cantilever { .. } => Err(format!(
+                "key `load.kind`: value \"patch\" needs the load point on the boundary (load.x = {w} m, or load.y = 0 or {} m); found ({x}, {y}) m",
+                -h
+            )),
+        }
+    }
+
+    /// Loaded nodes of `body` (the body mesh) and their share of the force, summing to 1:
+    /// one node for a point load, the consistent weights of the segment for a patch.
+    pub fn load_weights(&self, body: &Mesh) -> Result<Vec<(usize, f64)>, String> {
+        let target = self.load_target();
+        let Some(seg) = self.patch()? else {
+            let node = match self.loading {
+                // The load acts on the right edge of the part (the bar's inner face).
+                Loading::Tension { .. } => {
+                    let rc = self.right_column();
+                    (0..body.grid.1)
+                        .map(|j| body.grid_node(rc, j))
+                        .min_by(|&a, &c| {
+                            (body.nodes[a][1] - target[1]).abs().total_cmp(&(body.nodes[c][1] - target[1]).abs())
+                        })
+                        .unwrap_or(0)
+                }
+                Loading::Cantilever { .. } => body.nearest_node(target),
+            };
+            return Ok(vec![(node, 1.0)]);
+        };
+        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let (nodes, s): (Vec<usize>, Vec<f64>) = if seg.along_y {
+            (0..body.grid.1).map(|j| body.grid_node(seg.line, j)).map(|n| (n, body.nodes[n][1])).unzip()
+        } else {
+            (0..=self.cells.0 * st).map(|i| body.grid_node(i, seg.line)).map(|n| (n, body.nodes[n][0])).unzip()
+        };
+        Ok(segment_weights(&nodes, &s, st, seg.from, seg.to))
     }
 
     /// Closed boundary of the part (nodes, counter-clockwise from the bottom-left corner).
@@ -225,20 +360,12 @@ impl Part {
                 (0, 1.0)
             }
         };
-        let target = self.load_target();
-        let monitor = match self.loading {
-            // The load acts on the right edge of the part (the bar's inner face).
-            Loading::Tension { .. } => *right
-                .iter()
-                .min_by(|&&a, &&c| {
-                    (body.nodes[a][1] - target[1]).abs().total_cmp(&(body.nodes[c][1] - target[1]).abs())
-                })
-                .unwrap_or(&right[0]),
-            Loading::Cantilever { .. } => body.nearest_node(target),
-        };
+        let monitor = self.load_weights(&body)?;
         let (top, bottom) = (right[right.len() - 1], right[0]);
         let mut solid = Solid::new(body, b.build(), self.depth, laws)?;
-        solid.loads.push(PointLoad { node: monitor, component, value: sign * self.force });
+        for &(node, share) in &monitor {
+            solid.loads.push(PointLoad { node, component, value: sign * share * self.force });
+        }
         let mut points = vec![LoadPoint { force: 0.0, u: [0.0, 0.0], rotation_deg: 0.0 }];
         let force = self.force;
         let report = march(
@@ -251,7 +378,12 @@ impl Part {
             &mut |s, _, lf| {
                 let (pt, pb) = (s.position(top), s.position(bottom));
                 let rotation_deg = (-(pt[0] - pb[0])).atan2(pt[1] - pb[1]).to_degrees();
-                points.push(LoadPoint { force: lf * force, u: [s.u[2 * monitor], s.u[2 * monitor + 1]], rotation_deg });
+                let mut u = [0.0; 2];
+                for &(n, share) in &monitor {
+                    u[0] += share * s.u[2 * n];
+                    u[1] += share * s.u[2 * n + 1];
+                }
+                points.push(LoadPoint { force: lf * force, u, rotation_deg });
             },
         );
         Ok(Loaded { points, report, solid, monitor })
@@ -288,11 +420,12 @@ impl Part {
             })
             .collect();
         let loaded: Vec<usize> = match self.loading {
-            Loading::Cantilever { point } => {
-                // Cells whose closure contains the loaded node.
+            Loading::Cantilever { .. } => {
+                // Cells whose closure contains a loaded node (the cantilever's body mesh
+                // is the part mesh).
                 let mesh = self.mesh();
-                let node = mesh.nearest_node(point);
-                (0..nx * ny).filter(|&e| mesh.element(e).contains(&node)).collect()
+                let nodes: Vec<usize> = self.load_weights(&mesh).unwrap_or_default().iter().map(|w| w.0).collect();
+                (0..nx * ny).filter(|&e| mesh.element(e).iter().any(|n| nodes.contains(n))).collect()
             }
             Loading::Tension { .. } => (0..ny).map(|cy| cy * nx + nx - 1).collect(),
         };
@@ -421,6 +554,19 @@ impl Part {
             ]),
         }
         s.extend([
+            Spec::choice(
+                "load.kind",
+                &["point", "patch"],
+                "point",
+                "force on the nearest node (δ log-singular in 2D), or a uniform traction over load.patch_width (δ = mean over it, converges)",
+            ),
+            Spec::positive(
+                "load.patch_width",
+                Unit::Length,
+                2e-3,
+                10.0,
+                "patch load: width of the loaded face segment, centred on the load point and shifted onto its face",
+            ),
             Spec::real("solver.rel_tol", Unit::None, 1e-9, 1e-14, 1e-3, "Newton relative residual tolerance"),
             Spec::integer("solver.max_iterations", 25, 1, 200, "Newton iterations per step"),
             Spec::real("solver.initial_step", Unit::None, 0.05, 1e-6, 1.0, "first load-factor increment"),
@@ -479,6 +625,11 @@ impl Part {
             network,
             g_bar: p.real("cure.g_bar"),
             loading,
+            load_kind: if p.text("load.kind") == "patch" {
+                LoadKind::Patch { width: p.real("load.patch_width") }
+            } else {
+                LoadKind::Point
+            },
             force: p.real("load.force"),
             newton: NewtonSettings {
                 rel_tol: p.real("solver.rel_tol"),
@@ -487,6 +638,8 @@ impl Part {
             },
             control: StepControl::new(initial, min, max),
         };
+        // A patch that does not fit its face is an input error.
+        part.patch()?;
         // The law must exist at the extreme moduli of the part (input errors, not solve failures).
         part.network.law(part.g_bar)?;
         part.network.law(p.real("cure.g_min_ratio") * part.g_bar)?;
