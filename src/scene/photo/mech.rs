@@ -8,6 +8,11 @@
 //!   bar at mid-height; F–δ_X at (w, −h/2) and the bending that the graded stiffness
 //!   causes (vertical displacement and rotation of the bar).
 //!
+//! The force is the thesis' point force on the nearest node (`load.kind = "point"`,
+//! default: δ there is log-singular in 2D) or a uniform traction over a face segment of
+//! `load.patch_width` (`"patch"`: δ is the mean over it and converges), see
+//! [`crate::scene::photo::part::LoadKind`].
+//!
 //! Coordinates follow the thesis' vat: x ∈ [0, w] along the scan, y ∈ [−h, 0] with the
 //! irradiated surface at y = 0, so (w, −h/2) is mid-height on the right edge.
 //!
@@ -620,8 +625,9 @@ impl Scene for PhotoCantilever {
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(8, 3), (60, 20)])
     }
-    // δY/δ̄Y: the displacement under a point load is log-singular in 2D, so δY alone
-    // converges only like 1/log(1/h); the ratio to the fully cured part cancels that.
+    // δY/δ̄Y: under the default point load the displacement is log-singular in 2D, so δY
+    // alone does not converge; the ratio to the fully cured part cancels that (under
+    // `load.kind = "patch"` δY converges too, docs/fidelity.md).
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("delta_ratio_end")
     }
