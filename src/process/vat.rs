@@ -21,8 +21,8 @@ use super::cure::CureLaw;
 use super::kinetics::{self, Absorbance, Integrator, Kinetics, PointState, Stats};
 use super::laser::{Laser, Surface};
 use super::light::{Light, LightSolver};
-use crate::fe::element::ElementValues;
-use crate::fe::mesh::Mesh;
+use crate::fe::element::{ElementValues, Quadrature};
+use crate::fe::mesh::{Axis, Mesh, Order};
 
 /// Called after every macro step with the time, the index of the output stop reached
 /// (if any) and the vat.
@@ -97,6 +97,20 @@ impl Vat {
 
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
+    }
+
+    /// Replaces the state of every point (a later exposure of a layered part starts from
+    /// the kinetics state the earlier ones left) and restarts the clock at t = 0, where a
+    /// scan program starts; the light is rebuilt from the new state.
+    pub fn restart_from(&mut self, states: &[PointState]) -> Result<(), String> {
+        if states.len() != self.points.len() {
+            return Err(format!("vat: {} point states for {} points", states.len(), self.points.len()));
+        }
+        self.points.copy_from_slice(states);
+        self.time = 0.0;
+        self.primed = false;
+        self.update_absorbance()?;
+        Ok(())
     }
 
     pub fn rho(&self, q: usize) -> f64 {
@@ -327,6 +341,96 @@ pub fn cure_part(mesh: &Mesh, values: &ElementValues, process: &ProcessParams) -
     f.macro_steps = vat.macro_steps;
     f.light_recomputations = vat.light.recomputations();
     Ok(f)
+}
+
+/// One layer of a part cured layer by layer (the bottom layer first): its thickness, its
+/// cells through the thickness, and the scan program that exposes it once it is deposited,
+/// repeated `passes` times (each pass a full scan and its dark time).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layer {
+    pub thickness: f64,
+    pub cells: usize,
+    pub laser: Laser,
+    pub passes: usize,
+}
+
+/// The stack of `layers` (bottom first) as a structured mesh: x ∈ [0, w], y from −h (h the
+/// thickness of `total`, the whole part) up to the top of the last of `layers`, each layer
+/// on its own rows of cells. The stack of the first k layers is the first k layers' rows of
+/// the whole part's mesh, node for node and quadrature point for quadrature point, so point
+/// states carry over between exposures by index.
+pub fn stack_mesh(width: f64, cells_x: usize, order: Order, layers: &[Layer], total: &[Layer]) -> Mesh {
+    let h: f64 = total.iter().map(|l| l.thickness).sum();
+    let widths: Vec<f64> = layers.iter().map(|l| l.thickness).collect();
+    let cells: Vec<usize> = layers.iter().map(|l| l.cells).collect();
+    Mesh::structured(&Axis::uniform(0.0, width, cells_x), &Axis::from_widths(-h, &widths, &cells), order, |_, iy| {
+        iy as u32
+    })
+}
+
+/// A part cured layer by layer: the whole part's mesh and values, the cured field, the
+/// layer of every cell, and the energy Γ of all exposures.
+pub struct LayeredCure {
+    pub mesh: Mesh,
+    pub values: ElementValues,
+    pub field: CureField,
+    /// ρ at every quadrature point of the whole part after each exposure (points of
+    /// layers not yet deposited: 0).
+    pub rho_after: Vec<Vec<f64>>,
+    pub energy: f64,
+}
+
+/// Cures `layers` one after the other (docs/model.md §4.5): layer k is deposited as fresh
+/// resin on top of layers 0..k and the stack is exposed by layer k's scan program on its
+/// new top surface; the light reaches the layers below through the absorbance of all the
+/// material above (cured and uncured, per the absorbance model), so lower layers keep
+/// curing, and every point keeps its kinetics state from one exposure to the next. The
+/// kinetics, absorbance, light solver, integrator, macro-step rule and cure law are
+/// `process`'s; its laser is replaced by each layer's.
+pub fn cure_layers(
+    width: f64,
+    cells_x: usize,
+    order: Order,
+    layers: &[Layer],
+    process: &ProcessParams,
+) -> Result<LayeredCure, String> {
+    if layers.is_empty() {
+        return Err("layers: at least one layer is needed".into());
+    }
+    let quadrature = Quadrature::for_order(order);
+    let mut states: Vec<PointState> = Vec::new();
+    let mut stats = Stats::default();
+    let (mut macro_steps, mut recomputations, mut energy) = (0, 0, 0.0);
+    let mut rho_after = Vec::with_capacity(layers.len());
+    let whole = stack_mesh(width, cells_x, order, layers, layers);
+    let values = ElementValues::new(&whole, &quadrature)?;
+    for (k, layer) in layers.iter().enumerate() {
+        let pr = ProcessParams { laser: layer.laser, ..*process };
+        pr.validate()?;
+        let mesh = stack_mesh(width, cells_x, order, &layers[..=k], layers);
+        let sub = ElementValues::new(&mesh, &quadrature)?;
+        let mut vat = Vat::new(&mesh, &sub, pr.kinetics, pr.absorbance, pr.light, pr.integrator)?;
+        states.resize(vat.len(), PointState::new(&pr.kinetics));
+        for _ in 0..layer.passes {
+            vat.restart_from(&states)?;
+            vat.run(&pr.laser, &pr.schedule(), &[], &mut |_, _, _| Ok(()))
+                .map_err(|e| format!("layer {}: {e}", k + 1))?;
+            states.copy_from_slice(&vat.points);
+            energy += pr.laser.energy();
+        }
+        stats.add(&vat.stats);
+        macro_steps += vat.macro_steps;
+        recomputations += vat.light.recomputations();
+        let mut rho: Vec<f64> = states.iter().map(|p| pr.kinetics.rho(&p.y)).collect();
+        rho.resize(values.jxw.len(), 0.0);
+        rho_after.push(rho);
+    }
+    let rho = states.iter().map(|p| process.kinetics.rho(&p.y)).collect();
+    let mut field = CureField::from_rho(rho, &process.cure, &values.jxw);
+    field.stats = stats;
+    field.macro_steps = macro_steps;
+    field.light_recomputations = recomputations;
+    Ok(LayeredCure { mesh: whole, values, field, rho_after, energy })
 }
 
 /// Depth (from the surface) at which ρ falls to `rho_gel` along a column of points given
