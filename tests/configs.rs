@@ -77,6 +77,8 @@ fn pins() -> Vec<Pin> {
         pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 2e-5),
         // draft run 2.663211e-01, error 1.9e-04
         pin("photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.2662695297384721), 4e-4),
+        // draft run 8.312846e-01, error 9.5e-06
+        pin("photo_multilayer.toml", "mean_c_a_ratio", ReferenceRun(0.831292493479593), 2e-5),
         // draft run 1.232758e+00, error 7.2e-03
         pin("photo_cantilever.toml", "delta_ratio_end", ReferenceRun(1.2239591197467088), 2e-2),
         // draft run 5.271088e+00, error 6.1e-03

@@ -288,7 +288,21 @@ fn cases() -> Vec<Case> {
             ],
             exempt: vec![],
         },
-        Case { scene: "photo_cure", contexts: photo_contexts(&[]), exempt: vec![] },
+        // Layered: two layers with their own programs, then one layer scanned twice.
+        Case {
+            scene: "photo_cure",
+            contexts: photo_contexts(&[
+                &[
+                    ("layers.count", "2"),
+                    ("mesh.cells_y", "6"),
+                    ("layers.speeds", "[\"1 mm/s\"]"),
+                    ("layers.intensities", "[\"150 W/m2\"]"),
+                    ("layers.dark_times", "[\"1 s\"]"),
+                ],
+                &[("layers.passes", "2")],
+            ]),
+            exempt: vec![],
+        },
         // A tenth of the shipped loads: every cure variant's part must carry them.
         Case {
             scene: "photo_cantilever",

@@ -5,8 +5,55 @@
 
 use morphgen::fe::element::{ElementValues, Quadrature};
 use morphgen::fe::mesh::{Axis, Mesh, Order};
+use morphgen::params::Params;
 use morphgen::process::laser::Laser;
 use morphgen::process::vat::{Layer, ProcessParams, Vat, cure_layers, cure_part, stack_mesh};
+use morphgen::scene::{self, Scene, SceneOutput};
+
+fn run_cure(over: &[(&str, &str)]) -> Result<SceneOutput, String> {
+    let sc = scene::find("photo_cure").unwrap();
+    let specs = sc.specs();
+    let mut p = Params::defaults(&specs);
+    for (k, v) in over {
+        p.set_literal(&specs, k, v).unwrap_or_else(|e| panic!("{k} = {v}: {e}"));
+    }
+    sc.run(&p)
+}
+
+/// The scene: a stack of one layer whose program is given in the `layers` section (so the
+/// layered path runs) has the single-pass scene's scalars to round-off; the per-layer
+/// table of a 5-layer part has one row per layer, its Γ adds up, and a lower layer is
+/// better cured than the fast-scanned top. Inputs that do not make a stack are refused.
+#[test]
+fn photo_cure_layers_section() {
+    let one = run_cure(&[]).unwrap();
+    let stacked = run_cure(&[("layers.speeds", "[\"1 mm/s\"]")]).unwrap();
+    for k in ["mean_c_a_ratio", "mean_rho", "mean_G_ratio", "uncured_fraction", "cure_depth", "Gamma"] {
+        let (a, b) = (one.scalars[k], stacked.scalars[k]);
+        assert!((a - b).abs() <= 1e-15 * a.abs(), "{k}: single pass {a}, one layer {b}");
+    }
+    let five = run_cure(&[
+        ("layers.count", "5"),
+        ("layers.speeds", "[\"0.5 mm/s\", \"1 mm/s\", \"1 mm/s\", \"2 mm/s\", \"2 mm/s\"]"),
+    ])
+    .unwrap();
+    assert!(five.report.ok(), "{:?}", five.report.status);
+    let table = five.curves.iter().find(|c| c.name == "layers").unwrap();
+    assert_eq!(table.rows.len(), 5);
+    let gamma: f64 = table.column("Gamma").unwrap().iter().sum();
+    assert!((gamma - five.scalars["Gamma"]).abs() < 1e-12 * gamma);
+    let g = table.column("mean_G_ratio").unwrap();
+    assert!(g[0] > g[4], "bottom {} vs top {}", g[0], g[4]);
+    for (over, key) in [
+        (vec![("layers.count", "3")], "mesh.cells_y"),
+        (vec![("layers.count", "2"), ("layers.speeds", "[\"1 mm/s\", \"1 mm/s\", \"1 mm/s\"]")], "layers.speeds"),
+    ] {
+        match run_cure(&over) {
+            Err(e) => assert!(e.contains(key) && e.contains("allowed"), "{e}"),
+            Ok(_) => panic!("{over:?} accepted"),
+        }
+    }
+}
 
 const W: f64 = 0.01;
 

@@ -165,6 +165,7 @@ pub fn field_quantity(name: &str) -> Option<Quantity> {
         "rho" => Quantity::ratio("degree of cure ρ"),
         "c_a_ratio" => Quantity::ratio("chain density c_a/c̄_a"),
         "G_ratio" => Quantity::ratio("stiffness G/Ḡ"),
+        "layer" => Quantity::ratio("layer, from the bottom"),
         "u_x_over_delta_fc" => Quantity::ratio("displacement u_x/δ̄_fc"),
         "u_y_over_delta_fc" => Quantity::ratio("deflection −u_y/δ̄_fc"),
         _ => return None,

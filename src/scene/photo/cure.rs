@@ -12,9 +12,10 @@ use crate::fe::element::{ElementValues, Quadrature};
 use crate::fe::mesh::{Axis, Mesh, Order};
 use crate::fe::stepping::{ReasonClass, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
+use crate::process::laser::Laser;
 use crate::process::vat::CureField;
 use crate::process::vat::ProcessParams;
-use crate::process::vat::{Vat, gel_depth};
+use crate::process::vat::{Layer, LayeredCure, Vat, cure_layers, gel_depth};
 use crate::scene::photo::params::cure_preset;
 use crate::scene::photo::point::report_from;
 use crate::scene::{Curve, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
@@ -58,6 +59,226 @@ fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
     (0..values.jxw.len() / nq).map(|e| values.cell_mean(e, |q| f(e * nq + q))).collect()
 }
 
+const LAYER_COLUMNS: &[&str] =
+    &["layer", "thickness", "mean_rho", "mean_c_a_ratio", "mean_G_ratio", "uncured_fraction", "Gamma"];
+
+/// The `layers` section: a part cured layer by layer (docs/model.md §4.5).
+fn layer_specs() -> Vec<Spec> {
+    let list = |key, unit, min: f64, max, doc| Spec {
+        key,
+        kind: Kind::RealList { unit, min, max, open: min > 0.0 },
+        default: Value::RealList(Vec::new()),
+        doc,
+        assumed: false,
+    };
+    vec![
+        Spec::integer(
+            "layers.count",
+            1,
+            1,
+            64,
+            "layers N cured one after the other, bottom first, each h/N thick on mesh.cells_y/N rows (1: one pass)",
+        ),
+        list(
+            "layers.speeds",
+            Unit::Speed,
+            0.0,
+            1.0,
+            "scan speed of each layer (bottom first; empty: laser.speed; one value: every layer)",
+        ),
+        list(
+            "layers.intensities",
+            Unit::Intensity,
+            0.0,
+            1e6,
+            "peak intensity of each layer (bottom first; empty: laser.intensity; one value: every layer)",
+        ),
+        list(
+            "layers.dark_times",
+            Unit::Time,
+            0.0,
+            1e5,
+            "dark time after each layer's scan (bottom first; empty: laser.dark_time; one value: every layer)",
+        ),
+        Spec::integer("layers.passes", 1, 1, 100, "scans of each layer's program (each with its dark time)"),
+    ]
+}
+
+/// The layers of `p`, or `None` for today's single pass (one layer, one pass, no
+/// per-layer program).
+fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec<Layer>>, String> {
+    let n = p.integer("layers.count") as usize;
+    let passes = p.integer("layers.passes") as usize;
+    let lists = ["layers.speeds", "layers.intensities", "layers.dark_times"];
+    if n == 1 && passes == 1 && lists.iter().all(|k| p.list(k).is_empty()) {
+        return Ok(None);
+    }
+    for k in lists {
+        let len = p.list(k).len();
+        if len > 1 && len != n {
+            return Err(format!("key `{k}`: {len} values for layers.count = {n}; allowed 0, 1 or {n} values"));
+        }
+    }
+    let ny = p.integer("mesh.cells_y") as usize;
+    if ny % n != 0 {
+        return Err(format!(
+            "key `mesh.cells_y`: value {ny} is not a multiple of layers.count = {n}; allowed multiples of {n}"
+        ));
+    }
+    let pick = |k: &str, i: usize, fallback: f64| {
+        let v = p.list(k);
+        v.get(i).or(v.first()).copied().unwrap_or(fallback)
+    };
+    let l = process.laser;
+    (0..n)
+        .map(|i| {
+            let laser = Laser::new(
+                pick("layers.intensities", i, l.i_max),
+                pick("layers.speeds", i, l.speed),
+                l.c,
+                l.width,
+                pick("layers.dark_times", i, l.dark_time),
+            )?;
+            Ok(Layer { thickness: h / n as f64, cells: ny / n, laser, passes })
+        })
+        .collect::<Result<Vec<_>, String>>()
+        .map(Some)
+}
+
+/// The layered cure: the final maps and scalars of the whole part, one snapshot and one
+/// history row after each layer's exposure, and the per-layer table.
+fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Layer]) -> Result<SceneOutput, String> {
+    let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
+    let law = process.cure;
+    let cured = match cure_layers(w, p.integer("mesh.cells_x") as usize, order, layers, process) {
+        Ok(c) => c,
+        Err(e) => {
+            return Ok(SceneOutput::failed(report_from(
+                &Default::default(),
+                0.0,
+                Status::Failed(ReasonClass::CureUnresolved, e),
+            )));
+        }
+    };
+    let LayeredCure { mesh, values, field, rho_after, energy } = cured;
+    let volume: f64 = values.jxw.iter().sum();
+    let nq = values.n_qp;
+    let ncx = mesh.cells.0;
+    // Layer of each quadrature point (its cell row).
+    let layer_of = |k: usize| (k / nq / ncx) / layers[0].cells;
+    let total_time: f64 = layers.iter().map(|l| l.passes as f64 * l.laser.end_time()).sum();
+    let mut history = Curve::new("history", &["t", "t_star", "mean_c_a_ratio", "mean_rho"]);
+    history.rows.push(vec![0.0, 0.0, 0.0, 0.0]);
+    let mut snapshots = Vec::new();
+    let mut t = 0.0;
+    for (i, rho) in rho_after.iter().enumerate() {
+        t += layers[i].passes as f64 * layers[i].laser.end_time();
+        let ca: f64 = (0..rho.len()).map(|k| values.jxw[k] * law.chain_ratio(rho[k])).sum();
+        let r: f64 = (0..rho.len()).map(|k| values.jxw[k] * rho[k]).sum();
+        history.rows.push(vec![t, t / total_time, ca / volume, r / volume]);
+        if p.flag("output.fields") {
+            snapshots.push(Snapshot {
+                label: format!("layer_{}", i + 1),
+                at: t,
+                displacement: vec![0.0; 2 * mesh.n_nodes()],
+                point_fields: Vec::new(),
+                cell_fields: vec![
+                    ("rho".into(), cell_average(&values, |k| rho[k])),
+                    ("c_a_ratio".into(), cell_average(&values, |k| law.chain_ratio(rho[k]))),
+                    ("G_ratio".into(), cell_average(&values, |k| law.stiffness(rho[k]).g / law.g_bar)),
+                    ("layer".into(), cell_average(&values, |k| (layer_of(k) + 1) as f64)),
+                ],
+                caption: format!("after the exposure of layer {} of {}", i + 1, layers.len()),
+            });
+        }
+    }
+    let (xc, column) = qp_column(&values, 0.5 * w);
+    let mut profile = Curve::new("depth_profile", &["xi", "depth", "rho", "c_a_ratio", "G_ratio"]);
+    let (mut depths, mut rho_col) = (Vec::new(), Vec::new());
+    for &q in &column {
+        let d = -values.xq[q][1];
+        let r = field.rho[q];
+        profile.rows.push(vec![(h - d) / h, d, r, law.chain_ratio(r), field.g[q] / law.g_bar]);
+        depths.push(d);
+        rho_col.push(r);
+    }
+    let cure_depth = gel_depth(&depths, &rho_col, law.rho_gel);
+    let mean_over = |sel: &dyn Fn(usize) -> bool, f: &dyn Fn(usize) -> f64| {
+        let (mut a, mut v) = (0.0, 0.0);
+        for k in (0..field.rho.len()).filter(|k| sel(*k)) {
+            a += values.jxw[k] * f(k);
+            v += values.jxw[k];
+        }
+        a / v
+    };
+    let all = |_: usize| true;
+    let mut scalars = BTreeMap::new();
+    scalars.insert("mean_G_ratio".into(), mean_over(&all, &|k| field.g[k] / law.g_bar));
+    scalars.insert("mean_c_a_ratio".into(), mean_over(&all, &|k| law.chain_ratio(field.rho[k])));
+    scalars.insert("mean_c_a".into(), mean_over(&all, &|k| law.chain_density(field.rho[k])));
+    scalars.insert("mean_rho".into(), mean_over(&all, &|k| field.rho[k]));
+    scalars.insert("uncured_fraction".into(), if field.uncured_fraction > 0.0 { field.uncured_fraction } else { 0.0 });
+    scalars.insert("profile_x".into(), xc);
+    scalars.insert("cure_depth".into(), cure_depth);
+    let all_cured = rho_col.iter().all(|r| *r > law.rho_gel);
+    scalars.insert("uncured_depth".into(), if all_cured { 0.0 } else { h - cure_depth });
+    scalars.insert("Gamma".into(), energy);
+    scalars.insert("t_c".into(), total_time);
+    scalars.insert("light_recomputations".into(), field.light_recomputations as f64);
+    scalars.insert("macro_steps".into(), field.macro_steps as f64);
+    let mut table = Curve::new("layers", LAYER_COLUMNS);
+    for (i, l) in layers.iter().enumerate() {
+        let sel = |k: usize| layer_of(k) == i;
+        let unc = mean_over(&sel, &|k| if field.uncured[k] { 1.0 } else { 0.0 });
+        table.rows.push(vec![
+            (i + 1) as f64,
+            l.thickness,
+            mean_over(&sel, &|k| field.rho[k]),
+            mean_over(&sel, &|k| law.chain_ratio(field.rho[k])),
+            mean_over(&sel, &|k| field.g[k] / law.g_bar),
+            if unc > 0.0 { unc } else { 0.0 },
+            l.passes as f64 * l.laser.energy(),
+        ]);
+    }
+    let plots = vec![
+        PlotSpec {
+            file: "depth_profile.png".into(),
+            title: format!(
+                "Chain density, stiffness and cure through the depth at x = {:.2} mm, {} layers",
+                xc * 1e3,
+                layers.len()
+            ),
+            curve: "depth_profile".into(),
+            x: "xi".into(),
+            y: vec!["c_a_ratio".into(), "G_ratio".into(), "rho".into()],
+            shape: false,
+            x_axis: Quantity::ratio("depth coordinate ξ = (h − d)/h"),
+            y_axis: Quantity::ratio("c_a/c̄_a, G/Ḡ, ρ"),
+            legend: vec!["chain density c_a/c̄_a".into(), "stiffness G/Ḡ".into(), "degree of cure ρ".into()],
+        },
+        PlotSpec {
+            file: "layers.png".into(),
+            title: "Mean cure and stiffness per layer (1 = bottom)".into(),
+            curve: "layers".into(),
+            x: "layer".into(),
+            y: vec!["mean_rho".into(), "mean_G_ratio".into()],
+            shape: false,
+            x_axis: Quantity::ratio("layer, from the bottom"),
+            y_axis: Quantity::ratio("ρ, G/Ḡ"),
+            legend: vec!["mean degree of cure ρ".into(), "mean stiffness G/Ḡ".into()],
+        },
+    ];
+    Ok(SceneOutput {
+        arrays: Vec::new(),
+        scalars,
+        curves: vec![profile, history, table],
+        mesh: Some(mesh),
+        snapshots,
+        report: report_from(&field.stats, total_time, Status::Ok),
+        plots,
+    })
+}
+
 pub struct PhotoCure;
 
 impl Scene for PhotoCure {
@@ -70,6 +291,7 @@ impl Scene for PhotoCure {
     fn specs(&self) -> Vec<Spec> {
         let mut s = vat_specs();
         s.extend(ProcessParams::specs());
+        s.extend(layer_specs());
         s
     }
     fn outputs(&self) -> crate::scene::OutputDecl {
@@ -87,6 +309,18 @@ impl Scene for PhotoCure {
             curves: vec![
                 ("depth_profile", vec!["xi", "depth", "rho", "c_a_ratio", "G_ratio"]),
                 ("history", vec!["t", "t_star", "mean_c_a_ratio", "mean_rho"]),
+                (
+                    "layers",
+                    vec![
+                        "layer",
+                        "thickness",
+                        "mean_rho",
+                        "mean_c_a_ratio",
+                        "mean_G_ratio",
+                        "uncured_fraction",
+                        "Gamma",
+                    ],
+                ),
             ],
         }
     }
@@ -100,6 +334,9 @@ impl Scene for PhotoCure {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
         let process = ProcessParams::from_params(p, w)?;
         let order = if p.text("mesh.order") == "quadratic" { Order::Quadratic } else { Order::Linear };
+        if let Some(layers) = layers_from(p, &process, h)? {
+            return run_layered(p, &process, order, &layers);
+        }
         let mesh = vat_mesh(w, h, p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize, order);
         let values = ElementValues::new(&mesh, &Quadrature::for_order(order))?;
         let law = process.cure;
@@ -221,10 +458,21 @@ impl Scene for PhotoCure {
                 legend: vec!["mean chain density C_a/C̄_a".into(), "mean degree of cure ρ".into()],
             },
         ];
+        // The single pass is a stack of one layer.
+        let mut layer_table = Curve::new("layers", LAYER_COLUMNS);
+        layer_table.rows.push(vec![
+            1.0,
+            h,
+            scalars["mean_rho"],
+            scalars["mean_c_a_ratio"],
+            scalars["mean_G_ratio"],
+            scalars["uncured_fraction"],
+            laser.energy(),
+        ]);
         Ok(SceneOutput {
             arrays: Vec::new(),
             scalars,
-            curves: vec![profile, history],
+            curves: vec![profile, history, layer_table],
             mesh: Some(mesh),
             snapshots,
             report: report_from(&vat.stats, vat.time, Status::Ok),
