@@ -188,7 +188,7 @@ fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Laye
                     ("G_ratio".into(), cell_average(&values, |k| law.stiffness(rho[k]).g / law.g_bar)),
                     ("layer".into(), cell_average(&values, |k| (layer_of(k) + 1) as f64)),
                 ],
-                caption: format!("after the exposure of layer {} of {}", i + 1, layers.len()),
+                caption: format!("the end of exposure {} of {} (layer {} on top)", i + 1, layers.len(), i + 1),
             });
         }
     }
