@@ -120,7 +120,7 @@ fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec
         }
     }
     let ny = p.integer("mesh.cells_y") as usize;
-    if ny % n != 0 {
+    if !ny.is_multiple_of(n) {
         return Err(format!(
             "key `mesh.cells_y`: value {ny} is not a multiple of layers.count = {n}; allowed multiples of {n}"
         ));
