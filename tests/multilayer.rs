@@ -8,7 +8,7 @@ use morphgen::fe::mesh::{Axis, Mesh, Order};
 use morphgen::params::Params;
 use morphgen::process::laser::Laser;
 use morphgen::process::vat::{Layer, ProcessParams, Vat, cure_layers, cure_part, stack_mesh};
-use morphgen::scene::{self, Scene, SceneOutput};
+use morphgen::scene::{self, SceneOutput};
 
 fn run_cure(over: &[(&str, &str)]) -> Result<SceneOutput, String> {
     let sc = scene::find("photo_cure").unwrap();
