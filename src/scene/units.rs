@@ -9,9 +9,10 @@ pub fn of(name: &str) -> Option<&'static str> {
         // Lengths and displacements, m.
         "corner_x_end" | "corner_y_end" | "mid_tip_x_end" | "mid_tip_y_end" | "tip_x_end" | "tip_y_end" | "x_P"
         | "y_P" | "delta_x_end" | "delta_y_end" | "delta_y_fc_end" | "delta_x_fc_end" | "delta_fc" | "delta_x"
-        | "delta_y" | "delta_y_fc" | "delta_x_fc" | "cure_depth" | "uncured_depth" | "depth" | "displacement" => "m",
+        | "delta_y" | "delta_y_fc" | "delta_x_fc" | "cure_depth" | "uncured_depth" | "depth" | "displacement"
+        | "thickness" => "m",
         "T_B" | "T_B_end" | "T_hinge_mean" | "T" => "degC",
-        "time" | "t" | "t_c" => "s",
+        "time" | "t" | "t_c" | "process_time" => "s",
         "rotation_end_deg" | "rotation_deg" => "deg",
         "F" | "F_end" => "N",
         "G" => "Pa",
@@ -57,7 +58,8 @@ pub fn of(name: &str) -> Option<&'static str> {
         | "I_prime"
         | "h"
         | "delta_prime"
-        | "Gamma_prime" => "1",
+        | "Gamma_prime"
+        | "layer" => "1",
         _ => return None,
     })
 }

@@ -223,7 +223,9 @@ fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Laye
     let all_cured = rho_col.iter().all(|r| *r > law.rho_gel);
     scalars.insert("uncured_depth".into(), if all_cured { 0.0 } else { h - cure_depth });
     scalars.insert("Gamma".into(), energy);
-    scalars.insert("t_c".into(), total_time);
+    // t_c is the time under the laser, as in the single pass; the dark times add to it.
+    scalars.insert("t_c".into(), layers.iter().map(|l| l.passes as f64 * l.laser.curing_time()).sum::<f64>());
+    scalars.insert("process_time".into(), total_time);
     scalars.insert("light_recomputations".into(), field.light_recomputations as f64);
     scalars.insert("macro_steps".into(), field.macro_steps as f64);
     let mut table = Curve::new("layers", LAYER_COLUMNS);
