@@ -158,3 +158,50 @@ fn light_crosses_the_stack_as_beer_lambert() {
         assert!(r[0] > 0.0 && r[1] > r[0] && r[2] > r[1], "point {q}: ρ after each exposure {r:?}");
     }
 }
+
+/// Beer–Lambert through a stack of different materials: a fresh top layer (ρ = 0,
+/// A_mon = 600 1/m) on a fully cured one (ρ = 1, A_pol = 2400 1/m; A_I = 0), the state the
+/// bottom layer carries into the next exposure. Closed form: τ = A_mon d above the
+/// interface, A_mon t_top + A_pol (d − t_top) below. The light projects the absorbance on
+/// the nodes (lumped, Q4) and integrates τ by the trapezoid rule down each column, so the
+/// interface node carries the mean of the two absorbances: in the two cells touching the
+/// interface τ is off by at most Δy ΔA/4, and the errors of those two cells cancel below
+/// them, where τ is exact to round-off (asserted 1e-12).
+#[test]
+fn light_crosses_a_cured_layer_with_its_own_absorbance() {
+    let mut pr = process();
+    pr.absorbance.a_i = 0.0;
+    pr.absorbance.a_pol = 2400.0;
+    pr.absorbance.a_mon = 600.0;
+    let (cells, dy) = (4, 0.5e-3);
+    let layers = [layer(cells as f64 * dy, cells, 1e-3, 150.0, 0.0), layer(cells as f64 * dy, cells, 1e-3, 150.0, 0.0)];
+    let mesh = stack_mesh(W, 3, Order::Linear, &layers, &layers);
+    let values = ElementValues::new(&mesh, &Quadrature::for_order(Order::Linear)).unwrap();
+    let mut vat = Vat::new(&mesh, &values, pr.kinetics, pr.absorbance, pr.light, pr.integrator).unwrap();
+    let t_top = layers[1].thickness;
+    let interface = -t_top;
+    let mut states = vat.points.clone();
+    for (q, s) in states.iter_mut().enumerate() {
+        if values.xq[q][1] < interface {
+            s.y[2] = 0.0; // all monomer converted: ρ = 1
+        }
+    }
+    vat.restart_from(&states).unwrap();
+    let (a_t, a_l) = (pr.absorbance.a_mon, pr.absorbance.a_pol);
+    let (mut near, mut far) = (0.0f64, 0.0f64);
+    for (q, p) in values.xq.iter().enumerate() {
+        let d = -p[1];
+        let exact = if d <= t_top { a_t * d } else { a_t * t_top + a_l * (d - t_top) };
+        let got = -vat.light.attenuation()[q].ln();
+        if (p[1] - interface).abs() < dy {
+            near = near.max((got - exact).abs());
+        } else {
+            far = far.max((got - exact).abs() / exact);
+        }
+    }
+    println!(
+        "optical depth through the cured layer: max error {near:.3e} next to the interface, {far:.2e} relative elsewhere"
+    );
+    assert!(near <= dy * (a_l - a_t) / 4.0 * (1.0 + 1e-9), "next to the interface: {near}");
+    assert!(far < 1e-12, "away from the interface: {far}");
+}
