@@ -163,6 +163,7 @@ const MECH: &[&[(&str, &str)]] = &[
     &[("material.network", "\"mooney_rivlin\"")],
     &[("cure.source", "\"uniform\""), ("cure.uniform_ratio", "0.5")],
     &[("compare.speeds", "[\"2 mm/s\"]"), ("compare.intensities", "[\"200 W/m2\"]")],
+    &[("load.kind", "\"patch\"")],
 ];
 
 /// Keys of the process and network models that act only when a variant is selected.
@@ -294,7 +295,21 @@ fn cases() -> Vec<Case> {
             ],
             exempt: vec![],
         },
-        Case { scene: "photo_cure", contexts: photo_contexts(&[]), exempt: vec![] },
+        // Layered: two layers with their own programs, then one layer scanned twice.
+        Case {
+            scene: "photo_cure",
+            contexts: photo_contexts(&[
+                &[
+                    ("layers.count", "2"),
+                    ("mesh.cells_y", "6"),
+                    ("layers.speeds", "[\"1 mm/s\"]"),
+                    ("layers.intensities", "[\"150 W/m2\"]"),
+                    ("layers.dark_times", "[\"1 s\"]"),
+                ],
+                &[("layers.passes", "2")],
+            ]),
+            exempt: vec![],
+        },
         // A tenth of the shipped loads: every cure variant's part must carry them.
         Case {
             scene: "photo_cantilever",
@@ -326,6 +341,7 @@ fn cases() -> Vec<Case> {
                 ),
             ]
             .into_iter()
+            .chain([("load.patch_width", "acts only with load.kind = \"patch\"; checked in photo_tension")])
             .chain(PHOTO_VARIANT_KEYS.iter().map(|k| (*k, "acts only in a model variant; checked in photo_tension")))
             .collect(),
         },

@@ -8,6 +8,11 @@
 //!   bar at mid-height; F–δ_X at (w, −h/2) and the bending that the graded stiffness
 //!   causes (vertical displacement and rotation of the bar).
 //!
+//! The force is the thesis' point force on the nearest node (`load.kind = "point"`,
+//! default: δ there is log-singular in 2D) or a uniform traction over a face segment of
+//! `load.patch_width` (`"patch"`: δ is the mean over it and converges), see
+//! [`crate::scene::photo::part::LoadKind`].
+//!
 //! Coordinates follow the thesis' vat: x ∈ [0, w] along the scan, y ∈ [−h, 0] with the
 //! irradiated surface at y = 0, so (w, −h/2) is mid-height on the right edge.
 //!
@@ -50,8 +55,8 @@ use crate::scene::photo::cure::qp_column;
 use crate::scene::photo::params::mech_preset;
 use crate::scene::photo::part::Part;
 use crate::scene::photo::part::{
-    LoadCase, LoadPoint, Loaded, PartField, Source, field_of, positive_list, process_at, relaxation_ratio, source_from,
-    uniform_field,
+    LoadCase, LoadKind, LoadPoint, Loaded, PartField, Source, field_of, positive_list, process_at, relaxation_ratio,
+    source_from, uniform_field,
 };
 use crate::scene::photo::point::report_from;
 use crate::scene::{Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
@@ -461,17 +466,32 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
     let mut plots = Vec::new();
     let flagged = !path_ok || load_uncured;
     let note = if flagged { " — FLAGGED: load path through uncured material (ersatz G_min)" } else { "" };
-    let (cname, dcol, fccol, what, moved) = match test {
-        LoadCase::Cantilever => (
+    let patch = matches!(part.load_kind, LoadKind::Patch { .. });
+    let (cname, dcol, fccol, what, moved) = match (test, patch) {
+        (LoadCase::Cantilever, false) => (
             "load_deflection",
             "delta_y",
             "delta_y_fc",
             "Deflection of the load point",
             "deflection δY of the load point",
         ),
-        LoadCase::Tension => {
+        (LoadCase::Cantilever, true) => (
+            "load_deflection",
+            "delta_y",
+            "delta_y_fc",
+            "Mean deflection of the load patch",
+            "mean deflection δY of the load patch",
+        ),
+        (LoadCase::Tension, false) => {
             ("load_displacement", "delta_x", "delta_x_fc", "Displacement of (w, −h/2)", "displacement δX of (w, −h/2)")
         }
+        (LoadCase::Tension, true) => (
+            "load_displacement",
+            "delta_x",
+            "delta_x_fc",
+            "Mean displacement of the load patch",
+            "mean displacement δX of the load patch",
+        ),
     };
     let load = Quantity::new("load F", "N");
     let depth = Quantity::ratio("depth coordinate ξ = (h − |Y|)/h");
@@ -605,8 +625,9 @@ impl Scene for PhotoCantilever {
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(8, 3), (60, 20)])
     }
-    // δY/δ̄Y: the displacement under a point load is log-singular in 2D, so δY alone
-    // converges only like 1/log(1/h); the ratio to the fully cured part cancels that.
+    // δY/δ̄Y: under the default point load the displacement is log-singular in 2D, so δY
+    // alone does not converge; the ratio to the fully cured part cancels that (under
+    // `load.kind = "patch"` δY converges too, docs/fidelity.md).
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("delta_ratio_end")
     }
