@@ -14,6 +14,7 @@
 pub mod alloc;
 pub mod atomic;
 pub mod budget;
+pub mod build_info;
 pub mod dataset;
 pub mod error;
 pub mod fe;

@@ -109,6 +109,7 @@ fn manifest_sans_sha(dir: &Path) -> serde_json::Value {
     m.as_object_mut().unwrap().remove("summaries_sha256");
     for s in m["shards"].as_array_mut().unwrap() {
         s.as_object_mut().unwrap().remove("sha256");
+        s.as_object_mut().unwrap().remove("provenance");
     }
     m
 }

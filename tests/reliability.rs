@@ -129,6 +129,7 @@ fn manifest_sans_sha(dir: &Path) -> serde_json::Value {
     m.as_object_mut().unwrap().remove("summaries_sha256");
     for e in m["shards"].as_array_mut().unwrap() {
         e.as_object_mut().unwrap().remove("sha256");
+        e.as_object_mut().unwrap().remove("provenance");
     }
     m
 }

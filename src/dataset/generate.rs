@@ -4,6 +4,7 @@
 
 use super::campaign::Campaign;
 use super::{pictures, row, stats, writer};
+use crate::build_info::{self, Provenance};
 use crate::error::Error;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -21,6 +22,10 @@ pub struct ShardEntry {
     pub index_hi: u64,
     pub sha256: String,
     pub failed: u64,
+    /// The build, threads, host and time span that computed it; absent in the manifests
+    /// of older builds, which are read (and resumed) all the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
 }
 
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -209,16 +214,6 @@ pub struct OutLock {
     _dir: std::fs::File,
 }
 
-fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
-        .map(|s| s.trim().to_string())
-        .ok()
-        .filter(|s| !s.is_empty())
-        .or_else(|| std::env::var("HOSTNAME").ok())
-        .unwrap_or_else(|| "unknown host".into())
-}
-
 /// Creates `dir` if needed and locks it, or says who holds it.
 pub fn lock_out(dir: &Path) -> Result<OutLock, Error> {
     let input = Error::Input;
@@ -251,7 +246,7 @@ pub fn lock_out(dir: &Path) -> Result<OutLock, Error> {
 fn name_writer(dir: &Path) -> Result<(), Error> {
     let who = serde_json::json!({
         "pid": std::process::id(),
-        "host": host_name(),
+        "host": build_info::host_name(),
         "started_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
     });
     write_atomic(&dir.join(WRITER_FILE), who.to_string().as_bytes()).map_err(Error::Failure)
@@ -397,6 +392,16 @@ pub fn draw_pictures(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Vec<picture
     }
 }
 
+/// The builds that wrote these shards with their shard counts (`None`: shards of a build
+/// that did not record its provenance), for the card.
+pub fn builds_of<'a>(entries: impl Iterator<Item = &'a ShardEntry>) -> Vec<(Option<build_info::Build>, u64)> {
+    let mut n: BTreeMap<Option<build_info::Build>, u64> = BTreeMap::new();
+    for e in entries {
+        *n.entry(e.provenance.as_ref().map(|p| p.build.clone())).or_insert(0) += 1;
+    }
+    n.into_iter().collect()
+}
+
 /// Summary of a generation.
 #[derive(Debug, serde::Serialize)]
 pub struct Summary {
@@ -514,11 +519,13 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
         write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(Error::Failure)
     };
     write_manifest(&entries, false)?;
+    let host = build_info::host_name();
     for &k in &mine {
         if entries.contains_key(&k) {
             continue;
         }
         let (lo, hi) = (k * c.shard_rows, ((k + 1) * c.shard_rows).min(c.samples));
+        let started = build_info::now_rfc3339();
         let rows: Vec<row::Row> = pool.install(|| {
             (lo..hi)
                 .into_par_iter()
@@ -547,9 +554,20 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
         let tw = std::time::Instant::now();
         let rel = shard_file(k);
         let path = dir.join(&rel);
-        writer::write_shard(c, &path, &rows).map_err(Error::Failure)?;
+        let prov = Provenance {
+            build: build_info::Build::this(),
+            threads: opts.threads as u64,
+            host: host.clone(),
+            started,
+            finished: build_info::now_rfc3339(),
+        };
+        writer::write_shard(c, &path, &[], &rows, Some(&prov)).map_err(Error::Failure)?;
         let sha = file_sha256(&path).map_err(|e| Error::Failure(format!("{}: {e}", path.display())))?;
-        entries.insert(k, ShardEntry { file: rel, rows: hi - lo, index_lo: lo, index_hi: hi, sha256: sha, failed: nf });
+        let provenance = Some(prov);
+        entries.insert(
+            k,
+            ShardEntry { file: rel, rows: hi - lo, index_lo: lo, index_hi: hi, sha256: sha, failed: nf, provenance },
+        );
         write_manifest(&entries, false)?;
         write_s += tw.elapsed().as_secs_f64();
         written += hi - lo;
@@ -562,7 +580,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
     let text = serde_json::to_string_pretty(&st).map_err(|e| Error::Failure(e.to_string()))?;
     write_atomic(&dir.join("stats.json"), text.as_bytes()).map_err(Error::Failure)?;
     let pictures = draw_pictures(dir, c, &files);
-    let card = stats::card(c, &st, opts.shard_label().as_deref(), &pictures);
+    let card = stats::card(c, &st, opts.shard_label().as_deref(), &pictures, &builds_of(entries.values()));
     write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(Error::Failure)?;
     write_manifest(&entries, true)?;
     let _ = std::fs::remove_file(dir.join(WRITER_FILE));

@@ -78,7 +78,7 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
     let tmp = std::env::temp_dir().join(format!("morphgen-spot-{}-{index}", std::process::id()));
     std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
     let tmp_file = tmp.join("row.parquet");
-    writer::write_shard(&c, &tmp_file, std::slice::from_ref(&fresh))?;
+    writer::write_shard(&c, &tmp_file, &[], std::slice::from_ref(&fresh), None)?;
     let recomputed = read_single(&tmp_file)?;
     let _ = std::fs::remove_dir_all(&tmp);
     let mut differing = Vec::new();

@@ -195,7 +195,13 @@ fn symmetry_text(s: super::design::Symmetry) -> &'static str {
 
 /// The dataset card (README.md in the dataset folder), linking `pictures` by their paths
 /// relative to the folder.
-pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>, pictures: &[Picture]) -> String {
+pub fn card(
+    c: &Campaign,
+    st: &DatasetStats,
+    cluster_shard: Option<&str>,
+    pictures: &[Picture],
+    builds: &[(Option<crate::build_info::Build>, u64)],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# morphgen dataset: {}\n", c.scene.name());
     let _ = writeln!(s, "{}\n", c.scene.about());
@@ -217,6 +223,30 @@ pub fn card(c: &Campaign, st: &DatasetStats, cluster_shard: Option<&str>, pictur
         env!("CARGO_PKG_VERSION"),
         super::writer::SCHEMA_VERSION
     );
+    if !builds.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Builds that wrote it\n\n| morphgen | git commit | rustc | target | shards |\n|---|---|---|---|---|"
+        );
+        for (b, n) in builds {
+            match b {
+                Some(b) => {
+                    let _ = writeln!(
+                        s,
+                        "| {} | `{}` | {} | {} | {n} |",
+                        b.morphgen_version, b.git_commit, b.rustc, b.target
+                    );
+                }
+                None => {
+                    let _ = writeln!(s, "| not recorded (an older build) | | | | {n} |");
+                }
+            }
+        }
+        let _ = writeln!(
+            s,
+            "\nPer shard, `manifest.json` (`provenance`) and each file's metadata (`morphgen.provenance.*`) also hold the thread count, host and start and end time.\n"
+        );
+    }
     if !pictures.is_empty() {
         let _ = writeln!(s, "## Pictures\n");
         for p in pictures {

@@ -326,19 +326,25 @@ fn fixed_list<'a>(values: impl Iterator<Item = Option<&'a [f64]>>, len: usize) -
     Arc::new(b.finish())
 }
 
-pub fn properties(c: &Campaign, schema: &Schema) -> Result<WriterProperties, String> {
+pub fn properties(
+    c: &Campaign,
+    schema: &Schema,
+    prov: Option<&crate::build_info::Provenance>,
+) -> Result<WriterProperties, String> {
+    let mut kv = vec![
+        KeyValue::new("morphgen.version".into(), env!("CARGO_PKG_VERSION").to_string()),
+        KeyValue::new("morphgen.schema_version".into(), SCHEMA_VERSION.to_string()),
+        KeyValue::new("morphgen.scene".into(), c.scene.name().to_string()),
+        KeyValue::new("morphgen.campaign".into(), c.text.clone()),
+        KeyValue::new("morphgen.fidelity".into(), serde_json::to_string(&c.fidelity).map_err(|e| e.to_string())?),
+    ];
+    kv.extend(prov.into_iter().flat_map(|p| p.key_values()).map(|(k, v)| KeyValue::new(k, v)));
     let zstd = ZstdLevel::try_new(3).map_err(|e| e.to_string())?;
     let mut b = WriterProperties::builder()
         .set_compression(Compression::ZSTD(zstd))
         .set_max_row_group_row_count(Some(c.row_group_rows))
         .set_created_by(format!("morphgen {}", env!("CARGO_PKG_VERSION")))
-        .set_key_value_metadata(Some(vec![
-            KeyValue::new("morphgen.version".into(), env!("CARGO_PKG_VERSION").to_string()),
-            KeyValue::new("morphgen.schema_version".into(), SCHEMA_VERSION.to_string()),
-            KeyValue::new("morphgen.scene".into(), c.scene.name().to_string()),
-            KeyValue::new("morphgen.campaign".into(), c.text.clone()),
-            KeyValue::new("morphgen.fidelity".into(), serde_json::to_string(&c.fidelity).map_err(|e| e.to_string())?),
-        ]));
+        .set_key_value_metadata(Some(kv));
     let descr = ArrowSchemaConverter::new().convert(schema).map_err(|e| e.to_string())?;
     for col in descr.columns() {
         if col.physical_type() == parquet::basic::Type::DOUBLE {
@@ -351,19 +357,37 @@ pub fn properties(c: &Campaign, schema: &Schema) -> Result<WriterProperties, Str
     Ok(b.build())
 }
 
-/// Writes `rows` (sorted by index) to `path` via a temporary file that is fsynced and
-/// renamed, then fsyncs the folder: a crash leaves either the whole shard or none.
-pub fn write_shard(c: &Campaign, path: &Path, rows: &[Row]) -> Result<(), String> {
+/// Writes `kept` (rows read back from an earlier file of this shard, written first and
+/// unchanged) and then `rows` (sorted by index) to `path` via a temporary file that is
+/// fsynced and renamed, then fsyncs the folder: a crash leaves either the whole shard or
+/// none. `prov` goes into the file's key-value metadata, never into a row column.
+pub fn write_shard(
+    c: &Campaign,
+    path: &Path,
+    kept: &[RecordBatch],
+    rows: &[Row],
+    prov: Option<&crate::build_info::Provenance>,
+) -> Result<(), String> {
     let _phase = crate::profile::scope(crate::profile::Phase::Write);
     let schema = schema(c);
-    let batch = batch(c, &schema, rows)?;
-    let props = properties(c, &schema)?;
+    let mut batches = Vec::with_capacity(kept.len() + 1);
+    for k in kept {
+        // The schema read back carries the old file's metadata; the columns are what count.
+        batches.push(
+            RecordBatch::try_new(schema.clone(), k.columns().to_vec())
+                .map_err(|e| format!("{}: the kept rows do not fit the campaign's schema: {e}", path.display()))?,
+        );
+    }
+    batches.push(batch(c, &schema, rows)?);
+    let props = properties(c, &schema, prov)?;
     // `.tmp` names are what a resume recognises as a killed write's leftovers.
     let tmp = path.with_extension("parquet.tmp");
     crate::atomic::replace(path, &tmp, true, |tmp| {
         let file = std::fs::File::create(tmp)?;
         let mut w = ArrowWriter::try_new(file, schema, Some(props)).map_err(std::io::Error::other)?;
-        w.write(&batch).map_err(std::io::Error::other)?;
+        for b in &batches {
+            w.write(b).map_err(std::io::Error::other)?;
+        }
         w.into_inner().map_err(std::io::Error::other)?.flush()
     })
     .map_err(|e| format!("cannot write {}: {e}", path.display()))

@@ -125,7 +125,11 @@ pub fn rows_without_wall_time(dir: &std::path::Path) -> Vec<arrow_array::RecordB
             let b = b.unwrap();
             let keep: Vec<usize> =
                 (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
-            out.push(b.project(&keep).unwrap());
+            let b = b.project(&keep).unwrap();
+            // Who computed a shard and when (file metadata) differs between identical reruns.
+            let mut schema = b.schema().as_ref().clone();
+            schema.metadata.retain(|k, _| !k.starts_with("morphgen.provenance."));
+            out.push(b.with_schema(std::sync::Arc::new(schema)).unwrap());
         }
     }
     out
