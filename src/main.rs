@@ -40,7 +40,7 @@ enum Command {
     Generate(GenerateArgs),
     /// Merge the folders of a cluster run (generate --shard I/N) into one dataset.
     Merge(MergeArgs),
-    /// Re-run one stored sample, report bit-identity, write its pictures and VTU.
+    /// Re-run one stored sample (report bit-identity, write its pictures and VTU), or K spread rows (--random K: drift per column).
     SpotCheck(SpotCheckArgs),
     /// Counts, failures by reason, parameter coverage and output statistics (--plots: redraw the pictures).
     Inspect(InspectArgs),
@@ -149,10 +149,20 @@ struct MergeArgs {
 #[derive(clap::Args)]
 struct SpotCheckArgs {
     dataset: PathBuf,
-    #[arg(long, conflicts_with = "seed", required_unless_present = "seed")]
+    #[arg(long, conflicts_with_all = ["seed", "random"], required_unless_present_any = ["seed", "random"])]
     index: Option<u64>,
-    #[arg(long)]
+    #[arg(long, conflicts_with = "random")]
     seed: Option<u64>,
+    /// Re-run K rows spread over the dataset (the same K rows every time) and report the
+    /// largest absolute and relative difference per column; exit 1 above --tolerance.
+    #[arg(long, value_name = "K")]
+    random: Option<usize>,
+    /// Largest relative difference --random accepts (default 0: bit-identical rows).
+    #[arg(long, value_name = "REL", default_value_t = 0.0, requires = "random")]
+    tolerance: f64,
+    /// Worker threads of --random (default: all cores).
+    #[arg(long, requires = "random")]
+    threads: Option<usize>,
     /// Where the sample's results go (default DATASET/spot-check-<index>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -439,8 +449,11 @@ fn cmd_merge(args: MergeArgs) -> Result<(), Error> {
 }
 
 fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
-    let SpotCheckArgs { dataset, index, seed, out } = args;
+    let SpotCheckArgs { dataset, index, seed, random, tolerance, threads, out } = args;
     use morphgen::dataset::query::{self, Selector};
+    if let Some(k) = random {
+        return drift_check(&dataset, k, tolerance, threads);
+    }
     let sel = match (index, seed) {
         (Some(i), _) => Selector::Index(i),
         (None, Some(s)) => Selector::Seed(s),
@@ -457,6 +470,43 @@ fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
         Ok(())
     } else {
         Err(Error::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))
+    }
+}
+
+fn drift_check(dataset: &std::path::Path, k: usize, tolerance: f64, threads: Option<usize>) -> Result<(), Error> {
+    if k == 0 {
+        return Err(Error::Input("--random: value 0 is out of range; allowed at least 1".into()));
+    }
+    if !(tolerance.is_finite() && tolerance >= 0.0) {
+        return Err(Error::Input(format!("--tolerance: value {tolerance} is out of range; allowed [0, ∞) (relative)")));
+    }
+    let max_threads = 4 * cores();
+    let threads = match threads {
+        Some(t) if t == 0 || t > max_threads => {
+            return Err(Error::Input(format!("--threads {t}: out of range; allowed 1 to {max_threads}")));
+        }
+        Some(t) => t,
+        None => cores(),
+    };
+    let r = morphgen::dataset::query::drift_check(dataset, k, tolerance, threads).map_err(Error::Input)?;
+    say!("re-ran {} rows of {} (indices {:?})", r.indices.len(), dataset.display(), r.indices);
+    say!("{}", r.table());
+    let bad = r.exceeding();
+    if bad.is_empty() {
+        let what =
+            if tolerance == 0.0 { "bit-identical".to_string() } else { format!("within relative {tolerance:e}") };
+        say!("drift check passed: every column {what} (wall_time_s excluded)");
+        Ok(())
+    } else {
+        let list: Vec<String> = bad
+            .iter()
+            .map(|c| format!("{} (max abs {:.3e}, max rel {:.3e})", c.column, c.max_abs, c.max_rel))
+            .collect();
+        Err(Error::Failure(format!(
+            "drift check failed: {} column(s) exceed the relative tolerance {tolerance:e}: {}",
+            bad.len(),
+            list.join(", ")
+        )))
     }
 }
 

@@ -395,3 +395,227 @@ fn missing_shards(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
         .filter(|f| !m.shards.iter().any(|e| &e.file == f) || !dir.join(f).exists())
         .collect()
 }
+
+/// The largest difference between stored and recomputed values of one column over the
+/// rows a drift check re-ran.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ColumnDrift {
+    pub column: String,
+    /// Largest |stored − recomputed| over every value (list items included); infinite when
+    /// one side is null or non-numeric values differ.
+    pub max_abs: f64,
+    /// Largest |stored − recomputed| / max(|stored|, |recomputed|).
+    pub max_rel: f64,
+    /// Rows in which the column is not bit-identical.
+    pub rows_differing: u64,
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct DriftReport {
+    pub indices: Vec<u64>,
+    pub tolerance: f64,
+    /// Every column but `wall_time_s`, in schema order.
+    pub columns: Vec<ColumnDrift>,
+}
+
+impl DriftReport {
+    /// The columns whose relative difference exceeds the tolerance (with tolerance 0: any
+    /// column that is not bit-identical).
+    pub fn exceeding(&self) -> Vec<&ColumnDrift> {
+        self.columns.iter().filter(|c| c.rows_differing > 0 && !(c.max_rel <= self.tolerance)).collect()
+    }
+
+    pub fn table(&self) -> String {
+        let mut s = format!("{:<44} {:>12} {:>12} {:>8}\n", "column", "max abs", "max rel", "rows ≠");
+        for c in &self.columns {
+            s.push_str(&format!(
+                "{:<44} {:>12.3e} {:>12.3e} {:>8}\n",
+                c.column, c.max_abs, c.max_rel, c.rows_differing
+            ));
+        }
+        s
+    }
+}
+
+/// Seed of the row choice of `spot-check --random`: fixed, so successive checks of one
+/// folder (before and after an upgrade) re-run the same rows.
+const RANDOM_CHECK_SEED: u64 = 0x5907_c4ec_d21f_7a3b;
+
+/// K indices spread over `indices` (sorted): one drawn uniformly from each of K equal strata.
+pub fn spread_choice(indices: &[u64], k: usize) -> Vec<u64> {
+    let n = indices.len();
+    let k = k.min(n);
+    (0..k)
+        .map(|j| {
+            let (lo, hi) = (j * n / k, (j + 1) * n / k);
+            let mut rng = super::design::stream(RANDOM_CHECK_SEED, j as u64, "spot-check");
+            let u = super::design::unit(&mut rng);
+            indices[(lo + ((u * (hi - lo) as f64) as usize)).min(hi - 1)]
+        })
+        .collect()
+}
+
+/// Values of a numeric column (list items flattened) as f64, None for null slots; None
+/// for a column of another type.
+fn numeric(a: &dyn arrow_array::Array) -> Option<Vec<Option<f64>>> {
+    use arrow_array::Array;
+    use arrow_array::types::{Float64Type, Int8Type, Int64Type};
+    use arrow_schema::DataType as T;
+    let flat = |a: &dyn arrow_array::Array| -> Option<Vec<Option<f64>>> {
+        Some(match a.data_type() {
+            T::Float64 => a.as_primitive::<Float64Type>().iter().collect(),
+            T::UInt64 => a.as_primitive::<UInt64Type>().iter().map(|v| v.map(|x| x as f64)).collect(),
+            T::Int64 => a.as_primitive::<Int64Type>().iter().map(|v| v.map(|x| x as f64)).collect(),
+            T::Int8 => a.as_primitive::<Int8Type>().iter().map(|v| v.map(f64::from)).collect(),
+            _ => return None,
+        })
+    };
+    match a.data_type() {
+        T::FixedSizeList(_, n) => {
+            let l = a.as_fixed_size_list();
+            let mut out = Vec::new();
+            for i in 0..l.len() {
+                if l.is_null(i) {
+                    out.extend(std::iter::repeat_n(None, *n as usize));
+                } else {
+                    out.extend(flat(l.value(i).as_ref())?);
+                }
+            }
+            Some(out)
+        }
+        T::List(_) => {
+            let l = a.as_list::<i32>();
+            let mut out = Vec::new();
+            for i in 0..l.len() {
+                if l.is_null(i) {
+                    out.push(None);
+                } else {
+                    out.extend(flat(l.value(i).as_ref())?);
+                }
+            }
+            Some(out)
+        }
+        _ => flat(a),
+    }
+}
+
+/// (max abs, max rel, bit-identical) of one row's column, stored vs recomputed.
+fn column_difference(a: &dyn arrow_array::Array, b: &dyn arrow_array::Array) -> (f64, f64, bool) {
+    match (numeric(a), numeric(b)) {
+        (Some(x), Some(y)) if x.len() == y.len() => {
+            let (mut abs, mut rel, mut same) = (0.0f64, 0.0f64, true);
+            for (p, q) in x.iter().zip(&y) {
+                match (p, q) {
+                    (None, None) => {}
+                    (Some(p), Some(q)) if p.to_bits() == q.to_bits() => {}
+                    (Some(p), Some(q)) if p.is_nan() && q.is_nan() => {}
+                    (Some(p), Some(q)) => {
+                        same = false;
+                        let d = (p - q).abs();
+                        abs = abs.max(d);
+                        rel = rel.max(if d == 0.0 { 0.0 } else { d / p.abs().max(q.abs()) });
+                    }
+                    _ => {
+                        same = false;
+                        abs = f64::INFINITY;
+                        rel = f64::INFINITY;
+                    }
+                }
+            }
+            (abs, rel, same)
+        }
+        _ if a.to_data() == b.to_data() => (0.0, 0.0, true),
+        _ => (f64::INFINITY, f64::INFINITY, false),
+    }
+}
+
+/// `spot-check --random K`: re-runs K rows spread over the dataset (chosen from a fixed
+/// seed) with this binary and reports, per column, the largest difference from the stored
+/// rows. Stored rows are read from the shards the manifest lists (checksums checked first).
+pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Result<DriftReport, String> {
+    use rayon::prelude::*;
+    let (c, m) = load_campaign(dir)?;
+    let mut indices: Vec<u64> = m.shards.iter().flat_map(|e| e.index_lo..e.index_hi).collect();
+    indices.sort_unstable();
+    let chosen = spread_choice(&indices, k);
+    let schema = writer::schema(&c);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
+    let fresh: Vec<row::Row> = pool.install(|| chosen.par_iter().map(|&i| row::compute(&c, i)).collect());
+    let mut cols: Vec<ColumnDrift> = schema
+        .fields()
+        .iter()
+        .filter(|f| f.name() != "wall_time_s")
+        .map(|f| ColumnDrift { column: f.name().clone(), max_abs: 0.0, max_rel: 0.0, rows_differing: 0 })
+        .collect();
+    for (i, r) in chosen.iter().zip(&fresh) {
+        let e = m.shards.iter().find(|e| (e.index_lo..e.index_hi).contains(i)).ok_or("index not in any shard")?;
+        let path = dir.join(&e.file);
+        let sha = generate::file_sha256(&path).map_err(|err| format!("{}: {err}", e.file))?;
+        if sha != e.sha256 {
+            return Err(format!(
+                "{}: SHA-256 {sha} differs from the manifest's {} (run `morphgen validate`)",
+                e.file, e.sha256
+            ));
+        }
+        let stored = stored_row(&path, *i)?;
+        let recomputed = writer::batch(&c, &schema, std::slice::from_ref(r))?;
+        for cd in cols.iter_mut() {
+            let a = stored.column_by_name(&cd.column).ok_or_else(|| format!("{}: no column {}", e.file, cd.column))?;
+            let b = recomputed.column_by_name(&cd.column).ok_or("recomputed row lacks a column")?;
+            let (abs, rel, same) = column_difference(a.as_ref(), b.as_ref());
+            if !same {
+                cd.rows_differing += 1;
+                cd.max_abs = cd.max_abs.max(abs);
+                cd.max_rel = cd.max_rel.max(rel);
+            }
+        }
+    }
+    Ok(DriftReport { indices: chosen, tolerance, columns: cols })
+}
+
+/// The row of `index` in one shard file, as a one-row batch.
+fn stored_row(path: &Path, index: u64) -> Result<arrow_array::RecordBatch, String> {
+    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+        .and_then(|b| b.build())
+        .map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
+    for batch in reader {
+        let batch = batch.map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
+        let idx = batch.column_by_name("index").ok_or("no index column")?.as_primitive::<UInt64Type>();
+        if let Some(pos) = idx.values().iter().position(|&v| v == index) {
+            return Ok(batch.slice(pos, 1));
+        }
+    }
+    Err(format!("{}: holds no row with index {index}", path.display()))
+}
+
+#[cfg(test)]
+mod drift_tests {
+    use super::*;
+
+    #[test]
+    fn random_rows_are_spread_and_fixed() {
+        let idx: Vec<u64> = (0..1000).collect();
+        let a = spread_choice(&idx, 10);
+        assert_eq!(a, spread_choice(&idx, 10), "the choice depends on nothing but the indices");
+        for (j, i) in a.iter().enumerate() {
+            assert!((j as u64 * 100..(j as u64 + 1) * 100).contains(i), "{a:?}");
+        }
+        assert_eq!(spread_choice(&idx[..3], 10), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn differences_are_absolute_and_relative() {
+        use arrow_array::Float64Array;
+        let a = Float64Array::from(vec![Some(1.0), Some(2.0), None]);
+        let b = Float64Array::from(vec![Some(1.0), Some(2.002), None]);
+        let (abs, rel, same) = column_difference(&a, &b);
+        assert!(!same && (abs - 0.002).abs() < 1e-12 && (rel - 0.002 / 2.002).abs() < 1e-12, "{abs} {rel}");
+        assert_eq!(column_difference(&a, &a), (0.0, 0.0, true));
+        let c = Float64Array::from(vec![Some(1.0), Some(2.0), Some(0.0)]);
+        assert_eq!(column_difference(&a, &c), (f64::INFINITY, f64::INFINITY, false));
+        let s = arrow_array::StringArray::from(vec!["ok"]);
+        let t = arrow_array::StringArray::from(vec!["failed"]);
+        assert!(!column_difference(&s, &t).2 && column_difference(&s, &s).2);
+    }
+}
