@@ -1,6 +1,7 @@
 // The build's identity for dataset provenance (manifest.json, Parquet metadata, card):
 // the git commit through the `git` command line (vergen-gitcl: no libgit2 or gix build),
 // the rustc version and the target triple.
+use std::process::Command;
 use vergen_gitcl::{Cargo, Emitter, Gitcl, Rustc};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -8,5 +9,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rustc = Rustc::builder().semver(true).build();
     let cargo = Cargo::builder().target_triple(true).build();
     Emitter::default().add_instructions(&git)?.add_instructions(&rustc)?.add_instructions(&cargo)?.emit()?;
+    // vergen watches HEAD only; in a linked worktree HEAD names the branch and a commit
+    // moves the branch's ref in the common git folder, so the commit would go stale.
+    let git_out = |args: &[&str]| {
+        Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    if let Some(head_ref) = git_out(&["rev-parse", "--symbolic-full-name", "HEAD"]).filter(|r| r.starts_with("refs/")) {
+        for p in [head_ref.as_str(), "packed-refs"] {
+            if let Some(path) = git_out(&["rev-parse", "--git-path", p]).filter(|p| std::path::Path::new(p).exists()) {
+                println!("cargo:rerun-if-changed={path}");
+            }
+        }
+    }
     Ok(())
 }

@@ -131,6 +131,10 @@ struct GenerateArgs {
     /// Replace a dataset already in --out.
     #[arg(long)]
     force: bool,
+    /// Grow the dataset in --out to N samples: rows N_old…N−1 are added, the first rows stay
+    /// byte-identical (designs iid and sobol); killed, --resume finishes it.
+    #[arg(long, value_name = "N", conflicts_with_all = ["force", "resume"])]
+    extend_to: Option<u64>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -374,7 +378,7 @@ fn cmd_fidelity(args: FidelityArgs) -> Result<(), Error> {
 }
 
 fn cmd_generate(args: GenerateArgs) -> Result<(), Error> {
-    let GenerateArgs { campaign, out, threads, shard, resume, force, quiet } = args;
+    let GenerateArgs { campaign, out, threads, shard, resume, force, extend_to, quiet } = args;
     use morphgen::dataset::{campaign::Campaign, generate};
     let text = folder::read_config(&campaign)?;
     let dir = campaign.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
@@ -406,7 +410,7 @@ fn cmd_generate(args: GenerateArgs) -> Result<(), Error> {
         shard.label().map_or(String::new(), |l| format!(" --shard {l}"))
     );
     note_interrupts(&out, resume_cmd);
-    let opts = generate::Options { threads, shard, resume, force, progress: !quiet };
+    let opts = generate::Options { threads, extend_to, shard, resume, force, progress: !quiet };
     let s = generate::generate(&c, &out, &opts)?;
     say!(
         "{}: {} rows ({} computed in {} shards, {} shards reused), {} failed, {:.2} s, {:.1} samples/s, writing {:.1} % -> {}",

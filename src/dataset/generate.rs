@@ -45,6 +45,21 @@ pub struct Manifest {
     /// after them), so `validate` finds an edited or replaced summary.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub summaries_sha256: Option<SummariesSha256>,
+    /// Present while `--extend-to` grows the dataset (removed when it is complete): what
+    /// `--resume` needs to finish a killed extension.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extension: Option<Extension>,
+}
+
+/// A dataset growing from `from_samples` rows to the manifest's `samples`.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct Extension {
+    pub from_samples: u64,
+    /// The last shard before the extension when it was partial: its file stays as it was
+    /// until the extended shard replaces it, and its rows are copied into that shard
+    /// unchanged (wall times included), so the first `from_samples` rows stay byte-identical.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kept: Option<ShardEntry>,
 }
 
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -92,6 +107,8 @@ impl Shard {
 
 pub struct Options {
     pub threads: usize,
+    /// Grow the dataset in --out to this many samples (`--extend-to`).
+    pub extend_to: Option<u64>,
     pub shard: Shard,
     pub resume: bool,
     pub force: bool,
@@ -145,6 +162,27 @@ impl Manifest {
                 "n_shards {} does not follow from samples {} and shard_rows {}",
                 self.n_shards, self.samples, self.shard_rows
             ));
+        }
+        if let Some(x) = &self.extension {
+            if x.from_samples >= self.samples {
+                return Err(format!("extension.from_samples {} is not below samples {}", x.from_samples, self.samples));
+            }
+            if let Some(e) = &x.kept {
+                let k = e.index_lo / self.shard_rows;
+                let hi = ((k + 1) * self.shard_rows).min(self.samples);
+                if e.index_lo != k * self.shard_rows
+                    || e.file != shard_file(k)
+                    || e.index_hi != x.from_samples
+                    || e.index_hi >= hi
+                    || e.rows != e.index_hi - e.index_lo
+                    || e.failed > e.rows
+                {
+                    return Err(format!(
+                        "extension.kept: {} {}..{} ({} rows) is not the partial last shard of {} samples",
+                        e.file, e.index_lo, e.index_hi, e.rows, x.from_samples
+                    ));
+                }
+            }
         }
         let mut seen = std::collections::BTreeSet::new();
         for (i, e) in self.shards.iter().enumerate() {
@@ -255,12 +293,13 @@ fn name_writer(dir: &Path) -> Result<(), Error> {
 /// Checks the output folder and returns the shards already done (resume).
 /// Runs after [`lock_out`], which created `dir` (or found it a folder).
 fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Result<Vec<ShardEntry>, Error> {
+    let resume = opts.resume || opts.extend_to.is_some();
     let input = Error::Input;
     let manifest = read_manifest(dir).map_err(Error::Input)?;
     let nonempty = dir.exists()
         && std::fs::read_dir(dir).map(|d| d.flatten().any(|e| e.file_name() != WRITER_FILE)).unwrap_or(false);
     let mut done = Vec::new();
-    match (&manifest, opts.resume, opts.force) {
+    match (&manifest, resume, opts.force) {
         (Some(m), true, _) => {
             if m.campaign_sha256 != campaign_sha {
                 return Err(input(format!(
@@ -323,7 +362,7 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             for s in &m.shards {
                 let _ = std::fs::remove_file(dir.join(&s.file));
             }
-            for f in ["manifest.json", "stats.json", "README.md", "campaign.toml"] {
+            for f in ["manifest.json", "stats.json", "README.md", "campaign.toml", super::history::FILE] {
                 let _ = std::fs::remove_file(dir.join(f));
             }
         }
@@ -461,21 +500,190 @@ impl FailureTally {
     }
 }
 
-pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Error> {
+/// SHA-256 of a campaign without its `samples`: what stays the same while a dataset grows
+/// (`--extend-to` and the `--resume` of an extension compare it; the manifest's
+/// `campaign_sha256` stays the checksum of the folder's campaign.toml as written).
+pub fn campaign_identity(text: &str) -> Result<String, String> {
+    let mut t: toml::Table = text.parse().map_err(|e| format!("not TOML: {e}"))?;
+    if let Some(toml::Value::Table(c)) = t.get_mut("campaign") {
+        c.remove("samples");
+    }
+    Ok(sha256_hex(toml::to_string(&t).map_err(|e| e.to_string())?.as_bytes()))
+}
+
+/// The campaign text with `[campaign] samples` set to `n` (its line replaced), checked by
+/// parsing it back.
+pub fn with_samples(text: &str, n: u64) -> Result<String, String> {
+    let mut section = String::new();
+    let mut found = false;
+    let mut out = String::with_capacity(text.len() + 8);
+    for line in text.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with('[') {
+            section = t.trim_matches(|ch| ch == '[' || ch == ']').trim().to_string();
+        }
+        let is_samples =
+            section == "campaign" && t.strip_prefix("samples").is_some_and(|rest| rest.trim_start().starts_with('='));
+        if is_samples && !found {
+            found = true;
+            out.push_str(&format!("samples = {n}{}", if line.ends_with('\n') { "\n" } else { "" }));
+        } else {
+            out.push_str(line);
+        }
+    }
+    if !found {
+        return Err("no `samples = …` line in [campaign] to set".into());
+    }
+    let c = Campaign::parse(&out)?;
+    if c.samples != n || campaign_identity(&out)? != campaign_identity(text)? {
+        return Err(format!("setting samples = {n} changed more than the sample count"));
+    }
+    Ok(out)
+}
+
+/// What a run writes when it is not the campaign as given: an extension (the campaign at
+/// its new sample count) or the `--resume` of one (the folder's own campaign).
+struct Plan {
+    campaign: Option<Campaign>,
+    /// The checksum the folder's manifest must have (the campaign before the extension).
+    disk_sha: Option<String>,
+    extension: Option<Extension>,
+}
+
+/// The folder's campaign.toml, checked against its manifest.
+fn stored_campaign(dir: &Path, m: &Manifest) -> Result<String, Error> {
+    let p = dir.join("campaign.toml");
+    let text = std::fs::read_to_string(&p).map_err(|e| Error::Input(format!("cannot read {}: {e}", p.display())))?;
+    if sha256_hex(text.as_bytes()) != m.campaign_sha256 {
+        return Err(Error::Input(format!(
+            "{}: does not match the manifest's campaign_sha256 (edited); nothing was changed",
+            p.display()
+        )));
+    }
+    Ok(text)
+}
+
+fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
+    let input = Error::Input;
+    let none = Plan { campaign: None, disk_sha: None, extension: None };
+    let identity = |t: &str| campaign_identity(t).map_err(|e| input(format!("campaign: {e}")));
+    if let Some(n) = opts.extend_to {
+        use super::design::Design;
+        if matches!(c.design, Design::Lhs | Design::Table) {
+            let why = if c.design == Design::Lhs {
+                "its strata depend on the sample count, so the first rows would change"
+            } else {
+                "its rows are the table's"
+            };
+            return Err(input(format!(
+                "--extend-to: design \"{}\" cannot grow in place ({why}); allowed designs: iid, sobol",
+                if c.design == Design::Lhs { "lhs" } else { "table" }
+            )));
+        }
+        if opts.shard.count > 1 {
+            return Err(input("--extend-to: not available with --shard; extend the merged dataset".into()));
+        }
+        let m = read_manifest(dir).map_err(Error::Input)?.ok_or_else(|| {
+            input(format!("--extend-to: {} holds no dataset; generate it first (without --extend-to)", dir.display()))
+        })?;
+        if m.cluster_shard.is_some() {
+            return Err(input(format!(
+                "--extend-to: {} is a cluster shard folder; extend the merged dataset",
+                dir.display()
+            )));
+        }
+        if !m.complete {
+            return Err(input(format!(
+                "--extend-to: {} is not complete; finish it first with --resume",
+                dir.display()
+            )));
+        }
+        let stored = stored_campaign(dir, &m)?;
+        if identity(&stored)? != identity(&c.text)? {
+            return Err(input(format!(
+                "--extend-to: {} holds a dataset of a different campaign (more than `samples` differs); use another --out",
+                dir.display()
+            )));
+        }
+        let max = if c.design == Design::Sobol { u32::MAX as u64 } else { 100_000_000 };
+        if n <= m.samples || n > max {
+            return Err(input(format!(
+                "--extend-to: value {n} is out of range; allowed {} to {max} (the dataset has {} samples)",
+                m.samples + 1,
+                m.samples
+            )));
+        }
+        let text = with_samples(&c.text, n).map_err(|e| input(format!("--extend-to: campaign: {e}")))?;
+        let grown = Campaign::parse(&text).map_err(|e| input(format!("--extend-to: campaign: {e}")))?;
+        let kept = (m.samples % m.shard_rows != 0)
+            .then(|| m.shards.iter().find(|e| e.index_hi == m.samples).cloned())
+            .flatten();
+        let extension = Extension { from_samples: m.samples, kept };
+        return Ok(Plan { campaign: Some(grown), disk_sha: Some(m.campaign_sha256), extension: Some(extension) });
+    }
+    if opts.resume
+        && let Ok(Some(m)) = read_manifest(dir)
+        && let Some(x) = &m.extension
+        && m.campaign_sha256 != sha256_hex(c.text.as_bytes())
+    {
+        // A killed extension, resumed with the campaign file as it was before: the folder's
+        // campaign.toml (the same campaign at its new sample count) is finished.
+        let stored = stored_campaign(dir, &m)?;
+        if identity(&stored)? == identity(&c.text)? {
+            let grown =
+                Campaign::parse(&stored).map_err(|e| input(format!("{}: {e}", dir.join("campaign.toml").display())))?;
+            eprintln!(
+                "--resume: finishing the extension of {} from {} to {} samples",
+                dir.display(),
+                x.from_samples,
+                m.samples
+            );
+            return Ok(Plan { campaign: Some(grown), disk_sha: None, extension: Some(x.clone()) });
+        }
+    }
+    Ok(none)
+}
+
+/// The rows of the kept partial shard, after checking its bytes and its own facts.
+fn read_kept(dir: &Path, e: &ShardEntry) -> Result<Vec<arrow_array::RecordBatch>, String> {
+    let p = dir.join(&e.file);
+    match file_sha256(&p) {
+        Err(err) => return Err(format!("cannot read it ({err})")),
+        Ok(h) if h != e.sha256 => return Err("its bytes do not match the recorded SHA-256".into()),
+        Ok(_) => {}
+    }
+    if shard_facts(&p)? != (e.rows, e.index_lo, e.index_hi, e.failed) {
+        return Err("its rows differ from the recorded ones".into());
+    }
+    let f = std::fs::File::open(&p).map_err(|err| err.to_string())?;
+    parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .and_then(|b| b.build())
+        .map_err(|err| format!("unreadable Parquet: {err}"))?
+        .map(|b| b.map_err(|err| format!("unreadable Parquet: {err}")))
+        .collect()
+}
+
+pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Error> {
     let t0 = std::time::Instant::now();
-    let campaign_sha = sha256_hex(c.text.as_bytes());
+    let run_started = build_info::now_rfc3339();
     // An empty folder this run created is removed again when the input is refused.
     let existed = dir.exists();
     let _lock = lock_out(dir)?;
-    let done = match prepare(c, dir, opts, &campaign_sha) {
-        Ok(d) => d,
-        Err(e) => {
-            if !existed {
-                let _ = std::fs::remove_dir(dir);
-            }
-            return Err(e);
+    let refused = |e: Error| {
+        if !existed {
+            let _ = std::fs::remove_dir(dir);
         }
+        e
     };
+    let Plan { campaign: grown, disk_sha, extension } = plan(c_given, dir, opts).map_err(refused)?;
+    let c = grown.as_ref().unwrap_or(c_given);
+    let campaign_sha = sha256_hex(c.text.as_bytes());
+    let mut done = prepare(c, dir, opts, disk_sha.as_deref().unwrap_or(&campaign_sha)).map_err(refused)?;
+    let kept = extension.as_ref().and_then(|x| x.kept.clone());
+    if let Some(k) = &kept {
+        // Replaced by the extended shard, whose first rows are these.
+        done.retain(|e| e.index_lo != k.index_lo || e.index_hi > k.index_hi);
+    }
     name_writer(dir)?;
     write_atomic(&dir.join("campaign.toml"), c.text.as_bytes()).map_err(Error::Failure)?;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -514,20 +722,34 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
             shards: entries.values().cloned().collect(),
             complete,
             summaries_sha256: if complete { Some(SummariesSha256::of(dir).map_err(Error::Failure)?) } else { None },
+            extension: if complete { None } else { extension.clone() },
         };
         let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Failure(e.to_string()))?;
         write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(Error::Failure)
     };
     write_manifest(&entries, false)?;
     let host = build_info::host_name();
+    let mut run_failures: BTreeMap<String, u64> = BTreeMap::new();
     for &k in &mine {
         if entries.contains_key(&k) {
             continue;
         }
         let (lo, hi) = (k * c.shard_rows, ((k + 1) * c.shard_rows).min(c.samples));
         let started = build_info::now_rfc3339();
+        let mut kept_rows = Vec::new();
+        let mut first = lo;
+        let mut kept_failed = 0;
+        if let Some(kp) = kept.as_ref().filter(|kp| kp.index_lo == lo) {
+            match read_kept(dir, kp) {
+                Ok(b) => {
+                    (kept_rows, first, kept_failed) = (b, kp.index_hi, kp.failed);
+                    pb.inc(kp.rows);
+                }
+                Err(why) => eprintln!("--extend-to: {}: {why}; recomputing its rows", kp.file),
+            }
+        }
         let rows: Vec<row::Row> = pool.install(|| {
-            (lo..hi)
+            (first..hi)
                 .into_par_iter()
                 .map(|i| {
                     let r = row::compute(c, i);
@@ -544,7 +766,11 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
                 })
                 .collect()
         });
-        let nf = rows.iter().filter(|r| r.status != "ok").count() as u64;
+        for r in rows.iter().filter(|r| r.status != "ok") {
+            let class = r.reason_class.map_or("unknown", |c| c.as_str());
+            *run_failures.entry(class.to_string()).or_insert(0) += 1;
+        }
+        let nf = rows.iter().filter(|r| r.status != "ok").count() as u64 + kept_failed;
         failed += nf;
         for r in &rows {
             if slowest.is_none_or(|(_, t)| r.wall_time_s > t) {
@@ -561,7 +787,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
             started,
             finished: build_info::now_rfc3339(),
         };
-        writer::write_shard(c, &path, &[], &rows, Some(&prov)).map_err(Error::Failure)?;
+        writer::write_shard(c, &path, &kept_rows, &rows, Some(&prov)).map_err(Error::Failure)?;
         let sha = file_sha256(&path).map_err(|e| Error::Failure(format!("{}: {e}", path.display())))?;
         let provenance = Some(prov);
         entries.insert(
@@ -570,7 +796,7 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
         );
         write_manifest(&entries, false)?;
         write_s += tw.elapsed().as_secs_f64();
-        written += hi - lo;
+        written += hi - first;
         computed += 1;
     }
     pb.finish_and_clear();
@@ -583,15 +809,40 @@ pub fn generate(c: &Campaign, dir: &Path, opts: &Options) -> Result<Summary, Err
     let card = stats::card(c, &st, opts.shard_label().as_deref(), &pictures, &builds_of(entries.values()));
     write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(Error::Failure)?;
     write_manifest(&entries, true)?;
-    let _ = std::fs::remove_file(dir.join(WRITER_FILE));
     write_s += tw.elapsed().as_secs_f64();
+    let wall_s = t0.elapsed().as_secs_f64();
+    let command = if opts.extend_to.is_some() {
+        "extend"
+    } else if opts.resume {
+        "resume"
+    } else {
+        "generate"
+    };
+    let line = super::history::Entry {
+        command: command.into(),
+        started: run_started,
+        finished: build_info::now_rfc3339(),
+        rows_added: written,
+        rows_total: entries.values().map(|e| e.rows).sum(),
+        failures_by_class: run_failures,
+        wall_s,
+        rows_per_s: written as f64 / wall_s.max(1e-9),
+        threads: opts.threads as u64,
+        host,
+        build: build_info::Build::this(),
+    };
+    // The rows are complete and valid by now; a history that cannot be written is a warning.
+    if let Err(e) = super::history::append(dir, &line) {
+        eprintln!("warning: {e}");
+    }
+    let _ = std::fs::remove_file(dir.join(WRITER_FILE));
     Ok(Summary {
         rows_written: written,
         rows_total: total_rows,
         failed,
         shards_computed: computed,
         shards_reused: entries.len() as u64 - computed,
-        wall_s: t0.elapsed().as_secs_f64(),
+        wall_s,
         write_s,
         slowest,
     })

@@ -360,6 +360,7 @@ fn link_or_copy(src: &Path, dst: &Path) -> Result<(String, bool), Transfer> {
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     let input = Error::Input;
     let fail = Error::Failure;
+    let (t0, started) = (std::time::Instant::now(), crate::build_info::now_rfc3339());
     if inputs.is_empty() {
         return Err(input("merge: give at least one shard folder".into()));
     }
@@ -447,9 +448,26 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
         shards: entries.clone(),
         complete: true,
         summaries_sha256: Some(generate::SummariesSha256::of(&tmp.path).map_err(fail)?),
+        extension: None,
     };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| fail(e.to_string()))?;
     generate::write_atomic(&tmp.path.join("manifest.json"), text.as_bytes()).map_err(fail)?;
+    let rows: u64 = entries.iter().map(|e| e.rows).sum();
+    let wall_s = t0.elapsed().as_secs_f64();
+    let line = super::history::Entry {
+        command: "merge".into(),
+        started: started.clone(),
+        finished: crate::build_info::now_rfc3339(),
+        rows_added: rows,
+        rows_total: rows,
+        failures_by_class: st.failures_by_class.clone(),
+        wall_s,
+        rows_per_s: rows as f64 / wall_s.max(1e-9),
+        threads: 1,
+        host: crate::build_info::host_name(),
+        build: crate::build_info::Build::this(),
+    };
+    super::history::append(&tmp.path, &line).map_err(fail)?;
     synced(&tmp.path)?;
 
     // Publish. rename(2) replaces an empty folder atomically; a folder that gained files

@@ -163,6 +163,7 @@ fn throughput(opts: &Options, log: &mut dyn FnMut(&str)) -> Result<Vec<Throughpu
             let _ = std::fs::remove_dir_all(&dir);
             let o = generate::Options {
                 threads,
+                extend_to: None,
                 shard: generate::Shard::WHOLE,
                 resume: false,
                 force: false,
