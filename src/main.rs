@@ -178,6 +178,9 @@ struct InspectArgs {
     /// Also redraw the dataset's pictures (DATASET/plots/) from its shards.
     #[arg(long)]
     plots: bool,
+    /// Only the runs that wrote the folder (DATASET/history.jsonl), one a line.
+    #[arg(long, conflicts_with = "plots")]
+    history: bool,
 }
 
 #[derive(clap::Args)]
@@ -515,7 +518,21 @@ fn drift_check(dataset: &std::path::Path, k: usize, tolerance: f64, threads: Opt
 }
 
 fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
-    let InspectArgs { dataset, plots } = args;
+    let InspectArgs { dataset, plots, history } = args;
+    if history {
+        use morphgen::dataset::history;
+        morphgen::dataset::query::load_campaign(&dataset).map_err(Error::Input)?;
+        let (entries, warnings) = history::read(&dataset).map_err(Error::Input)?;
+        for w in warnings {
+            eprintln!("warning: {w}");
+        }
+        if entries.is_empty() {
+            say!("{}: no {} (written by runs of morphgen newer than this folder)", dataset.display(), history::FILE);
+        } else {
+            say!("{}", history::table(&entries));
+        }
+        return Ok(());
+    }
     let s = morphgen::dataset::query::inspect(&dataset).map_err(Error::Input)?;
     say!("{s}");
     if plots {

@@ -425,9 +425,16 @@ impl DriftReport {
         self.columns.iter().filter(|c| c.rows_differing > 0 && !(c.max_rel <= self.tolerance)).collect()
     }
 
+    /// The output and solver columns, and any other column that differs (an input that
+    /// differs means the design itself changed).
     pub fn table(&self) -> String {
+        let output = |n: &str| {
+            ["out.", "curve.", "field.", "array."].iter().any(|p| n.starts_with(p))
+                || ["status", "reason", "reason_class", "steps", "newton_iterations", "cutbacks", "final_residual"]
+                    .contains(&n)
+        };
         let mut s = format!("{:<44} {:>12} {:>12} {:>8}\n", "column", "max abs", "max rel", "rows ≠");
-        for c in &self.columns {
+        for c in self.columns.iter().filter(|c| output(&c.column) || c.rows_differing > 0) {
             s.push_str(&format!(
                 "{:<44} {:>12.3e} {:>12.3e} {:>8}\n",
                 c.column, c.max_abs, c.max_rel, c.rows_differing
