@@ -362,7 +362,7 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             for s in &m.shards {
                 let _ = std::fs::remove_file(dir.join(&s.file));
             }
-            for f in ["manifest.json", "stats.json", "README.md", "campaign.toml", super::history::FILE] {
+            for f in ["manifest.json", "stats.json", "README.md", "campaign.toml", super::history::FILE, KEPT_FILE] {
                 let _ = std::fs::remove_file(dir.join(f));
             }
         }
@@ -390,7 +390,8 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
 }
 
 /// The temporary files `write_atomic` leaves in a dataset folder when killed mid-write.
-const OWN_TEMPS: [&str; 5] = ["manifest.tmp", "stats.tmp", "README.tmp", "campaign.tmp", ".morphgen-writer.tmp"];
+const OWN_TEMPS: [&str; 6] =
+    ["manifest.tmp", "stats.tmp", "README.tmp", "campaign.tmp", ".morphgen-writer.tmp", ".extension-kept.parquet.tmp"];
 
 /// True when `dir` holds only what a generation of campaign `c` writes before its first
 /// manifest: campaign.toml (same text), an empty or temp-only shards/ folder.
@@ -598,8 +599,12 @@ fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
                 dir.display()
             )));
         }
-        let stored = stored_campaign(dir, &m)?;
-        if identity(&stored)? != identity(&c.text)? {
+        // The campaign file the folder was made with, or one that differs from the folder's
+        // campaign.toml in `samples` only. (A kill between the writes of campaign.toml and
+        // of the manifest leaves campaign.toml ahead of the manifest; the first test covers it.)
+        let same = m.campaign_sha256 == sha256_hex(c.text.as_bytes())
+            || identity(&stored_campaign(dir, &m)?)? == identity(&c.text)?;
+        if !same {
             return Err(input(format!(
                 "--extend-to: {} holds a dataset of a different campaign (more than `samples` differs); use another --out",
                 dir.display()
@@ -623,30 +628,56 @@ fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
     }
     if opts.resume
         && let Ok(Some(m)) = read_manifest(dir)
-        && let Some(x) = &m.extension
         && m.campaign_sha256 != sha256_hex(c.text.as_bytes())
     {
-        // A killed extension, resumed with the campaign file as it was before: the folder's
-        // campaign.toml (the same campaign at its new sample count) is finished.
+        // A grown folder (or one growing, killed), resumed with the campaign file as it was
+        // before: the folder's campaign.toml, the same campaign at its new sample count, is
+        // what is finished.
         let stored = stored_campaign(dir, &m)?;
         if identity(&stored)? == identity(&c.text)? {
+            if c.samples > m.samples {
+                return Err(input(format!(
+                    "--resume: the campaign has {} samples, {} holds {}; grow it with --extend-to {}",
+                    c.samples,
+                    dir.display(),
+                    m.samples,
+                    c.samples
+                )));
+            }
             let grown =
                 Campaign::parse(&stored).map_err(|e| input(format!("{}: {e}", dir.join("campaign.toml").display())))?;
-            eprintln!(
-                "--resume: finishing the extension of {} from {} to {} samples",
-                dir.display(),
-                x.from_samples,
-                m.samples
-            );
-            return Ok(Plan { campaign: Some(grown), disk_sha: None, extension: Some(x.clone()) });
+            if let Some(x) = &m.extension {
+                eprintln!(
+                    "--resume: finishing the extension of {} from {} to {} samples",
+                    dir.display(),
+                    x.from_samples,
+                    m.samples
+                );
+            }
+            return Ok(Plan { campaign: Some(grown), disk_sha: None, extension: m.extension.clone() });
         }
     }
     Ok(none)
 }
 
+/// Where an extension keeps the partial last shard as it was (a hard link, or a copy),
+/// since the extended shard replaces the file of that name before the manifest says so.
+pub const KEPT_FILE: &str = ".extension-kept.parquet";
+
+fn keep_partial_shard(dir: &Path, e: &ShardEntry) -> Result<(), Error> {
+    let (from, to) = (dir.join(&e.file), dir.join(KEPT_FILE));
+    let _ = std::fs::remove_file(&to);
+    if std::fs::hard_link(&from, &to).is_err() {
+        let tmp = dir.join(format!("{KEPT_FILE}.tmp"));
+        crate::atomic::replace(&to, &tmp, true, |t| std::fs::copy(&from, t).map(|_| ()))
+            .map_err(|err| Error::Failure(format!("cannot copy {} to {}: {err}", from.display(), to.display())))?;
+    }
+    crate::atomic::sync_dir(dir).map_err(|err| Error::Failure(format!("cannot fsync {}: {err}", dir.display())))
+}
+
 /// The rows of the kept partial shard, after checking its bytes and its own facts.
 fn read_kept(dir: &Path, e: &ShardEntry) -> Result<Vec<arrow_array::RecordBatch>, String> {
-    let p = dir.join(&e.file);
+    let p = dir.join(KEPT_FILE);
     match file_sha256(&p) {
         Err(err) => return Err(format!("cannot read it ({err})")),
         Ok(h) if h != e.sha256 => return Err("its bytes do not match the recorded SHA-256".into()),
@@ -680,6 +711,9 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
     let campaign_sha = sha256_hex(c.text.as_bytes());
     let mut done = prepare(c, dir, opts, disk_sha.as_deref().unwrap_or(&campaign_sha)).map_err(refused)?;
     let kept = extension.as_ref().and_then(|x| x.kept.clone());
+    if let (Some(k), Some(_)) = (&kept, opts.extend_to) {
+        keep_partial_shard(dir, k)?;
+    }
     if let Some(k) = &kept {
         // Replaced by the extended shard, whose first rows are these.
         done.retain(|e| e.index_lo != k.index_lo || e.index_hi > k.index_hi);
@@ -835,6 +869,7 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
     if let Err(e) = super::history::append(dir, &line) {
         eprintln!("warning: {e}");
     }
+    let _ = std::fs::remove_file(dir.join(KEPT_FILE));
     let _ = std::fs::remove_file(dir.join(WRITER_FILE));
     Ok(Summary {
         rows_written: written,
