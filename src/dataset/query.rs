@@ -422,7 +422,9 @@ impl DriftReport {
     /// The columns whose relative difference exceeds the tolerance (with tolerance 0: any
     /// column that is not bit-identical).
     pub fn exceeding(&self) -> Vec<&ColumnDrift> {
-        self.columns.iter().filter(|c| c.rows_differing > 0 && !(c.max_rel <= self.tolerance)).collect()
+        // Tolerance 0 means bit-identical: -0.0 against 0.0 differs with a relative difference 0.
+        let over = |c: &ColumnDrift| self.tolerance == 0.0 || c.max_rel.is_nan() || c.max_rel > self.tolerance;
+        self.columns.iter().filter(|c| c.rows_differing > 0 && over(c)).collect()
     }
 
     /// The output and solver columns, and any other column that differs (an input that
