@@ -97,6 +97,13 @@ fn content(dir: &Path) -> Vec<RecordBatch> {
     out
 }
 
+/// Every file of a dataset folder but history.jsonl, which says when each run was.
+fn dataset_files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut files = snapshot(dir);
+    assert!(files.remove(Path::new("history.jsonl")).is_some(), "{} has no history", dir.display());
+    files
+}
+
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -161,7 +168,7 @@ fn merge_equals_a_single_process_run() {
         let again = d.join(format!("again-{n}"));
         std::fs::create_dir_all(&again).unwrap();
         ok(&merge(&inputs, &again));
-        assert_eq!(snapshot(&merged), snapshot(&again));
+        assert_eq!(dataset_files(&merged), dataset_files(&again));
         // The inputs are untouched, and no temporary folder is left next to --out.
         let after: Vec<_> = parts.iter().map(|p| snapshot(p)).collect();
         assert!(before == after, "merge changed an input folder");
@@ -183,7 +190,7 @@ fn merge_equals_a_single_process_run() {
         let o = merge(&inputs, &copied);
         ok(&o);
         assert!(String::from_utf8_lossy(&o.stdout).contains("(0 hard-linked, 5 copied)"));
-        let same = snapshot(&copied) == snapshot(&d.join("merged-3"));
+        let same = dataset_files(&copied) == dataset_files(&d.join("merged-3"));
         std::fs::remove_dir_all(&copied).unwrap();
         assert!(same, "a copied merge differs from a linked one");
     }
