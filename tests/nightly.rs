@@ -282,12 +282,7 @@ fn extend_to_is_refused_for_lhs_and_bad_counts_and_leaves_the_folder_alone() {
             "16",
             "--extend-to: design \"lhs\" cannot grow in place (its strata depend on the sample count, so the first rows would change); allowed designs: iid, sobol",
         ),
-        (
-            &cfg,
-            &b,
-            "10",
-            "--extend-to: value 10 is out of range; allowed 11 to 4294967295 (the dataset has 10 samples)",
-        ),
+        (&cfg, &b, "10", "--extend-to: value 10 is out of range; allowed 11 to 100000000 (the dataset has 10 samples)"),
         (&cfg, &b, "5", "--extend-to: value 5 is out of range; allowed 11 to"),
         (&other, &b, "20", "holds a dataset of a different campaign (more than `samples` differs)"),
     ] {

@@ -3,6 +3,9 @@
 //! train/val/test split. Everything is checked before any sample runs.
 
 use super::design::{Design, Distribution, Draw};
+
+/// The largest `samples` of a campaign.
+pub const MAX_SAMPLES: i64 = 100_000_000;
 use crate::params::{Kind, Params, Spec, Value};
 use crate::scene::{self, Scene};
 use std::path::Path;
@@ -153,7 +156,7 @@ impl Campaign {
         let samples = if design == Design::Table && !c.contains_key("samples") {
             0
         } else {
-            positive_int(c, "samples", "campaign", None, 100_000_000)? as u64
+            positive_int(c, "samples", "campaign", None, MAX_SAMPLES)? as u64
         };
         let seed_v = get(c, "seed", "campaign")?;
         let seed = seed_v

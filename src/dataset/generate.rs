@@ -610,7 +610,8 @@ fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
                 dir.display()
             )));
         }
-        let max = if c.design == Design::Sobol { u32::MAX as u64 } else { 100_000_000 };
+        // The most samples a campaign may ask for (Campaign::parse; below Sobol's 2^32).
+        let max = super::campaign::MAX_SAMPLES as u64;
         if n <= m.samples || n > max {
             return Err(input(format!(
                 "--extend-to: value {n} is out of range; allowed {} to {max} (the dataset has {} samples)",
@@ -866,7 +867,10 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         build: build_info::Build::this(),
     };
     // The rows are complete and valid by now; a history that cannot be written is a warning.
-    if let Err(e) = super::history::append(dir, &line) {
+    // A run that added no rows (a finished task run again) leaves the folder as it was.
+    if written > 0
+        && let Err(e) = super::history::append(dir, &line)
+    {
         eprintln!("warning: {e}");
     }
     let _ = std::fs::remove_file(dir.join(KEPT_FILE));
