@@ -54,6 +54,28 @@ pub fn qp_column(values: &ElementValues, x: f64) -> (f64, Vec<usize>) {
     (xc, idx)
 }
 
+/// The cure through the depth at mid-width: the column's abscissa, the `depth_profile`
+/// curve (ξ, depth, ρ, c_a/c̄_a, G/Ḡ) and the gel depth.
+fn depth_profile(
+    values: &ElementValues,
+    field: &CureField,
+    law: &crate::process::cure::CureLaw,
+    w: f64,
+    h: f64,
+) -> (f64, Curve, f64) {
+    let (xc, column) = qp_column(values, 0.5 * w);
+    let mut profile = Curve::new("depth_profile", &["xi", "depth", "rho", "c_a_ratio", "G_ratio"]);
+    let (mut depths, mut rho_col) = (Vec::new(), Vec::new());
+    for &q in &column {
+        let d = -values.xq[q][1];
+        let r = field.rho[q];
+        profile.rows.push(vec![(h - d) / h, d, r, law.chain_ratio(r), field.g[q] / law.g_bar]);
+        depths.push(d);
+        rho_col.push(r);
+    }
+    (xc, profile, gel_depth(&depths, &rho_col, law.rho_gel))
+}
+
 fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
     let nq = values.n_qp;
     (0..values.jxw.len() / nq).map(|e| values.cell_mean(e, |q| f(e * nq + q))).collect()
@@ -192,17 +214,7 @@ fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Laye
             });
         }
     }
-    let (xc, column) = qp_column(&values, 0.5 * w);
-    let mut profile = Curve::new("depth_profile", &["xi", "depth", "rho", "c_a_ratio", "G_ratio"]);
-    let (mut depths, mut rho_col) = (Vec::new(), Vec::new());
-    for &q in &column {
-        let d = -values.xq[q][1];
-        let r = field.rho[q];
-        profile.rows.push(vec![(h - d) / h, d, r, law.chain_ratio(r), field.g[q] / law.g_bar]);
-        depths.push(d);
-        rho_col.push(r);
-    }
-    let cure_depth = gel_depth(&depths, &rho_col, law.rho_gel);
+    let (xc, profile, cure_depth) = depth_profile(&values, &field, &law, w, h);
     let mean_over = |sel: &dyn Fn(usize) -> bool, f: &dyn Fn(usize) -> f64| {
         let (mut a, mut v) = (0.0, 0.0);
         for k in (0..field.rho.len()).filter(|k| sel(*k)) {
@@ -220,7 +232,7 @@ fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Laye
     scalars.insert("uncured_fraction".into(), if field.uncured_fraction > 0.0 { field.uncured_fraction } else { 0.0 });
     scalars.insert("profile_x".into(), xc);
     scalars.insert("cure_depth".into(), cure_depth);
-    let all_cured = rho_col.iter().all(|r| *r > law.rho_gel);
+    let all_cured = profile.rows.iter().all(|r| r[2] > law.rho_gel);
     scalars.insert("uncured_depth".into(), if all_cured { 0.0 } else { h - cure_depth });
     scalars.insert("Gamma".into(), energy);
     // t_c is the time under the laser, as in the single pass; the dark times add to it.
@@ -405,17 +417,7 @@ impl Scene for PhotoCure {
         }
         let rho: Vec<f64> = (0..vat.len()).map(|q| vat.rho(q)).collect();
         let field = CureField::from_rho(rho, &law, &values.jxw);
-        let (xc, column) = qp_column(&values, 0.5 * w);
-        let mut profile = Curve::new("depth_profile", &["xi", "depth", "rho", "c_a_ratio", "G_ratio"]);
-        let (mut depths, mut rho_col) = (Vec::new(), Vec::new());
-        for &q in &column {
-            let d = -values.xq[q][1];
-            let r = field.rho[q];
-            profile.rows.push(vec![(h - d) / h, d, r, law.chain_ratio(r), field.g[q] / law.g_bar]);
-            depths.push(d);
-            rho_col.push(r);
-        }
-        let cure_depth = gel_depth(&depths, &rho_col, law.rho_gel);
+        let (xc, profile, cure_depth) = depth_profile(&values, &field, &law, w, h);
         let mut scalars = BTreeMap::new();
         let mean = |f: &dyn Fn(usize) -> f64| (0..field.rho.len()).map(|k| values.jxw[k] * f(k)).sum::<f64>() / volume;
         scalars.insert("mean_G_ratio".into(), mean(&|k| field.g[k] / law.g_bar));
@@ -429,7 +431,7 @@ impl Scene for PhotoCure {
         scalars.insert("cure_depth".into(), cure_depth);
         // Below the deepest point of the column everything counts as uncured once the gel
         // front is inside the column.
-        let all_cured = rho_col.iter().all(|r| *r > law.rho_gel);
+        let all_cured = profile.rows.iter().all(|r| r[2] > law.rho_gel);
         scalars.insert("uncured_depth".into(), if all_cured { 0.0 } else { h - cure_depth });
         scalars.insert("Gamma".into(), laser.energy());
         scalars.insert("Gamma_asymptotic".into(), laser.energy_asymptotic());
