@@ -191,9 +191,9 @@ pub enum Kind {
         shape: [&'static str; 2],
         optional: bool,
     },
-    /// One real per voxel, row-major with the bottom row first (a flat list or a list of
-    /// rows); rows × columns given by the integer keys `shape`. Empty: not given (the
-    /// scene states what stands in).
+    /// One real per voxel, a flat list, row-major with the bottom row first; rows ×
+    /// columns given by the integer keys `shape`. Empty: not given (the scene states what
+    /// stands in).
     RealGrid {
         unit: Unit,
         min: f64,
@@ -436,27 +436,18 @@ impl Spec {
                 Ok(Value::TextList(out))
             }
             Kind::RealGrid { unit, min, max, .. } => {
-                let arr = item.as_array().ok_or_else(|| wrong("a list"))?;
-                let mut v = Vec::new();
-                let mut row_len = None;
-                for x in arr {
-                    match x.as_array() {
-                        Some(row) => {
-                            if row_len.is_some_and(|n| n != row.len()) {
-                                return Err(format!(
-                                    "key `{}`: rows of unequal length; allowed {}",
-                                    self.key,
-                                    self.range()
-                                ));
-                            }
-                            row_len = Some(row.len());
-                            for y in row {
-                                v.push(self.parse_real(y, *unit, *min, *max, false)?);
-                            }
-                        }
-                        None => v.push(self.parse_real(x, *unit, *min, *max, false)?),
-                    }
+                // Flat only: nested rows could not be checked against the map's shape here,
+                // and a transposed grid would be read silently.
+                let arr = item.as_array().ok_or_else(|| wrong("a flat list"))?;
+                if arr.iter().any(|x| x.is_array()) {
+                    return Err(format!(
+                        "key `{}`: a list of rows is not read (it could be transposed unnoticed); allowed a flat list of {}",
+                        self.key,
+                        self.range()
+                    ));
                 }
+                let v =
+                    arr.iter().map(|x| self.parse_real(x, *unit, *min, *max, false)).collect::<Result<Vec<_>, _>>()?;
                 Ok(Value::RealList(v))
             }
         }

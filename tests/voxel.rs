@@ -335,6 +335,17 @@ fn bad_voxel_inputs_exit_2_naming_the_key() {
         let err = generate_err(&d, &text);
         assert!(err.contains(want), "want {want:?}, got {err}");
     }
+    // Shapes are recorded in heating order and labelled in list order: the list must be
+    // in that order. A per-voxel list of rows (possibly transposed) is not read.
+    let sc = scene::find("lce_voxel_beam").unwrap();
+    let specs = sc.specs();
+    let mut p = Params::defaults(&specs);
+    p.set_literal(&specs, "output.shape_temperatures", "[\"150 degC\", \"60 degC\"]").unwrap();
+    let err = sc.run(&p).err().unwrap();
+    assert!(err.starts_with("key `output.shape_temperatures`") && err.contains("strictly increasing"), "{err}");
+    let err =
+        Params::defaults(&specs).set_literal(&specs, "design.t_ni", "[[\"40 degC\"], [\"50 degC\"]]").unwrap_err();
+    assert!(err.starts_with("key `design.t_ni`: a list of rows is not read"), "{err}");
 }
 
 /// A table campaign re-runs a dataset's designs: read from a shard of a sampled voxel

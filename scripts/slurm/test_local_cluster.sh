@@ -326,9 +326,13 @@ for s in (sa, sb):
 assert sa == sb, "stats.json differs (wall_time_s aside)"
 ma, mb = (json.load(open(os.path.join(d, "manifest.json"))) for d in (merged, single))
 for m in (ma, mb):
+    # Checksums cover wall times; provenance names the host, threads and times of each
+    # writer; the summaries' checksums cover stats.json, which holds wall times.
+    m.pop("summaries_sha256", None)
     for s in m["shards"]:
         s.pop("sha256")
-assert ma == mb, "manifest.json differs (checksums aside)"
+        s.pop("provenance", None)
+assert ma == mb, "manifest.json differs (checksums and provenance aside)"
 print(f"merged == single-process run: {a.num_rows} rows, {a.num_columns} columns (wall_time_s aside), "
       "card, stats and manifest")
 PY

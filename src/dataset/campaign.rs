@@ -395,9 +395,12 @@ impl Campaign {
                         if avail.is_empty() { "none".to_string() } else { avail.join(", ") }
                     )
                 })?;
-                if let Some(k) = decl.shape_keys.iter().find(|k| sampled.iter().any(|s| s.key == **k)) {
+                let varied = |k: &str| {
+                    sampled.iter().any(|s| s.key == k) || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k))
+                };
+                if let Some(k) = decl.shape_keys.iter().find(|k| varied(k)) {
                     return Err(format!(
-                        "key `sample.\"{k}\"`: sets the shape of the stored array `{a}`, which must be the same in every row; allowed: set it in [fixed]"
+                        "key `{k}`: sets the shape of the stored array `{a}`, which must be the same in every row; allowed: set it in [fixed]"
                     ));
                 }
                 arrays.push(ArrayField { shape: (decl.shape)(&base), decl: decl.clone() });

@@ -106,8 +106,17 @@ fn read_parquet(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<Strin
         }
         let n0 = rows.len();
         rows.extend((0..batch.num_rows()).map(|_| Vec::with_capacity(header.len())));
-        for (name, col) in header.iter().zip(batch.columns()) {
+        for ((name, col), field) in header.iter().zip(batch.columns()).zip(batch.schema().fields()) {
             let spec = specs.iter().find(|s| s.key == name);
+            // A map written by another campaign must have this campaign's shape.
+            if let (Some(stored), Some([rk, ck])) = (field.metadata().get("shape"), spec.and_then(|s| s.grid_shape())) {
+                let want = format!("[{}, {}]", base.integer(rk), base.integer(ck));
+                if *stored != want {
+                    return Err(ctx(&format!(
+                        "column `{name}` holds maps of shape {stored}, but {rk} × {ck} = {want}; allowed: set {rk} and {ck} in [fixed] to the table's shape"
+                    )));
+                }
+            }
             for (i, row) in rows[n0..].iter_mut().enumerate() {
                 row.push(if is_dataset_column(name) {
                     String::new()

@@ -80,6 +80,21 @@ pub(crate) struct Record {
 }
 
 impl Record {
+    /// The shapes are recorded as the heating reaches them and labelled in list order:
+    /// the list must be in that order.
+    fn check_order(&self, heating: &Heating) -> Result<(), String> {
+        let sign = (heating.t_end - heating.t_start).signum();
+        if self.temps.windows(2).any(|w| (w[1] - w[0]) * sign <= 0.0) {
+            return Err(format!(
+                "key `{}`: values {:?} are not in the order the heating reaches them; allowed: strictly {} values",
+                self.key,
+                self.temps,
+                if sign > 0.0 { "increasing" } else { "decreasing" }
+            ));
+        }
+        Ok(())
+    }
+
     /// The thesis beams: shapes at T_B = ratio × T_NI, the midline at its nodes, the corner
     /// P = (L, 0).
     fn by_ratio(p: &Params, t_ni_ref: f64) -> Self {
@@ -102,6 +117,7 @@ pub(crate) fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, rec: &R
     let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
     let snaps = &rec.temps;
     thermo::check_within(rec.key, snaps, &heating)?;
+    rec.check_order(&heating)?;
     let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
     let plane = p.text("support.kind") == "plane";
     let gravity = p.real("support.gravity");
@@ -266,6 +282,7 @@ pub(crate) fn run_reissner(
     let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
     let snaps = &rec.temps;
     thermo::check_within(rec.key, snaps, &heating)?;
+    rec.check_order(&heating)?;
     // Fibre layers: material jumps, the reference axis h/2 and the equal sublayers.
     let mut bounds: Vec<f64> = (0..=sublayers).map(|i| h * i as f64 / sublayers as f64).collect();
     bounds.extend(interfaces.iter().filter(|y| **y > 0.0 && **y < h));
