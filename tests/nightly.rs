@@ -55,24 +55,14 @@ fn validate(dir: &Path) {
 
 /// Every row with every column (wall time included), in index order.
 fn all_rows(dir: &Path) -> Vec<RecordBatch> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("shards")).unwrap().map(|e| e.unwrap().path()).collect();
-    files.sort();
-    let mut out = Vec::new();
-    for f in files {
-        let r =
-            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&f).unwrap())
-                .unwrap()
-                .build()
-                .unwrap();
-        for b in r {
-            let b = b.unwrap();
+    common::shard_batches(dir)
+        .into_iter()
+        .map(|b| {
             // Rows only: the file metadata says who wrote each file.
             let fields = b.schema().fields().clone();
-            let b = b.with_schema(std::sync::Arc::new(arrow_schema::Schema::new(fields))).unwrap();
-            out.push(b);
-        }
-    }
-    out
+            b.with_schema(std::sync::Arc::new(arrow_schema::Schema::new(fields))).unwrap()
+        })
+        .collect()
 }
 
 /// The first `n` rows of `batches`, one batch each.

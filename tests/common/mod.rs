@@ -108,6 +108,22 @@ curves = [{ name = "tip_path", columns = ["x_P", "y_P"], points = 8 }]
 
 /// Every row of every shard in `dir`, without the wall-time column, in file order.
 pub fn rows_without_wall_time(dir: &std::path::Path) -> Vec<arrow_array::RecordBatch> {
+    shard_batches(dir)
+        .into_iter()
+        .map(|b| {
+            let keep: Vec<usize> =
+                (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
+            let b = b.project(&keep).unwrap();
+            // Who computed a shard and when (file metadata) differs between identical reruns.
+            let mut schema = b.schema().as_ref().clone();
+            schema.metadata.retain(|k, _| !k.starts_with("morphgen.provenance."));
+            b.with_schema(std::sync::Arc::new(schema)).unwrap()
+        })
+        .collect()
+}
+
+/// Every record batch of the `.parquet` files in `dir/shards`, in file order.
+pub fn shard_batches(dir: &std::path::Path) -> Vec<arrow_array::RecordBatch> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("shards"))
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -121,16 +137,7 @@ pub fn rows_without_wall_time(dir: &std::path::Path) -> Vec<arrow_array::RecordB
                 .unwrap()
                 .build()
                 .unwrap();
-        for b in r {
-            let b = b.unwrap();
-            let keep: Vec<usize> =
-                (0..b.num_columns()).filter(|&i| b.schema().field(i).name() != "wall_time_s").collect();
-            let b = b.project(&keep).unwrap();
-            // Who computed a shard and when (file metadata) differs between identical reruns.
-            let mut schema = b.schema().as_ref().clone();
-            schema.metadata.retain(|k, _| !k.starts_with("morphgen.provenance."));
-            out.push(b.with_schema(std::sync::Arc::new(schema)).unwrap());
-        }
+        out.extend(r.map(|b| b.unwrap()));
     }
     out
 }

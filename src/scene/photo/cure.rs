@@ -76,6 +76,21 @@ fn depth_profile(
     (xc, profile, gel_depth(&depths, &rho_col, law.rho_gel))
 }
 
+/// The picture of the `depth_profile` curve.
+fn depth_profile_plot(title: String) -> PlotSpec {
+    PlotSpec {
+        file: "depth_profile.png".into(),
+        title,
+        curve: "depth_profile".into(),
+        x: "xi".into(),
+        y: vec!["c_a_ratio".into(), "G_ratio".into(), "rho".into()],
+        shape: false,
+        x_axis: Quantity::ratio("depth coordinate ξ = (h − d)/h"),
+        y_axis: Quantity::ratio("c_a/c̄_a, G/Ḡ, ρ"),
+        legend: vec!["chain density c_a/c̄_a".into(), "stiffness G/Ḡ".into(), "degree of cure ρ".into()],
+    }
+}
+
 fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
     let nq = values.n_qp;
     (0..values.jxw.len() / nq).map(|e| values.cell_mean(e, |q| f(e * nq + q))).collect()
@@ -255,21 +270,11 @@ fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Laye
         ]);
     }
     let plots = vec![
-        PlotSpec {
-            file: "depth_profile.png".into(),
-            title: format!(
-                "Chain density, stiffness and cure through the depth at x = {:.2} mm, {} layers",
-                xc * 1e3,
-                layers.len()
-            ),
-            curve: "depth_profile".into(),
-            x: "xi".into(),
-            y: vec!["c_a_ratio".into(), "G_ratio".into(), "rho".into()],
-            shape: false,
-            x_axis: Quantity::ratio("depth coordinate ξ = (h − d)/h"),
-            y_axis: Quantity::ratio("c_a/c̄_a, G/Ḡ, ρ"),
-            legend: vec!["chain density c_a/c̄_a".into(), "stiffness G/Ḡ".into(), "degree of cure ρ".into()],
-        },
+        depth_profile_plot(format!(
+            "Chain density, stiffness and cure through the depth at x = {:.2} mm, {} layers",
+            xc * 1e3,
+            layers.len()
+        )),
         PlotSpec {
             file: "layers.png".into(),
             title: "Mean cure and stiffness per layer (1 = bottom)".into(),
@@ -439,17 +444,10 @@ impl Scene for PhotoCure {
         scalars.insert("light_recomputations".into(), vat.light.recomputations() as f64);
         scalars.insert("macro_steps".into(), vat.macro_steps as f64);
         let plots = vec![
-            PlotSpec {
-                file: "depth_profile.png".into(),
-                title: format!("Chain density, stiffness and cure through the depth at x = {:.2} mm", xc * 1e3),
-                curve: "depth_profile".into(),
-                x: "xi".into(),
-                y: vec!["c_a_ratio".into(), "G_ratio".into(), "rho".into()],
-                shape: false,
-                x_axis: Quantity::ratio("depth coordinate ξ = (h − d)/h"),
-                y_axis: Quantity::ratio("c_a/c̄_a, G/Ḡ, ρ"),
-                legend: vec!["chain density c_a/c̄_a".into(), "stiffness G/Ḡ".into(), "degree of cure ρ".into()],
-            },
+            depth_profile_plot(format!(
+                "Chain density, stiffness and cure through the depth at x = {:.2} mm",
+                xc * 1e3
+            )),
             PlotSpec {
                 file: "history.png".into(),
                 title: "Mean chain density and cure during the process".into(),
