@@ -170,6 +170,16 @@ fn bad_campaigns_exit_2_and_leave_data_untouched() {
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert!(err.contains("different campaign"), "{err}");
     }
+    // Rows of another shard layout are not continued.
+    let old = d.join("old-layout");
+    std::fs::create_dir_all(&old).unwrap();
+    let m = String::from_utf8(before.clone()).unwrap();
+    let v2 = "\"schema_version\": \"2\"";
+    assert!(m.contains(v2), "{m}");
+    std::fs::write(old.join("manifest.json"), m.replace(v2, "\"schema_version\": \"1\"")).unwrap();
+    let o = generate(&cfg, &old, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("layout version 1, this build writes version 2"));
     // Same campaign again without --resume.
     let o = generate(&cfg, &existing, &[]);
     assert_eq!(o.status.code(), Some(2));

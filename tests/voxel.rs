@@ -330,6 +330,19 @@ fn bad_voxel_inputs_exit_2_naming_the_key() {
             base.replace("[outputs]", "[sample.\"design.g\"]\ndist = \"uniform\"\nlow = \"1 kPa\"\nhigh = \"2 kPa\"\n\n[outputs]"),
             "allowed \"per_voxel\"",
         ),
+        // Inputs the scene alone refuses are refused before the first row, not as a
+        // failed row each.
+        (
+            base.replace("[\"80 degC\", \"150 degC\"]", "[\"150 degC\", \"80 degC\"]"),
+            "[fixed] (sampled keys at mid-range): key `output.shape_temperatures`: values [150.0, 80.0] are not in the order the heating reaches them; allowed: strictly increasing values",
+        ),
+        (
+            base.replace("ny = 2", "ny = 2\ninks = [\"llllllllllllllll\", \"hhhhhhhhhhhhhhhh\"]").replace(
+                "[outputs]",
+                "[sample.\"design.t_ni\"]\ndist = \"per_voxel\"\nelement = { dist = \"uniform\", low = \"40 degC\", high = \"110 degC\" }\n\n[outputs]",
+            ),
+            "key `design.t_ni`: per-voxel T_NI and `design.inks` are alternatives",
+        ),
     ];
     for (text, want) in cases {
         let err = generate_err(&d, &text);
@@ -433,6 +446,19 @@ print("ok")
         String::from_utf8_lossy(&out.stderr)
             .contains("key `campaign.table_keys`: the table has no column `design.nope`")
     );
+    // A row the scene refuses (its own T_NI beside fixed inks) is refused before any run.
+    let inked = table("designs.parquet", "table_keys = [\"design.voxels\", \"design.t_ni\"]\n")
+        .replace("ny = 2", "ny = 2\ninks = [\"llllllllllllllll\", \"hhhhhhhhhhhhhhhh\"]");
+    std::fs::write(d.join("inked.toml"), inked).unwrap();
+    let out = bin().args(["generate", "inked.toml", "--out", "inked"]).current_dir(&d).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("[table] row 0: key `design.t_ni`: per-voxel T_NI and `design.inks` are alternatives"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!d.join("inked").exists());
     std::fs::write(d.join("odd.csv"), "design.voxels,colour\npppppppppppppppp/xxxxxxxxxxxxxxxx,red\n").unwrap();
     std::fs::write(d.join("odd.toml"), table("odd.csv", "")).unwrap();
     let out = bin().args(["generate", "odd.toml", "--out", "odd"]).current_dir(&d).output().unwrap();

@@ -299,7 +299,7 @@ impl Campaign {
                 ));
             }
         }
-        check_plan(&base, &sampled, &specs, &budget)?;
+        check_plan(scene.as_ref(), &base, &sampled, &specs, &budget)?;
 
         let decl = scene.outputs();
         if decl.scalars.is_empty() && decl.curves.is_empty() && scene.arrays().is_empty() {
@@ -450,7 +450,7 @@ impl Campaign {
                 || sampled.iter().any(|s| s.key == k)
                 || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k))
         });
-        Ok(Self {
+        let campaign = Self {
             fidelity,
             scene,
             specs,
@@ -469,7 +469,15 @@ impl Campaign {
             table,
             text: text.to_string(),
             budget,
-        })
+        };
+        // Every row of a table is known now: a row the scene refuses is bad input.
+        if campaign.table.is_some() {
+            for i in 0..campaign.samples {
+                let p = campaign.params_of(i)?;
+                campaign.scene.check(&p).map_err(|e| format!("[table] row {i}: {e}"))?;
+            }
+        }
+        Ok(campaign)
     }
 
     /// The scene parameters of sample `index` (design coordinates through each
@@ -529,36 +537,54 @@ impl Campaign {
 }
 
 /// Refuses a campaign some of whose samples would need more steps than the budget allows
-/// before they start (scene::plan): the fixed parameters, and each sampled parameter at
-/// both ends of its distribution with the others fixed.
+/// before they start (scene::plan), or would fail the scene's own input check: the fixed
+/// parameters, then each sampled parameter at both ends of its distribution with the
+/// others at mid-range (a voxel map or per-voxel list at the corners of its box).
 fn check_plan(
+    scene: &dyn scene::Scene,
     base: &Params,
     sampled: &[Sampled],
     specs: &[Spec],
     budget: &crate::budget::Limits,
 ) -> Result<(), String> {
-    scene::plan::check(base, budget).map_err(|e| format!("[fixed]: {e}"))?;
+    let at = |s: &Sampled, u: f64| -> Option<Value> {
+        let spec = specs.iter().find(|p| p.key == s.key)?;
+        Some(match s.dist.quantile(u) {
+            Draw::Real(x) => match spec.kind {
+                Kind::Integer { .. } => Value::Integer(x.round() as i64),
+                _ => Value::Real(x),
+            },
+            Draw::Value(v) => spec.read(&v).ok()?,
+            Draw::Codes(rows) => Value::TextList(rows),
+            Draw::Reals(v) => Value::RealList(v),
+        })
+    };
+    let ends = |others: &Params, check: &dyn Fn(&Params) -> Result<(), String>| -> Result<(), String> {
+        for s in sampled {
+            for (u, end) in [(0.0, "low"), (1.0, "high")] {
+                let Some(v) = at(s, u) else { continue };
+                let mut p = others.clone();
+                p.values.insert(s.key.clone(), v);
+                check(&p).map_err(|e| format!("[sample.\"{}\"] at its {end} end: {e}", s.key))?;
+            }
+        }
+        Ok(())
+    };
+    // Step counts follow from scalars: each sampled key varies alone from the fixed values.
+    let plan = |p: &Params| scene::plan::check(p, budget);
+    plan(base).map_err(|e| format!("[fixed]: {e}"))?;
+    ends(base, &plan)?;
+    // The scene's check also reads maps, whose defaults need not fit the campaign's
+    // shape: the other sampled keys sit at mid-range.
+    let mut mid = base.clone();
     for s in sampled {
-        for (u, end) in [(0.0, "low"), (1.0, "high")] {
-            let Some(spec) = specs.iter().find(|p| p.key == s.key) else { continue };
-            let v = match s.dist.quantile(u) {
-                Draw::Real(x) => match spec.kind {
-                    Kind::Integer { .. } => Value::Integer(x.round() as i64),
-                    _ => Value::Real(x),
-                },
-                Draw::Value(v) => match spec.read(&v) {
-                    Ok(v) => v,
-                    Err(_) => continue,
-                },
-                // Voxel maps and per-voxel values set no step count.
-                Draw::Codes(_) | Draw::Reals(_) => continue,
-            };
-            let mut p = base.clone();
-            p.values.insert(s.key.clone(), v);
-            scene::plan::check(&p, budget).map_err(|e| format!("[sample.\"{}\"] at its {end} end: {e}", s.key))?;
+        if let Some(v) = at(s, 0.5) {
+            mid.values.insert(s.key.clone(), v);
         }
     }
-    Ok(())
+    let label = if sampled.is_empty() { "[fixed]" } else { "[fixed] (sampled keys at mid-range)" };
+    scene.check(&mid).map_err(|e| format!("{label}: {e}"))?;
+    ends(&mid, &|p| scene.check(p))
 }
 
 /// The values of field `name` in snapshot `snap` (−1 = last) of a scene output:

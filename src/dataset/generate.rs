@@ -308,6 +308,14 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
                     &m.campaign_sha256[..12]
                 )));
             }
+            if m.schema_version != writer::SCHEMA_VERSION {
+                return Err(input(format!(
+                    "--resume: {} holds shards of layout version {}, this build writes version {}; use another --out, or --force to replace it",
+                    dir.display(),
+                    m.schema_version,
+                    writer::SCHEMA_VERSION
+                )));
+            }
             let want = opts.shard_label();
             if m.cluster_shard != want {
                 return Err(input(format!(

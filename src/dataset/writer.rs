@@ -25,7 +25,10 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
-pub const SCHEMA_VERSION: &str = "1";
+/// The shard layout: 1 scalars, curves and fields; 2 adds `reason_class`, the `array.*`
+/// columns and voxel maps as int8 codes, with units and shapes in the column metadata.
+/// Rows of two layouts are never mixed in one dataset (`--resume` and `merge` refuse).
+pub const SCHEMA_VERSION: &str = "2";
 
 /// Column name of a stored curve column.
 pub fn curve_column(curve: &str, column: &str) -> String {

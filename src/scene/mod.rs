@@ -232,6 +232,13 @@ pub trait Scene: Sync {
     /// Runs the scene; `Err` only for inputs that cannot be simulated (checked before any
     /// solve). A solver failure is an `Ok` output whose report carries the status.
     fn run(&self, params: &Params) -> Result<SceneOutput, String>;
+    /// The input errors that the parameters alone decide, without solving anything; `run`
+    /// makes the same checks. A campaign calls it before its first sample, so a design that
+    /// would fail every row is refused with exit 2 instead.
+    fn check(&self, params: &Params) -> Result<(), String> {
+        let _ = params;
+        Ok(())
+    }
     /// Outputs available to datasets (empty: the scene cannot be used in a campaign).
     fn outputs(&self) -> OutputDecl {
         OutputDecl::default()

@@ -80,6 +80,15 @@ pub(crate) struct Record {
 }
 
 impl Record {
+    /// The heating of `p`, refused when a shape temperature lies outside it or the list is
+    /// not in the order the heating reaches it (the scenes' up-front check and their run).
+    pub(crate) fn heating(&self, p: &Params) -> Result<Heating, String> {
+        let heating = Heating::from_params(p)?;
+        thermo::check_within(self.key, &self.temps, &heating)?;
+        self.check_order(&heating)?;
+        Ok(heating)
+    }
+
     /// The shapes are recorded as the heating reaches them and labelled in list order:
     /// the list must be in that order.
     fn check_order(&self, heating: &Heating) -> Result<(), String> {
@@ -113,11 +122,9 @@ impl Record {
 
 /// Builds the solid (with support) and runs the heating; common to the beam scenes.
 pub(crate) fn run_beam(p: &Params, mesh: Mesh, materials: Vec<Material>, rec: &Record) -> Result<SceneOutput, String> {
-    let heating = Heating::from_params(p)?;
+    let heating = rec.heating(p)?;
     let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
     let snaps = &rec.temps;
-    thermo::check_within(rec.key, snaps, &heating)?;
-    rec.check_order(&heating)?;
     let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
     let plane = p.text("support.kind") == "plane";
     let gravity = p.real("support.gravity");
@@ -278,11 +285,9 @@ pub(crate) fn run_reissner(
             p.real("support.gravity")
         ));
     }
-    let heating = Heating::from_params(p)?;
+    let heating = rec.heating(p)?;
     let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
     let snaps = &rec.temps;
-    thermo::check_within(rec.key, snaps, &heating)?;
-    rec.check_order(&heating)?;
     // Fibre layers: material jumps, the reference axis h/2 and the equal sublayers.
     let mut bounds: Vec<f64> = (0..=sublayers).map(|i| h * i as f64 / sublayers as f64).collect();
     bounds.extend(interfaces.iter().filter(|y| **y > 0.0 && **y < h));
@@ -488,6 +493,9 @@ impl Scene for LceBeam {
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("corner_y_end")
     }
+    fn check(&self, p: &Params) -> Result<(), String> {
+        Record::by_ratio(p, p.real("design.t_ni_x")).heating(p).map(|_| ())
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let wl = p.real("design.block_width");
         let nb = (1.0 / wl).round() as usize;
@@ -594,6 +602,10 @@ impl Scene for LceCrosslinkBeam {
     }
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("corner_y_end")
+    }
+    fn check(&self, p: &Params) -> Result<(), String> {
+        Effectiveness::from_params(p)?;
+        Record::by_ratio(p, p.real("material.t_ni")).heating(p).map(|_| ())
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let eff = Effectiveness::from_params(p)?;

@@ -224,27 +224,22 @@ impl Scene for LceVoxelBeam {
         Headline::Curve("midline")
     }
 
+    fn check(&self, p: &Params) -> Result<(), String> {
+        let vox = Voxels::from_params(p)?;
+        if !vox.g.is_empty() {
+            Effectiveness::from_params(p)?;
+        }
+        record(p)?.heating(p).map(|_| ())
+    }
+
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let vox = Voxels::from_params(p)?;
         let eff = if vox.g.is_empty() { None } else { Some(Effectiveness::from_params(p)?) };
         let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
         let (nx, ny) = (vox.nx, vox.ny);
         let (cx, cy) = (p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize);
-        let temps = p.list("output.shape_temperatures").to_vec();
-        if temps.is_empty() {
-            return Err("key `output.shape_temperatures`: the list is empty; allowed: at least one temperature".into());
-        }
-        let n_pts = p.integer("output.shape_points") as usize;
-        let ds = l / (n_pts - 1) as f64;
-        let rec = Record {
-            labels: temps.iter().map(|t| format!("{t}C")).collect(),
-            pictures: temps.iter().map(|t| format!("TB_{t}C")).collect(),
-            captions: temps.iter().map(|t| format!("T_B = {t} °C")).collect(),
-            temps,
-            key: "output.shape_temperatures",
-            grid: Some((0..n_pts).map(|j| j as f64 * ds).collect()),
-            track: [l, h / 2.0],
-        };
+        let rec = record(p)?;
+        let ds = l / (p.integer("output.shape_points") - 1) as f64;
         let mesh = Mesh::structured(
             &Axis::from_widths(0.0, &vec![l / nx as f64; nx], &vec![cx; nx]),
             &Axis::from_widths(0.0, &vec![h / ny as f64; ny], &vec![cy; ny]),
@@ -270,6 +265,27 @@ impl Scene for LceVoxelBeam {
         shape_outputs(&mut out, &rec, ds);
         Ok(out)
     }
+}
+
+/// The shapes a run records: at `output.shape_temperatures`, the midline on
+/// `output.shape_points` equally spaced reference arc lengths, the tip at mid-thickness.
+fn record(p: &Params) -> Result<Record, String> {
+    let (l, h) = (p.real("geometry.length"), p.real("geometry.thickness"));
+    let temps = p.list("output.shape_temperatures").to_vec();
+    if temps.is_empty() {
+        return Err("key `output.shape_temperatures`: the list is empty; allowed: at least one temperature".into());
+    }
+    let n_pts = p.integer("output.shape_points") as usize;
+    let ds = l / (n_pts - 1) as f64;
+    Ok(Record {
+        labels: temps.iter().map(|t| format!("{t}C")).collect(),
+        pictures: temps.iter().map(|t| format!("TB_{t}C")).collect(),
+        captions: temps.iter().map(|t| format!("T_B = {t} °C")).collect(),
+        temps,
+        key: "output.shape_temperatures",
+        grid: Some((0..n_pts).map(|j| j as f64 * ds).collect()),
+        track: [l, h / 2.0],
+    })
 }
 
 /// The dataset view of a finished run: the `shape` and `curvature` arrays, the
