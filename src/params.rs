@@ -192,8 +192,8 @@ pub enum Kind {
         optional: bool,
     },
     /// One real per voxel, a flat list, row-major with the bottom row first; rows ×
-    /// columns given by the integer keys `shape`. Empty: not given (the scene states what
-    /// stands in).
+    /// columns given by the integer keys `shape` (a second key "" is one column: one
+    /// value per row, e.g. per layer). Empty: not given (the scene states what stands in).
     RealGrid {
         unit: Unit,
         min: f64,
@@ -288,6 +288,9 @@ impl Spec {
                 shape[1],
                 if *optional { ", or [] (none)" } else { "" }
             ),
+            Kind::RealGrid { unit, min, max, shape } if shape[1].is_empty() => {
+                format!("{} values (bottom first), each {}, or [] (none)", shape[0], bound(*unit, *min, *max, false))
+            }
             Kind::RealGrid { unit, min, max, shape } => format!(
                 "{} × {} values (rows bottom first), each {}, or [] (none)",
                 shape[0],
@@ -546,6 +549,11 @@ impl Params {
             _ => 0,
         }
     }
+    /// (rows, columns) of a map or per-voxel list from its shape keys; a column key ""
+    /// is one column.
+    pub fn grid_dims(&self, [rk, ck]: [&str; 2]) -> (i64, i64) {
+        (self.integer(rk), if ck.is_empty() { 1 } else { self.integer(ck) })
+    }
     pub fn text(&self, key: &str) -> &str {
         match self.values.get(key) {
             Some(Value::Text(s)) => s,
@@ -572,7 +580,7 @@ impl Params {
     pub fn check_shapes(&self, specs: &[Spec]) -> Result<(), String> {
         for s in specs {
             let Some([rk, ck]) = s.grid_shape() else { continue };
-            let (rows, cols) = (self.integer(rk), self.integer(ck));
+            let (rows, cols) = self.grid_dims([rk, ck]);
             match (&s.kind, self.values.get(s.key)) {
                 (Kind::Codes { .. }, Some(Value::TextList(v))) if !v.is_empty() => {
                     let n = v[0].chars().count() as i64;
@@ -583,6 +591,15 @@ impl Params {
                             v.len()
                         ));
                     }
+                }
+                (Kind::RealGrid { .. }, Some(Value::RealList(v)))
+                    if ck.is_empty() && !v.is_empty() && v.len() as i64 != rows =>
+                {
+                    return Err(format!(
+                        "key `{}`: {} values, but {rk} = {rows}; allowed exactly {rows} values (one per row) or []",
+                        s.key,
+                        v.len()
+                    ));
                 }
                 (Kind::RealGrid { .. }, Some(Value::RealList(v))) if !v.is_empty() && v.len() as i64 != rows * cols => {
                     return Err(format!(

@@ -292,7 +292,7 @@ impl Campaign {
             let varied = |k: &str| {
                 sampled.iter().any(|s| s.key == k) || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k))
             };
-            if let Some(k) = keys.iter().find(|k| varied(k)) {
+            if let Some(k) = keys.iter().find(|k| !k.is_empty() && varied(k)) {
                 return Err(format!(
                     "key `{k}`: sets the shape of `{}`, which must be the same in every row; allowed: set it in [fixed]",
                     spec.key
@@ -518,7 +518,10 @@ impl Campaign {
 
     /// Voxels in the map or per-voxel list `spec` (its shape keys cannot be sampled).
     pub fn grid_len(&self, spec: &Spec) -> usize {
-        spec.grid_shape().map_or(0, |[r, c]| (self.base.integer(r) * self.base.integer(c)).max(0) as usize)
+        spec.grid_shape().map_or(0, |k| {
+            let (r, c) = self.base.grid_dims(k);
+            (r * c).max(0) as usize
+        })
     }
 
     /// Whether `key` varies between rows (sampled, or a column of the design table).
@@ -737,7 +740,10 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             }
             return Ok(Distribution::PerVoxel {
                 element: Box::new(element),
-                len: spec.grid_shape().map_or(0, |[r, c]| (base.integer(r) * base.integer(c)) as usize),
+                len: spec.grid_shape().map_or(0, |k| {
+                    let (r, c) = base.grid_dims(k);
+                    (r * c) as usize
+                }),
             });
         }
         _ => {}

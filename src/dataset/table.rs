@@ -110,7 +110,8 @@ fn read_parquet(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<Strin
             let spec = specs.iter().find(|s| s.key == name);
             // A map written by another campaign must have this campaign's shape.
             if let (Some(stored), Some([rk, ck])) = (field.metadata().get("shape"), spec.and_then(|s| s.grid_shape())) {
-                let want = format!("[{}, {}]", base.integer(rk), base.integer(ck));
+                let (rows, cols) = base.grid_dims([rk, ck]);
+                let want = format!("[{rows}, {cols}]");
                 if *stored != want {
                     return Err(ctx(&format!(
                         "column `{name}` holds maps of shape {stored}, but {rk} × {ck} = {want}; allowed: set {rk} and {ck} in [fixed] to the table's shape"

@@ -75,9 +75,10 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
             ("range", s.range()),
             ("doc", s.doc.to_string()),
         ]);
-        if let Some([rk, ck]) = s.grid_shape() {
+        if let Some(keys) = s.grid_shape() {
             // Readers reshape the flat list with these (row-major, row 0 at y = 0).
-            m.insert("shape".into(), format!("[{}, {}]", c.base.integer(rk), c.base.integer(ck)));
+            let (rows, cols) = c.base.grid_dims(keys);
+            m.insert("shape".into(), format!("[{rows}, {cols}]"));
             m.insert("layout".into(), "row-major, row 0 = bottom layer (y = 0), column 0 at x = 0".into());
             if let Kind::Codes { alphabet, .. } = s.kind {
                 m.insert("alphabet".into(), alphabet.into());

@@ -99,14 +99,58 @@ fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
 const LAYER_COLUMNS: &[&str] =
     &["layer", "thickness", "mean_rho", "mean_c_a_ratio", "mean_G_ratio", "uncured_fraction", "Gamma"];
 
-/// The `layers` section: a part cured layer by layer (docs/model.md §4.5).
-fn layer_specs() -> Vec<Spec> {
+/// The `layers` section: a part cured layer by layer (docs/model.md §4.5). With `per_layer`
+/// the speeds and intensities are per-layer vectors (exactly `layers.count` values, or []),
+/// which a campaign can sample value by value; otherwise lists of 0, 1 or N values.
+pub fn layer_specs(per_layer: bool) -> Vec<Spec> {
     let list = |key, unit, min: f64, max, doc| Spec {
         key,
         kind: Kind::RealList { unit, min, max, open: min > 0.0 },
         default: Value::RealList(Vec::new()),
         doc,
         assumed: false,
+    };
+    let vector = |key, unit, min: f64, max, doc| Spec {
+        key,
+        kind: Kind::RealGrid { unit, min, max, shape: ["layers.count", ""] },
+        default: Value::RealList(Vec::new()),
+        doc,
+        assumed: false,
+    };
+    let (speeds, intensities) = if per_layer {
+        (
+            vector(
+                "layers.speeds",
+                Unit::Speed,
+                1e-7,
+                1.0,
+                "scan speed of each layer (bottom first; exactly layers.count values, or []: laser.speed)",
+            ),
+            vector(
+                "layers.intensities",
+                Unit::Intensity,
+                1e-6,
+                1e6,
+                "peak intensity of each layer (bottom first; exactly layers.count values, or []: laser.intensity)",
+            ),
+        )
+    } else {
+        (
+            list(
+                "layers.speeds",
+                Unit::Speed,
+                0.0,
+                1.0,
+                "scan speed of each layer (bottom first; empty: laser.speed; one value: every layer)",
+            ),
+            list(
+                "layers.intensities",
+                Unit::Intensity,
+                0.0,
+                1e6,
+                "peak intensity of each layer (bottom first; empty: laser.intensity; one value: every layer)",
+            ),
+        )
     };
     vec![
         Spec::integer(
@@ -116,20 +160,8 @@ fn layer_specs() -> Vec<Spec> {
             64,
             "layers N cured one after the other, bottom first, each h/N thick on mesh.cells_y/N rows (1: one pass)",
         ),
-        list(
-            "layers.speeds",
-            Unit::Speed,
-            0.0,
-            1.0,
-            "scan speed of each layer (bottom first; empty: laser.speed; one value: every layer)",
-        ),
-        list(
-            "layers.intensities",
-            Unit::Intensity,
-            0.0,
-            1e6,
-            "peak intensity of each layer (bottom first; empty: laser.intensity; one value: every layer)",
-        ),
+        speeds,
+        intensities,
         list(
             "layers.dark_times",
             Unit::Time,
@@ -143,7 +175,7 @@ fn layer_specs() -> Vec<Spec> {
 
 /// The layers of `p`, or `None` for today's single pass (one layer, one pass, no
 /// per-layer program).
-fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec<Layer>>, String> {
+pub fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec<Layer>>, String> {
     let n = p.integer("layers.count") as usize;
     let passes = p.integer("layers.passes") as usize;
     let lists = ["layers.speeds", "layers.intensities", "layers.dark_times"];
@@ -310,7 +342,7 @@ impl Scene for PhotoCure {
     fn specs(&self) -> Vec<Spec> {
         let mut s = vat_specs();
         s.extend(ProcessParams::specs());
-        s.extend(layer_specs());
+        s.extend(layer_specs(false));
         s
     }
     fn outputs(&self) -> crate::scene::OutputDecl {

@@ -51,6 +51,7 @@ use crate::fe::stepping::{ReasonClass, SolveReport, Status};
 use crate::params::{Params, Spec, Unit, Value};
 use crate::process::vat::ProcessParams;
 use crate::process::vat::{cure_part, gel_depth};
+use crate::scene::photo::cure::layer_specs;
 use crate::scene::photo::cure::qp_column;
 use crate::scene::photo::params::mech_preset;
 use crate::scene::photo::part::Part;
@@ -59,7 +60,7 @@ use crate::scene::photo::part::{
     source_from, uniform_field,
 };
 use crate::scene::photo::point::report_from;
-use crate::scene::{Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
+use crate::scene::{ArrayDecl, ArrayOut, Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};
 use std::collections::BTreeMap;
 
 fn output_specs() -> Vec<Spec> {
@@ -107,7 +108,30 @@ fn specs_for(test: LoadCase) -> Vec<Spec> {
     let mut s = Part::specs(test);
     s.extend(output_specs());
     s.extend(ProcessParams::mechanics_specs());
+    s.extend(layer_specs(true));
     s
+}
+
+/// The dataset view of the F–δ curve: δ at the fixed force grid F_k = k F/n.
+fn array_decl(test: LoadCase) -> ArrayDecl {
+    let (name, doc) = match test {
+        LoadCase::Cantilever => (
+            "deflection",
+            "deflection δY of the load (the mean over the patch under load.kind = \"patch\", which converges with the mesh) at each load level",
+        ),
+        LoadCase::Tension => (
+            "extension",
+            "displacement δX of the load (the mean over the patch under load.kind = \"patch\", which converges with the mesh) at each load level",
+        ),
+    };
+    ArrayDecl {
+        name,
+        unit: "m",
+        axes: "load level F_k = k load.force / output.points, k = 1 … output.points",
+        doc,
+        shape: |p| vec![p.integer("output.points").max(1) as usize],
+        shape_keys: &["output.points"],
+    }
 }
 
 fn decl(test: LoadCase) -> OutputDecl {
@@ -176,12 +200,18 @@ struct Built {
 }
 
 fn build(p: &Params, test: LoadCase) -> Result<Built, String> {
+    p.check_shapes(&specs_for(test))?;
     let part = Part::from_params(p, test)?;
     let w = part.width;
     let gamma = p.real("cure.gamma");
     let source = source_from(p, w)?;
     let (speeds, intensities) = (p.list("compare.speeds").to_vec(), p.list("compare.intensities").to_vec());
     let n_cmp = speeds.len().max(intensities.len());
+    if n_cmp > 0 && matches!(source, Source::Layers(..)) {
+        return Err(format!(
+            "keys `compare.speeds` and `compare.intensities` ({n_cmp} setups): the comparison setups are single passes and cannot be combined with a [layers] program; allowed: empty lists with [layers]"
+        ));
+    }
     let pairs_ok = n_cmp == 0
         || (speeds.len() == n_cmp || speeds.len() == 1) && (intensities.len() == n_cmp || intensities.len() == 1);
     if !pairs_ok {
@@ -301,7 +331,7 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
         });
     }
     let law = match &source {
-        Source::Process(pr) => Some(pr.cure),
+        Source::Process(pr) | Source::Layers(pr, _) => Some(pr.cure),
         Source::Uniform(_) => None,
     };
     let chain = |k: usize, f: &PartField| if f.uncured[k] { 0.0 } else { f.g[k] / g_bar };
@@ -356,10 +386,7 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
     let (path_ok, load_uncured) = part.load_path(&values, &field.uncured);
     s.insert("uncured_path".into(), if path_ok { 0.0 } else { 1.0 });
     s.insert("load_point_uncured".into(), if load_uncured { 1.0 } else { 0.0 });
-    let (gamma_energy, t_c) = match &source {
-        Source::Process(pr) => (pr.laser.energy(), pr.laser.curing_time()),
-        Source::Uniform(_) => (0.0, 0.0),
-    };
+    let (gamma_energy, t_c) = source.energy_and_time();
     s.insert("Gamma".into(), gamma_energy);
     s.insert("t_c".into(), t_c);
     s.insert("n_elements".into(), loaded.solid.mesh.n_elements() as f64);
@@ -368,10 +395,12 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
     // Comparison setups (thesis Figs. 5.13–5.15 and the sensitivity study of Fig. 5.14).
     let base_label = match &source {
         Source::Process(pr) => setup_label(pr.laser.speed, pr.laser.i_max),
+        Source::Layers(_, ls) => format!("layers{}", ls.len()),
         Source::Uniform(r) => format!("uniform{}", fmt_num(*r)),
     };
     let base_words = match &source {
         Source::Process(pr) => setup_words(pr.laser.speed, pr.laser.i_max),
+        Source::Layers(_, ls) => format!("{} layers, each with its own scan", ls.len()),
         Source::Uniform(r) => format!("uniform G/Ḡ = {}", fmt_num(*r)),
     };
     let prefix = if test == LoadCase::Cantilever { "dY" } else { "dX" };
@@ -591,7 +620,17 @@ fn collect(test: LoadCase, p: &Params, b: Built, solved: Solved) -> Result<Scene
             });
         }
     }
-    Ok(SceneOutput { arrays: Vec::new(), scalars: s, curves, mesh: Some(body), snapshots, report, plots })
+    // The array only for a curve that reached every load level (a failed row has none).
+    let mut arrays = Vec::new();
+    let n_levels = p.integer("output.points").max(1) as usize;
+    if report.ok() && loaded.points.len() == n_levels + 1 {
+        arrays.push(ArrayOut {
+            name: array_decl(test).name.into(),
+            shape: vec![n_levels],
+            values: loaded.points[1..].iter().map(|lp| delta(test, lp)).collect(),
+        });
+    }
+    Ok(SceneOutput { arrays, scalars: s, curves, mesh: Some(body), snapshots, report, plots })
 }
 
 /// build → solve → collect.
@@ -621,6 +660,9 @@ impl Scene for PhotoCantilever {
     }
     fn outputs(&self) -> OutputDecl {
         decl(LoadCase::Cantilever)
+    }
+    fn arrays(&self) -> Vec<ArrayDecl> {
+        vec![array_decl(LoadCase::Cantilever)]
     }
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(8, 3), (60, 20)])
@@ -658,6 +700,9 @@ impl Scene for PhotoTension {
     }
     fn outputs(&self) -> OutputDecl {
         decl(LoadCase::Tension)
+    }
+    fn arrays(&self) -> Vec<ArrayDecl> {
+        vec![array_decl(LoadCase::Tension)]
     }
     fn preset(&self, level: crate::scene::Fidelity) -> crate::scene::Preset {
         mech_preset(level, [(15, 5), (60, 20)])

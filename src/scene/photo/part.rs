@@ -11,8 +11,8 @@ use crate::fe::solid::{PointLoad, Solid};
 use crate::fe::stepping::{SolveReport, StepControl, march};
 use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::process::vat::{CureField, ProcessParams, cure_part};
-use crate::scene::photo::cure::vat_mesh;
+use crate::process::vat::{CureField, Layer, ProcessParams, cure_layers, cure_part};
+use crate::scene::photo::cure::{layers_from, vat_mesh};
 
 /// Constitutive law of the cured network, built from the local modulus G(X).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -647,17 +647,38 @@ impl Part {
     }
 }
 
-/// Stiffness of the part: the cured field of `process`, or the uniform one.
+/// Stiffness of the part: the cured field of `process` (one pass, or layer by layer), or
+/// the uniform one.
 pub enum Source {
     Process(Box<ProcessParams>),
+    /// Cured layer by layer ([`cure_layers`]): `process` gives everything but the lasers.
+    Layers(Box<ProcessParams>, Vec<Layer>),
     Uniform(f64),
 }
 
+impl Source {
+    /// Process energy Γ of every exposure and the time under the laser (0 for uniform).
+    pub fn energy_and_time(&self) -> (f64, f64) {
+        match self {
+            Source::Process(pr) => (pr.laser.energy(), pr.laser.curing_time()),
+            Source::Layers(_, ls) => ls.iter().fold((0.0, 0.0), |(e, t), l| {
+                (e + l.passes as f64 * l.laser.energy(), t + l.passes as f64 * l.laser.curing_time())
+            }),
+            Source::Uniform(_) => (0.0, 0.0),
+        }
+    }
+}
+
+/// The stiffness source of `p`: uniform, layered (a `[layers]` section other than one
+/// layer scanned once by `[laser]`), or the single pass.
 pub fn source_from(p: &Params, width: f64) -> Result<Source, String> {
     if p.text("cure.source") == "uniform" {
-        Ok(Source::Uniform(p.real("cure.uniform_ratio")))
-    } else {
-        Ok(Source::Process(Box::new(ProcessParams::from_params(p, width)?)))
+        return Ok(Source::Uniform(p.real("cure.uniform_ratio")));
+    }
+    let process = ProcessParams::from_params(p, width)?;
+    match layers_from(p, &process, p.real("geometry.height"))? {
+        Some(layers) => Ok(Source::Layers(Box::new(process), layers)),
+        None => Ok(Source::Process(Box::new(process))),
     }
 }
 
@@ -672,6 +693,11 @@ pub fn field_of(
     match source {
         Source::Uniform(r) => Ok(uniform_field(part, *r, gamma)),
         Source::Process(pr) => cure_part(mesh, values, pr).map(PartField::from).map_err(|e| format!("cure: {e}")),
+        // The stack's mesh is the part's, quadrature point for quadrature point (both
+        // structured bottom row first, each layer on mesh.cells_y/N rows).
+        Source::Layers(pr, layers) => cure_layers(part.width, part.cells.0, part.order, layers, pr)
+            .map(|c| PartField::from(c.field))
+            .map_err(|e| format!("cure: {e}")),
     }
 }
 
