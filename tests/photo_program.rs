@@ -56,14 +56,14 @@ fn one_layer_stack_is_the_single_pass_part() {
 }
 
 /// Programs the mechanics cannot take: a per-layer vector of the wrong length (the key,
-/// its length and the allowed one named), rows that do not divide into layers, and the
+/// its length and the allowed one named), fewer cell rows than layers, and the
 /// single-pass comparison setups next to a program.
 #[test]
 fn bad_layer_programs_are_refused() {
     let e = run("photo_cantilever", &[("layers.count", "2"), ("layers.speeds", "[\"1 mm/s\"]")]).unwrap_err();
     assert!(e.contains("layers.speeds") && e.contains("exactly 2"), "{e}");
-    let e = run("photo_cantilever", &[("layers.count", "2")]).err().unwrap_or_default();
-    assert!(e.contains("mesh.cells_y") && e.contains("allowed multiples of 2"), "{e}");
+    let e = run("photo_cantilever", &[("layers.count", "6")]).err().unwrap_or_default();
+    assert!(e.contains("mesh.cells_y") && e.contains("allowed at least one row per layer"), "{e}");
     let e = run(
         "photo_cantilever",
         &[

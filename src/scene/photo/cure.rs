@@ -152,14 +152,13 @@ pub fn layer_specs(per_layer: bool) -> Vec<Spec> {
             ),
         )
     };
+    let count_doc = if per_layer {
+        "layers N cured one after the other, bottom first, each h/N thick, the mesh.cells_y rows shared out among them (1: one pass)"
+    } else {
+        "layers N cured one after the other, bottom first, each h/N thick on mesh.cells_y/N rows (1: one pass)"
+    };
     vec![
-        Spec::integer(
-            "layers.count",
-            1,
-            1,
-            64,
-            "layers N cured one after the other, bottom first, each h/N thick on mesh.cells_y/N rows (1: one pass)",
-        ),
+        Spec::integer("layers.count", 1, 1, 64, count_doc),
         speeds,
         intensities,
         list(
@@ -174,8 +173,10 @@ pub fn layer_specs(per_layer: bool) -> Vec<Spec> {
 }
 
 /// The layers of `p`, or `None` for today's single pass (one layer, one pass, no
-/// per-layer program).
-pub fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec<Layer>>, String> {
+/// per-layer program). Each layer is h/N thick on mesh.cells_y/N rows; with `uneven` a
+/// row count that N does not divide is shared out (layer k gets ⌊(k+1) n/N⌋ − ⌊k n/N⌋
+/// rows, so the fidelity presets' meshes take any layer count up to their rows).
+pub fn layers_from(p: &Params, process: &ProcessParams, h: f64, uneven: bool) -> Result<Option<Vec<Layer>>, String> {
     let n = p.integer("layers.count") as usize;
     let passes = p.integer("layers.passes") as usize;
     let lists = ["layers.speeds", "layers.intensities", "layers.dark_times"];
@@ -189,7 +190,12 @@ pub fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option
         }
     }
     let ny = p.integer("mesh.cells_y") as usize;
-    if !ny.is_multiple_of(n) {
+    if uneven && ny < n {
+        return Err(format!(
+            "key `mesh.cells_y`: value {ny} is below layers.count = {n}; allowed at least one row per layer ({n} or more)"
+        ));
+    }
+    if !uneven && !ny.is_multiple_of(n) {
         return Err(format!(
             "key `mesh.cells_y`: value {ny} is not a multiple of layers.count = {n}; allowed multiples of {n}"
         ));
@@ -208,7 +214,7 @@ pub fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option
                 l.width,
                 pick("layers.dark_times", i, l.dark_time),
             )?;
-            Ok(Layer { thickness: h / n as f64, cells: ny / n, laser, passes })
+            Ok(Layer { thickness: h / n as f64, cells: (i + 1) * ny / n - i * ny / n, laser, passes })
         })
         .collect::<Result<Vec<_>, String>>()
         .map(Some)
@@ -385,7 +391,7 @@ impl Scene for PhotoCure {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
         let process = ProcessParams::from_params(p, w)?;
         let order = if p.text("mesh.order") == "quadratic" { Order::Quadratic } else { Order::Linear };
-        if let Some(layers) = layers_from(p, &process, h)? {
+        if let Some(layers) = layers_from(p, &process, h, false)? {
             return run_layered(p, &process, order, &layers);
         }
         let mesh = vat_mesh(w, h, p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize, order);

@@ -201,10 +201,13 @@ struct Built {
 
 fn build(p: &Params, test: LoadCase) -> Result<Built, String> {
     p.check_shapes(&specs_for(test))?;
-    let part = Part::from_params(p, test)?;
+    let mut part = Part::from_params(p, test)?;
     let w = part.width;
     let gamma = p.real("cure.gamma");
     let source = source_from(p, w)?;
+    if let Source::Layers(_, layers) = &source {
+        part.bands = layers.iter().map(|l| (l.thickness, l.cells)).collect();
+    }
     let (speeds, intensities) = (p.list("compare.speeds").to_vec(), p.list("compare.intensities").to_vec());
     let n_cmp = speeds.len().max(intensities.len());
     if n_cmp > 0 && matches!(source, Source::Layers(..)) {

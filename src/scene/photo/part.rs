@@ -138,6 +138,9 @@ pub struct Part {
     pub force: f64,
     pub newton: NewtonSettings,
     pub control: StepControl,
+    /// Bands of cell rows from the bottom, (thickness, rows): the layers of a part cured
+    /// layer by layer, whose interfaces are cell edges; empty: `cells.1` uniform rows.
+    pub bands: Vec<(f64, usize)>,
 }
 
 /// The stiffness of the part at its quadrature points (`[e][q]` of [`Part::mesh`]).
@@ -180,7 +183,19 @@ const BAR: u32 = 1;
 impl Part {
     /// The cured part alone (the vat mesh), on which the cure field lives.
     pub fn mesh(&self) -> Mesh {
-        vat_mesh(self.width, self.height, self.cells.0, self.cells.1, self.order)
+        if self.bands.is_empty() {
+            return vat_mesh(self.width, self.height, self.cells.0, self.cells.1, self.order);
+        }
+        Mesh::structured(&Axis::uniform(0.0, self.width, self.cells.0), &self.y_axis(), self.order, |_, _| 0)
+    }
+
+    /// Rows of the part from the bottom y = −h to the top y = 0.
+    fn y_axis(&self) -> Axis {
+        if self.bands.is_empty() {
+            return Axis::uniform(-self.height, 0.0, self.cells.1);
+        }
+        let (widths, rows): (Vec<f64>, Vec<usize>) = self.bands.iter().copied().unzip();
+        Axis::from_widths(-self.height, &widths, &rows)
     }
 
     pub fn values(&self, mesh: &Mesh) -> Result<ElementValues, String> {
@@ -196,8 +211,8 @@ impl Part {
 
     /// The loaded body: the part plus, for the rigid bar, one column of bar cells.
     pub fn body_mesh(&self) -> Mesh {
-        let (nx, ny) = self.cells;
-        let y = Axis::uniform(-self.height, 0.0, ny);
+        let nx = self.cells.0;
+        let y = self.y_axis();
         match self.bar() {
             Some((bw, _)) => {
                 Mesh::structured(&Axis::from_widths(0.0, &[self.width, bw], &[nx, 1]), &y, self.order, |ix, _| {
@@ -637,6 +652,7 @@ impl Part {
                 max_backtracks: 10,
             },
             control: StepControl::new(initial, min, max),
+            bands: Vec::new(),
         };
         // A patch that does not fit its face is an input error.
         part.patch()?;
@@ -676,7 +692,7 @@ pub fn source_from(p: &Params, width: f64) -> Result<Source, String> {
         return Ok(Source::Uniform(p.real("cure.uniform_ratio")));
     }
     let process = ProcessParams::from_params(p, width)?;
-    match layers_from(p, &process, p.real("geometry.height"))? {
+    match layers_from(p, &process, p.real("geometry.height"), true)? {
         Some(layers) => Ok(Source::Layers(Box::new(process), layers)),
         None => Ok(Source::Process(Box::new(process))),
     }
