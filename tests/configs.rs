@@ -85,8 +85,12 @@ fn pins() -> Vec<Pin> {
         pin("photo_cantilever_sensitivity.toml", "delta_ratio_end", ReferenceRun(5.239313375208288), 2e-2),
         // draft run 1.300775e+00, error 3.8e-03
         pin("photo_tension.toml", "delta_ratio_end", ReferenceRun(1.3057296028986072), 8e-3),
-        // draft run 1.016950e+00, error 1.2e-03 (3 layers on 8 × 3 and 60 × 20: rows shared out)
-        pin("photo_program_cantilever.toml", "delta_ratio_end", ReferenceRun(1.0181223594944686), 3e-3),
+        // draft run 1.014831e+00, error 6.4e-04 (3 layers on 8 × 3 and 60 × 20: rows shared out)
+        pin("photo_program_cantilever.toml", "delta_ratio_end", ReferenceRun(1.015482469072143), 2e-3),
+        // draft run 1.044886e+00, error 3.8e-04
+        pin("photo_program_tension.toml", "delta_ratio_end", ReferenceRun(1.045283884676254), 1e-3),
+        // draft run 2.827978e+00, error 5.3e-02 (a low-dose first sample, 15 × 5 against 60 × 20)
+        pin("photo_energy_tension.toml", "delta_ratio_end", ReferenceRun(2.986349761058029), 1.1e-1),
         // draft run 8.202986e-02, error 1.4e-02
         pin("photo_optimize.toml", "h_opt", ReferenceRun(0.0832021402891196), 3e-2),
         // draft run 3.637506e-03, error 1.8e-03

@@ -5,9 +5,10 @@ inverted for prescribed F–δ curves, each proposal verified by `morphgen run`.
 
     python3 scripts/inverse_design/fdelta_design.py --dataset DIR --out DIR --bin MORPHGEN
 
-Dataset: a `photo_program_cantilever` campaign (configs/photo_program_cantilever.toml):
-inputs `layers.speeds` and `layers.intensities` (one value per layer), output
-`array.deflection` (δ at F_k = k F/n). Inputs are mapped to box coordinates u in [0, 1]
+Dataset: a program campaign (configs/photo_program_cantilever.toml,
+configs/photo_program_tension.toml): inputs `layers.speeds` and `layers.intensities` (one
+value per layer), output the campaign's array (`deflection` or `extension`: δ at
+F_k = k F/n). Inputs are mapped to box coordinates u in [0, 1]
 (logarithmically: the samplers are log-uniform), outputs are log δ, standardised per load
 level with the train split's statistics.
 
@@ -16,10 +17,10 @@ split picks the checkpoint, the test split gives the held-out error. Inversion: 
 on u (clipped to the box) from several starts, minimising the relative curve error against
 the target; the best proposal is written as a scene config and simulated.
 
-Targets (F the campaign's force grid): a linear curve of given secant stiffness k
-(δ = F/k), a stiffening and a softening curve δ = δ_end (F/F_end)^p with p < 1 and p > 1,
-and the energy-optimal problem: least process energy Γ (closed form of the scan, summed over
-the layers) with the stiffness F_end/δ_end = k. Curve errors are RMS relative errors over
+Targets (`--targets`, F the campaign's force grid, k the train median of F_end/δ_end
+unless --stiffness): `linear` is δ = F/k; `power:P` is δ = (F_end/k) (F/F_end)^P, stiffening
+for P < 1 and softening for P > 1. With --energy, also the energy-optimal problem: least
+process energy Γ (closed form of the scan, summed over the layers) with F_end/δ_end = k. Curve errors are RMS relative errors over
 the load levels. Writes OUT/report.json.
 """
 
@@ -96,15 +97,20 @@ def gamma_u(u, n, box, width, c):
     return jnp.sum(i / v) * per
 
 
+# The curve file of each scene and its δ column (`morphgen run` output).
+CURVES = {"photo_cantilever": ("load_deflection.csv", "delta_y"), "photo_tension": ("load_displacement.csv", "delta_x")}
+
+
 def load(dataset):
     with open(os.path.join(dataset, "campaign.toml"), "rb") as fh:
         campaign = tomllib.load(fh)
     n, box = read_box(campaign)
+    array = "array." + campaign["outputs"]["arrays"][0]
     out = {}
     for split in ("train", "val", "test"):
-        d = md.load_numpy(dataset, columns=list(KEYS) + ["array.deflection"], split=split)
+        d = md.load_numpy(dataset, columns=list(KEYS) + [array], split=split)
         sp, it = d["layers.speeds"].reshape(-1, n), d["layers.intensities"].reshape(-1, n)
-        out[split] = (to_u(sp, it, box), np.log(d["array.deflection"]), d["index"])
+        out[split] = (to_u(sp, it, box), np.log(d[array]), d["index"])
     return campaign, n, box, out
 
 
@@ -166,18 +172,24 @@ def invert(model, mu, sd, objective, dim, starts, steps, seed):
     return np.asarray(us[k]), float(ls[k])
 
 
-def scene_config(campaign, speeds, intens):
-    lines = ["# Target F–δ design proposal: the campaign's [fixed] parameters and the program.",
+def scene_lines(campaign, extra):
+    """The campaign's [fixed] parameters plus `extra` ({section: {key: value}}), as the
+    lines of a scene config."""
+    sections = {sec: dict(t) for sec, t in campaign["fixed"].items()}
+    for sec, t in extra.items():
+        sections.setdefault(sec, {}).update(t)
+    lines = ["# Design proposal: the campaign's [fixed] parameters and the design.",
              f"scene = {json.dumps(campaign['campaign']['scene'])}", ""]
-    for sec, table in campaign["fixed"].items():
+    for sec, table in sections.items():
         lines.append(f"[{sec}]")
-        for k, v in table.items():
-            lines.append(f"{k} = {json.dumps(v)}")
-        if sec == "layers":
-            lines.append("speeds = [" + ", ".join(f'"{x * 1e3:.9g} mm/s"' for x in speeds) + "]")
-            lines.append("intensities = [" + ", ".join(f'"{x:.9g} W/m2"' for x in intens) + "]")
+        lines += [f"{k} = {json.dumps(v)}" for k, v in table.items()]
         lines.append("")
-    return "\n".join(lines)
+    return lines
+
+
+def scene_config(campaign, speeds, intens):
+    return "\n".join(scene_lines(campaign, {"layers": {
+        "speeds": [f"{x * 1e3:.9g} mm/s" for x in speeds], "intensities": [f"{x:.9g} W/m2" for x in intens]}}))
 
 
 def simulate(binary, campaign, speeds, intens, folder):
@@ -193,9 +205,12 @@ def simulate(binary, campaign, speeds, intens, folder):
         raise RuntimeError(f"morphgen run {cfg} exited {p.returncode}:\n{p.stdout}\n{p.stderr}")
     with open(os.path.join(sim, "summary.json")) as fh:
         summary = json.load(fh)
-    rows = np.loadtxt(os.path.join(sim, "load_deflection.csv"), delimiter=",", skiprows=1)
+    name, col = CURVES[campaign["campaign"]["scene"]]
+    with open(os.path.join(sim, name)) as fh:
+        header = fh.readline().strip().split(",")
+    rows = np.loadtxt(os.path.join(sim, name), delimiter=",", skiprows=1)
     return {"config": cfg, "status": summary["solve"]["status"], "wall_time_s": wall,
-            "delta": rows[1:, 1], "Gamma": summary["scalars"]["Gamma"]}
+            "delta": rows[1:, header.index(col)], "Gamma": summary["scalars"]["Gamma"]}
 
 
 def rel_rms(a, b):
@@ -212,7 +227,8 @@ def main():
     ap.add_argument("--invert-steps", type=int, default=400)
     ap.add_argument("--stiffness", type=float, default=0.0,
                     help="target secant stiffness F_end/δ_end, N/m (0: the train median)")
-    ap.add_argument("--exponents", default="0.95,1.05", help="p of the stiffening and softening targets")
+    ap.add_argument("--targets", default="linear", help="comma-separated: linear, power:P")
+    ap.add_argument("--energy", action="store_true", help="also the energy-optimal program")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     t0 = time.perf_counter()
@@ -236,10 +252,17 @@ def main():
     k_med = float(np.median(f_end / y_tr[:, -1]))
     k_t = args.stiffness or k_med
     d_end = f_end / k_t
-    targets = [("linear", f"linear, k = {k_t * 1e-3:.4g} N/mm", forces / k_t)]
-    p_stiff, p_soft = (float(x) for x in args.exponents.split(","))
-    targets.append(("stiffening", f"stiffening, δ_end (F/F_end)^{p_stiff}", d_end * (forces / f_end) ** p_stiff))
-    targets.append(("softening", f"softening, δ_end (F/F_end)^{p_soft}", d_end * (forces / f_end) ** p_soft))
+    targets = []
+    for spec in args.targets.split(","):
+        if spec == "linear":
+            targets.append(("linear", f"linear, k = {k_t * 1e-3:.4g} N/mm", forces / k_t))
+        elif spec.startswith("power:"):
+            pw = float(spec.split(":")[1])
+            tag = "stiffening" if pw < 1 else "softening"
+            words = f"{tag}, δ = (F_end/k)(F/F_end)^{pw}, k = {k_t * 1e-3:.4g} N/mm"
+            targets.append((f"{tag}_p{pw}", words, d_end * (forces / f_end) ** pw))
+        else:
+            raise SystemExit(f"--targets: unknown target {spec!r} (linear, power:P)")
     # Exponent p of the dataset's own curves (least squares in log–log): the shapes it holds.
     p_data = np.array([np.polyfit(np.log(forces), np.log(r), 1)[0] for r in y_tr])
     results = []
@@ -263,27 +286,29 @@ def main():
             "baseline_best_train_row_rel_rmse": rel_rms(y_tr[best_row], target), "sim_wall_time_s": sim["wall_time_s"],
             "config": os.path.relpath(sim["config"], args.out),
         })
-    # Energy-optimal program: least Γ with F_end/δ_end = k_t (quadratic penalty on the
-    # relative stiffness error; Γ scaled by the box's largest Γ).
-    g_max = gamma_of(np.full(n, box[0][0]), np.full(n, box[1][1]), width, c_spot)
+    energy = None
+    if args.energy:
+        # Energy-optimal program: least Γ with F_end/δ_end = k_t (quadratic penalty on the
+        # relative stiffness error; Γ scaled by the box's largest Γ).
+        g_max = gamma_of(np.full(n, box[0][0]), np.full(n, box[1][1]), width, c_spot)
 
-    def energy_objective(u):
-        k = f_end / predict(u)[-1]
-        return gamma_u(u, n, box, width, c_spot) / g_max + 1e3 * (k / k_t - 1.0) ** 2
+        def energy_objective(u):
+            k = f_end / predict(u)[-1]
+            return gamma_u(u, n, box, width, c_spot) / g_max + 1e3 * (k / k_t - 1.0) ** 2
 
-    u, _ = invert(model, mu, sd, energy_objective, 2 * n, args.starts, 2 * args.invert_steps, args.seed + 2)
-    sp, it = from_u(u, n, box)
-    sim = simulate(args.bin, campaign, sp, it, os.path.join(args.out, "energy"))
-    k_sim = f_end / sim["delta"][-1]
-    # The dataset rows within 1 % of the stiffness: the least Γ among them (a lookup).
-    gam_tr = np.array([gamma_of(*from_u(x, n, box), width, c_spot) for x in data["train"][0]])
-    near = np.abs(f_end / y_tr[:, -1] / k_t - 1.0) < 1e-2
-    energy = {"target_stiffness_N_per_m": k_t, "speeds": sp.tolist(), "intensities": it.tolist(),
-              "Gamma": sim["Gamma"], "Gamma_closed_form": gamma_of(sp, it, width, c_spot),
-              "simulated_stiffness_N_per_m": k_sim, "stiffness_rel_error": k_sim / k_t - 1.0,
-              "sim_status": sim["status"],
-              "lookup_min_Gamma_within_1pct": float(gam_tr[near].min()) if near.any() else None,
-              "lookup_rows_within_1pct": int(near.sum())}
+        u, _ = invert(model, mu, sd, energy_objective, 2 * n, args.starts, 2 * args.invert_steps, args.seed + 2)
+        sp, it = from_u(u, n, box)
+        sim = simulate(args.bin, campaign, sp, it, os.path.join(args.out, "energy"))
+        k_sim = f_end / sim["delta"][-1]
+        # The dataset rows within 1 % of the stiffness: the least Γ among them (a lookup).
+        gam_tr = np.array([gamma_of(*from_u(x, n, box), width, c_spot) for x in data["train"][0]])
+        near = np.abs(f_end / y_tr[:, -1] / k_t - 1.0) < 1e-2
+        energy = {"target_stiffness_N_per_m": k_t, "speeds": sp.tolist(), "intensities": it.tolist(),
+                  "Gamma": sim["Gamma"], "Gamma_closed_form": gamma_of(sp, it, width, c_spot),
+                  "simulated_stiffness_N_per_m": k_sim, "stiffness_rel_error": k_sim / k_t - 1.0,
+                  "sim_status": sim["status"],
+                  "lookup_min_Gamma_within_1pct": float(gam_tr[near].min()) if near.any() else None,
+                  "lookup_rows_within_1pct": int(near.sum())}
     report = {"surrogate": rep_train, "targets": results, "energy_optimal": energy,
               "dataset_exponent_p": {"min": float(p_data.min()), "max": float(p_data.max())},
               "train_median_stiffness_N_per_m": k_med, "forces": forces.tolist(),
@@ -293,8 +318,9 @@ def main():
     for r in results:
         print(f"{r['kind']:>10}: surrogate {r['surrogate_rel_rmse']:.4f}, simulated {r['simulated_rel_rmse']}, "
               f"best train row {r['baseline_best_train_row_rel_rmse']:.4f}")
-    print(f"energy-optimal: Γ = {energy['Gamma']:.4g} J/m, stiffness error {energy['stiffness_rel_error']:.4f}, "
-          f"lookup Γ {energy['lookup_min_Gamma_within_1pct']}")
+    if energy:
+        print(f"energy-optimal: Γ = {energy['Gamma']:.4g} J/m, stiffness error {energy['stiffness_rel_error']:.4f}, "
+              f"lookup Γ {energy['lookup_min_Gamma_within_1pct']}")
     print(f"surrogate: test rel RMSE {rep_train['test_rel_rmse']:.4g} (mean-curve baseline "
           f"{rep_train['baseline_mean_curve_test_rel_rmse']:.4g}); dataset p in [{p_data.min():.4f}, {p_data.max():.4f}]")
 
