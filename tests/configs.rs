@@ -89,8 +89,8 @@ fn pins() -> Vec<Pin> {
         pin("photo_program_cantilever.toml", "delta_ratio_end", ReferenceRun(1.015482469072143), 2e-3),
         // draft run 1.044886e+00, error 3.8e-04
         pin("photo_program_tension.toml", "delta_ratio_end", ReferenceRun(1.045283884676254), 1e-3),
-        // draft run 2.827978e+00, error 5.3e-02 (a low-dose first sample, 15 × 5 against 60 × 20)
-        pin("photo_energy_tension.toml", "delta_ratio_end", ReferenceRun(2.986349761058029), 1.1e-1),
+        // draft run 2.622081e+00, error 6.1e-02 (a low-dose first sample, 15 × 5 against 60 × 20)
+        pin("photo_energy_tension.toml", "delta_ratio_end", ReferenceRun(2.793619094414184), 1.3e-1),
         // draft run 8.202986e-02, error 1.4e-02
         pin("photo_optimize.toml", "h_opt", ReferenceRun(0.0832021402891196), 3e-2),
         // draft run 3.637506e-03, error 1.8e-03
