@@ -83,7 +83,6 @@ def main():
     model = eqx.nn.MLP(2, "scalar", 32, 3, activation=jnp.tanh, key=jax.random.PRNGKey(args.seed))
     opt = optax.adam(optax.cosine_decay_schedule(1e-2, args.steps, alpha=1e-2))
     state = opt.init(eqx.filter(model, eqx.is_array))
-    logit = lambda p: math.log(p / (1 - p))  # noqa: E731
     # Targets on the logit scale, failures (δ' = 1) held at δ' = 0.999.
     xt, yt = jnp.asarray(u[fit]), jnp.asarray(np.clip(y[fit], 1e-4, 0.999))
 
@@ -91,8 +90,7 @@ def main():
         return jax.nn.sigmoid(m(x))
 
     def loss(m):
-        pred = jax.vmap(lambda x: m(x))(xt)
-        return jnp.mean((pred - jnp.log(yt / (1 - yt))) ** 2)
+        return jnp.mean((jax.vmap(m)(xt) - jnp.log(yt / (1 - yt))) ** 2)
 
     @eqx.filter_jit
     def step(m, s):
@@ -105,7 +103,6 @@ def main():
     pred_test = np.asarray(jax.vmap(lambda x: delta_prime(model, x))(jnp.asarray(u[test])))
     test_err = float(np.max(np.abs(pred_test - y[test]))) if test.any() else None
     t_train = time.perf_counter() - t0
-    del logit
 
     # Γ/Γ_max = (I/v)/(I_max/v_min): the closed form's geometry factor cancels.
     def gamma_prime(x):
