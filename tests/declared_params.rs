@@ -164,6 +164,14 @@ const MECH: &[&[(&str, &str)]] = &[
     &[("cure.source", "\"uniform\""), ("cure.uniform_ratio", "0.5")],
     &[("compare.speeds", "[\"2 mm/s\"]"), ("compare.intensities", "[\"200 W/m2\"]")],
     &[("load.kind", "\"patch\"")],
+    // Cured layer by layer, each layer with its own program.
+    &[
+        ("layers.count", "2"),
+        ("mesh.cells_y", "4"),
+        ("layers.speeds", "[\"1 mm/s\", \"0.8 mm/s\"]"),
+        ("layers.intensities", "[\"150 W/m2\", \"200 W/m2\"]"),
+        ("layers.dark_times", "[\"1 s\"]"),
+    ],
 ];
 
 /// Keys of the process and network models that act only when a variant is selected.
