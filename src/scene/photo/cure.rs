@@ -99,8 +99,10 @@ fn cell_average(values: &ElementValues, f: impl Fn(usize) -> f64) -> Vec<f64> {
 const LAYER_COLUMNS: &[&str] =
     &["layer", "thickness", "mean_rho", "mean_c_a_ratio", "mean_G_ratio", "uncured_fraction", "Gamma"];
 
-/// The `layers` section: a part cured layer by layer (docs/model.md §4.5).
-fn layer_specs() -> Vec<Spec> {
+/// The `layers` section: a part cured layer by layer (docs/model.md §4.5). With `per_layer`
+/// the speeds and intensities are per-layer vectors (exactly `layers.count` values, or []),
+/// which a campaign can sample value by value; otherwise lists of 0, 1 or N values.
+pub fn layer_specs(per_layer: bool) -> Vec<Spec> {
     let list = |key, unit, min: f64, max, doc| Spec {
         key,
         kind: Kind::RealList { unit, min, max, open: min > 0.0 },
@@ -108,28 +110,57 @@ fn layer_specs() -> Vec<Spec> {
         doc,
         assumed: false,
     };
+    let vector = |key, unit, min: f64, max, doc| Spec {
+        key,
+        kind: Kind::RealGrid { unit, min, max, shape: ["layers.count", ""] },
+        default: Value::RealList(Vec::new()),
+        doc,
+        assumed: false,
+    };
+    let (speeds, intensities) = if per_layer {
+        (
+            vector(
+                "layers.speeds",
+                Unit::Speed,
+                1e-7,
+                1.0,
+                "scan speed of each layer (bottom first; exactly layers.count values, or []: laser.speed)",
+            ),
+            vector(
+                "layers.intensities",
+                Unit::Intensity,
+                1e-6,
+                1e6,
+                "peak intensity of each layer (bottom first; exactly layers.count values, or []: laser.intensity)",
+            ),
+        )
+    } else {
+        (
+            list(
+                "layers.speeds",
+                Unit::Speed,
+                0.0,
+                1.0,
+                "scan speed of each layer (bottom first; empty: laser.speed; one value: every layer)",
+            ),
+            list(
+                "layers.intensities",
+                Unit::Intensity,
+                0.0,
+                1e6,
+                "peak intensity of each layer (bottom first; empty: laser.intensity; one value: every layer)",
+            ),
+        )
+    };
+    let count_doc = if per_layer {
+        "layers N cured one after the other, bottom first, each h/N thick, the mesh.cells_y rows shared out among them (1: one pass)"
+    } else {
+        "layers N cured one after the other, bottom first, each h/N thick on mesh.cells_y/N rows (1: one pass)"
+    };
     vec![
-        Spec::integer(
-            "layers.count",
-            1,
-            1,
-            64,
-            "layers N cured one after the other, bottom first, each h/N thick on mesh.cells_y/N rows (1: one pass)",
-        ),
-        list(
-            "layers.speeds",
-            Unit::Speed,
-            0.0,
-            1.0,
-            "scan speed of each layer (bottom first; empty: laser.speed; one value: every layer)",
-        ),
-        list(
-            "layers.intensities",
-            Unit::Intensity,
-            0.0,
-            1e6,
-            "peak intensity of each layer (bottom first; empty: laser.intensity; one value: every layer)",
-        ),
+        Spec::integer("layers.count", 1, 1, 64, count_doc),
+        speeds,
+        intensities,
         list(
             "layers.dark_times",
             Unit::Time,
@@ -142,8 +173,10 @@ fn layer_specs() -> Vec<Spec> {
 }
 
 /// The layers of `p`, or `None` for today's single pass (one layer, one pass, no
-/// per-layer program).
-fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec<Layer>>, String> {
+/// per-layer program). Each layer is h/N thick on mesh.cells_y/N rows; with `uneven` a
+/// row count that N does not divide is shared out (layer k gets ⌊(k+1) n/N⌋ − ⌊k n/N⌋
+/// rows, so the fidelity presets' meshes take any layer count up to their rows).
+pub fn layers_from(p: &Params, process: &ProcessParams, h: f64, uneven: bool) -> Result<Option<Vec<Layer>>, String> {
     let n = p.integer("layers.count") as usize;
     let passes = p.integer("layers.passes") as usize;
     let lists = ["layers.speeds", "layers.intensities", "layers.dark_times"];
@@ -157,7 +190,12 @@ fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec
         }
     }
     let ny = p.integer("mesh.cells_y") as usize;
-    if !ny.is_multiple_of(n) {
+    if uneven && ny < n {
+        return Err(format!(
+            "key `mesh.cells_y`: value {ny} is below layers.count = {n}; allowed at least one row per layer ({n} or more)"
+        ));
+    }
+    if !uneven && !ny.is_multiple_of(n) {
         return Err(format!(
             "key `mesh.cells_y`: value {ny} is not a multiple of layers.count = {n}; allowed multiples of {n}"
         ));
@@ -176,7 +214,7 @@ fn layers_from(p: &Params, process: &ProcessParams, h: f64) -> Result<Option<Vec
                 l.width,
                 pick("layers.dark_times", i, l.dark_time),
             )?;
-            Ok(Layer { thickness: h / n as f64, cells: ny / n, laser, passes })
+            Ok(Layer { thickness: h / n as f64, cells: (i + 1) * ny / n - i * ny / n, laser, passes })
         })
         .collect::<Result<Vec<_>, String>>()
         .map(Some)
@@ -310,7 +348,7 @@ impl Scene for PhotoCure {
     fn specs(&self) -> Vec<Spec> {
         let mut s = vat_specs();
         s.extend(ProcessParams::specs());
-        s.extend(layer_specs());
+        s.extend(layer_specs(false));
         s
     }
     fn outputs(&self) -> crate::scene::OutputDecl {
@@ -353,7 +391,7 @@ impl Scene for PhotoCure {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));
         let process = ProcessParams::from_params(p, w)?;
         let order = if p.text("mesh.order") == "quadratic" { Order::Quadratic } else { Order::Linear };
-        if let Some(layers) = layers_from(p, &process, h)? {
+        if let Some(layers) = layers_from(p, &process, h, false)? {
             return run_layered(p, &process, order, &layers);
         }
         let mesh = vat_mesh(w, h, p.integer("mesh.cells_x") as usize, p.integer("mesh.cells_y") as usize, order);

@@ -11,8 +11,8 @@ use crate::fe::solid::{PointLoad, Solid};
 use crate::fe::stepping::{SolveReport, StepControl, march};
 use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
 use crate::params::{Kind, Params, Spec, Unit, Value};
-use crate::process::vat::{CureField, ProcessParams, cure_part};
-use crate::scene::photo::cure::vat_mesh;
+use crate::process::vat::{CureField, Layer, ProcessParams, cure_layers, cure_part};
+use crate::scene::photo::cure::{layers_from, vat_mesh};
 
 /// Constitutive law of the cured network, built from the local modulus G(X).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,6 +138,9 @@ pub struct Part {
     pub force: f64,
     pub newton: NewtonSettings,
     pub control: StepControl,
+    /// Bands of cell rows from the bottom, (thickness, rows): the layers of a part cured
+    /// layer by layer, whose interfaces are cell edges; empty: `cells.1` uniform rows.
+    pub bands: Vec<(f64, usize)>,
 }
 
 /// The stiffness of the part at its quadrature points (`[e][q]` of [`Part::mesh`]).
@@ -180,7 +183,19 @@ const BAR: u32 = 1;
 impl Part {
     /// The cured part alone (the vat mesh), on which the cure field lives.
     pub fn mesh(&self) -> Mesh {
-        vat_mesh(self.width, self.height, self.cells.0, self.cells.1, self.order)
+        if self.bands.is_empty() {
+            return vat_mesh(self.width, self.height, self.cells.0, self.cells.1, self.order);
+        }
+        Mesh::structured(&Axis::uniform(0.0, self.width, self.cells.0), &self.y_axis(), self.order, |_, _| 0)
+    }
+
+    /// Rows of the part from the bottom y = −h to the top y = 0.
+    fn y_axis(&self) -> Axis {
+        if self.bands.is_empty() {
+            return Axis::uniform(-self.height, 0.0, self.cells.1);
+        }
+        let (widths, rows): (Vec<f64>, Vec<usize>) = self.bands.iter().copied().unzip();
+        Axis::from_widths(-self.height, &widths, &rows)
     }
 
     pub fn values(&self, mesh: &Mesh) -> Result<ElementValues, String> {
@@ -196,8 +211,8 @@ impl Part {
 
     /// The loaded body: the part plus, for the rigid bar, one column of bar cells.
     pub fn body_mesh(&self) -> Mesh {
-        let (nx, ny) = self.cells;
-        let y = Axis::uniform(-self.height, 0.0, ny);
+        let nx = self.cells.0;
+        let y = self.y_axis();
         match self.bar() {
             Some((bw, _)) => {
                 Mesh::structured(&Axis::from_widths(0.0, &[self.width, bw], &[nx, 1]), &y, self.order, |ix, _| {
@@ -637,6 +652,7 @@ impl Part {
                 max_backtracks: 10,
             },
             control: StepControl::new(initial, min, max),
+            bands: Vec::new(),
         };
         // A patch that does not fit its face is an input error.
         part.patch()?;
@@ -647,17 +663,38 @@ impl Part {
     }
 }
 
-/// Stiffness of the part: the cured field of `process`, or the uniform one.
+/// Stiffness of the part: the cured field of `process` (one pass, or layer by layer), or
+/// the uniform one.
 pub enum Source {
     Process(Box<ProcessParams>),
+    /// Cured layer by layer ([`cure_layers`]): `process` gives everything but the lasers.
+    Layers(Box<ProcessParams>, Vec<Layer>),
     Uniform(f64),
 }
 
+impl Source {
+    /// Process energy Γ of every exposure and the time under the laser (0 for uniform).
+    pub fn energy_and_time(&self) -> (f64, f64) {
+        match self {
+            Source::Process(pr) => (pr.laser.energy(), pr.laser.curing_time()),
+            Source::Layers(_, ls) => ls.iter().fold((0.0, 0.0), |(e, t), l| {
+                (e + l.passes as f64 * l.laser.energy(), t + l.passes as f64 * l.laser.curing_time())
+            }),
+            Source::Uniform(_) => (0.0, 0.0),
+        }
+    }
+}
+
+/// The stiffness source of `p`: uniform, layered (a `[layers]` section other than one
+/// layer scanned once by `[laser]`), or the single pass.
 pub fn source_from(p: &Params, width: f64) -> Result<Source, String> {
     if p.text("cure.source") == "uniform" {
-        Ok(Source::Uniform(p.real("cure.uniform_ratio")))
-    } else {
-        Ok(Source::Process(Box::new(ProcessParams::from_params(p, width)?)))
+        return Ok(Source::Uniform(p.real("cure.uniform_ratio")));
+    }
+    let process = ProcessParams::from_params(p, width)?;
+    match layers_from(p, &process, p.real("geometry.height"), true)? {
+        Some(layers) => Ok(Source::Layers(Box::new(process), layers)),
+        None => Ok(Source::Process(Box::new(process))),
     }
 }
 
@@ -672,6 +709,11 @@ pub fn field_of(
     match source {
         Source::Uniform(r) => Ok(uniform_field(part, *r, gamma)),
         Source::Process(pr) => cure_part(mesh, values, pr).map(PartField::from).map_err(|e| format!("cure: {e}")),
+        // The stack's mesh is the part's, quadrature point for quadrature point (both
+        // structured bottom row first, each layer on mesh.cells_y/N rows).
+        Source::Layers(pr, layers) => cure_layers(part.width, part.cells.0, part.order, layers, pr)
+            .map(|c| PartField::from(c.field))
+            .map_err(|e| format!("cure: {e}")),
     }
 }
 
