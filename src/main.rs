@@ -178,7 +178,8 @@ struct InspectArgs {
     /// Also redraw the dataset's pictures (DATASET/plots/) from its shards.
     #[arg(long)]
     plots: bool,
-    /// Only the runs that wrote the folder (DATASET/history.jsonl), one a line.
+    /// Only the runs that wrote the folder (DATASET/history.jsonl), one a line, and their
+    /// failure rate and throughput against the run date (DATASET/history.png).
     #[arg(long, conflicts_with = "plots")]
     history: bool,
 }
@@ -530,6 +531,9 @@ fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
             say!("{}: no {} (written by runs of morphgen newer than this folder)", dataset.display(), history::FILE);
         } else {
             say!("{}", history::table(&entries));
+            if let Some(p) = history::draw(&dataset, &entries).map_err(Error::Failure)? {
+                say!("{}: {}", dataset.join(&p.file).display(), p.caption);
+            }
         }
         return Ok(());
     }

@@ -401,3 +401,90 @@ fn a_task_killed_mid_run_is_finished_by_resume_and_merges() {
     assert_eq!(manifest_sans_sha(&out), manifest_sans_sha(&single));
     assert_eq!(std::fs::read(out.join("README.md")).unwrap(), std::fs::read(single.join("README.md")).unwrap());
 }
+
+/// The strip campaign on an extensible design, in shards of 4 so that 10 samples end in a
+/// partial shard (which task 0 of 2 owns and grows).
+fn sobol(samples: u64) -> String {
+    STRIP
+        .replace("design = \"lhs\"", "design = \"sobol\"")
+        .replace("samples = 40", &format!("samples = {samples}"))
+        .replace("shard_rows = 8", "shard_rows = 4")
+}
+
+/// Every row with every column (wall time included) of the first `n` rows, one batch each;
+/// the file metadata (who wrote each file, when) left out.
+fn first_rows(dir: &Path, n: usize) -> Vec<RecordBatch> {
+    common::shard_batches(dir)
+        .into_iter()
+        .flat_map(|b| {
+            let fields = b.schema().fields().clone();
+            let b = b.with_schema(std::sync::Arc::new(arrow_schema::Schema::new(fields))).unwrap();
+            (0..b.num_rows()).map(move |i| b.slice(i, 1)).collect::<Vec<_>>()
+        })
+        .take(n)
+        .collect()
+}
+
+/// Night 1: two tasks generate and merge. Night 2: each task grows its own folder with
+/// `--shard I/N --extend-to M`, and the merge of the grown folders is the single-process
+/// extension of the first merged dataset, row for row (the first rows with their wall times).
+#[test]
+fn cluster_tasks_extend_their_folders_and_merge_into_the_single_process_extension() {
+    let d = scratch("extend");
+    let cfg = write(&d, "sobol.toml", &sobol(10));
+    let parts = shards(&cfg, &d.join("tasks"), 2);
+    let night1 = d.join("night1");
+    ok(&merge(&[&parts[0], &parts[1]], &night1));
+    let single = d.join("single");
+    copy_dir(&night1, &single);
+    ok(&generate(&cfg, &single, &["--extend-to", "21"]));
+    validate(&single);
+
+    // A task's folder grows only with its own label; refused, nothing changes.
+    let before = snapshot(&parts[1]);
+    for (extra, want) in [
+        (vec!["--extend-to", "21"], "was generated with --shard 1/2, not no --shard (a whole run)"),
+        (vec!["--shard", "0/2", "--extend-to", "21"], "was generated with --shard 1/2, not --shard 0/2"),
+        (vec!["--shard", "1/3", "--extend-to", "21"], "was generated with --shard 1/2, not --shard 1/3"),
+    ] {
+        let o = generate(&cfg, &parts[1], &extra);
+        assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(want), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = generate(&cfg, &night1, &["--shard", "0/2", "--extend-to", "21"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not --shard 0/2"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(before == snapshot(&parts[1]), "a refused extension changed the folder");
+
+    // Task 0 alone grown: the folders now hold different campaigns and merge says so.
+    ok(&generate(&cfg, &parts[0], &["--shard", "0/2", "--extend-to", "21", "--threads", "2"]));
+    refused(&[&parts[0], &parts[1]], &d.join("half"), &["campaign mismatch"]);
+    ok(&generate(&cfg, &parts[1], &["--shard", "1/2", "--extend-to", "21", "--threads", "2"]));
+    let m0 = json(&parts[0].join("manifest.json"));
+    assert_eq!(m0["cluster_shard"], "0/2");
+    let files: Vec<&str> = m0["shards"].as_array().unwrap().iter().map(|s| s["file"].as_str().unwrap()).collect();
+    assert_eq!(files, ["shards/part-00000.parquet", "shards/part-00002.parquet", "shards/part-00004.parquet"]);
+    assert!(m0.get("extension").is_none(), "{m0}");
+
+    let night2 = d.join("night2");
+    ok(&merge(&[&parts[0], &parts[1]], &night2));
+    validate(&night2);
+    assert_eq!(common::rows_without_wall_time(&night2), common::rows_without_wall_time(&single));
+    assert_eq!(first_rows(&night2, 10), first_rows(&night1, 10));
+    assert_eq!(first_rows(&single, 10), first_rows(&night1, 10));
+    assert_eq!(manifest_sans_sha(&night2), manifest_sans_sha(&single));
+    assert_eq!(stats_sans_wall(&night2), stats_sans_wall(&single));
+    // Full shards of night 1 are the same files in both.
+    for k in [0, 1] {
+        let f = format!("shards/part-0000{k}.parquet");
+        assert_eq!(std::fs::read(night2.join(&f)).unwrap(), std::fs::read(night1.join(&f)).unwrap(), "{f}");
+    }
+    // Each task's history says what it added.
+    let h0 = std::fs::read_to_string(parts[0].join("history.jsonl")).unwrap();
+    let added: Vec<u64> = h0
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["rows_added"].as_u64().unwrap())
+        .collect();
+    assert_eq!(added, [6, 6], "task 0 computed rows 0..4 and 8..10, then 10..12 and 16..20: {h0}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -232,7 +232,7 @@ fn extend_to_equals_a_run_of_the_larger_campaign() {
     let runs: Vec<(&str, &str, &str)> = t
         .lines()
         .skip(1)
-        .filter(|l| !l.trim().is_empty())
+        .take_while(|l| !l.trim().is_empty())
         .map(|l| {
             let c: Vec<&str> = l.split_whitespace().collect();
             (c[1], c[2], c[3])

@@ -5,7 +5,8 @@
 #   2. `validate` it (checksums, schema, completeness, summaries),
 #   3. drift guard: `spot-check --random K` re-runs K rows spread over the whole dataset
 #      with this build and fails when a row differs beyond the tolerance,
-#   4. print the run history and where the card is.
+#   4. print the run history (and draw it: DATASET/history.png) and where the card and
+#      croissant.json are.
 # Any failing step stops the night with its exit status (1: failure, 2: bad input), so the
 # scheduler (systemd, cron, Slurm) marks the night failed and mails or logs it.
 #
@@ -54,4 +55,4 @@ step "drift guard: re-run $k rows of $out, relative tolerance $tol"
 "$bin" spot-check "$out" --random "$k" --tolerance "$tol" "${threads[@]}"
 step "history of $out"
 "$bin" inspect "$out" --history
-step "done: card $out/README.md"
+step "done: card $out/README.md, Croissant $out/croissant.json, history $out/history.png"

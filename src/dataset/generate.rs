@@ -66,13 +66,20 @@ pub struct Extension {
 pub struct SummariesSha256 {
     pub stats: String,
     pub card: String,
+    /// Of croissant.json; absent in the manifests of builds that did not write it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub croissant: Option<String>,
 }
 
 impl SummariesSha256 {
-    /// The checksums of `dir`'s stats.json and README.md as they are on disk.
+    /// The checksums of `dir`'s stats.json, README.md and croissant.json as they are on disk.
     pub fn of(dir: &Path) -> Result<Self, String> {
         let sha = |f: &str| file_sha256(&dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
-        Ok(Self { stats: sha("stats.json")?, card: sha("README.md")? })
+        Ok(Self {
+            stats: sha("stats.json")?,
+            card: sha("README.md")?,
+            croissant: Some(sha(super::publish::CROISSANT)?),
+        })
     }
 }
 
@@ -362,7 +369,15 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             for s in &m.shards {
                 let _ = std::fs::remove_file(dir.join(&s.file));
             }
-            for f in ["manifest.json", "stats.json", "README.md", "campaign.toml", super::history::FILE, KEPT_FILE] {
+            for f in [
+                "manifest.json",
+                "stats.json",
+                "README.md",
+                super::publish::CROISSANT,
+                "campaign.toml",
+                super::history::FILE,
+                KEPT_FILE,
+            ] {
                 let _ = std::fs::remove_file(dir.join(f));
             }
         }
@@ -390,8 +405,15 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
 }
 
 /// The temporary files `write_atomic` leaves in a dataset folder when killed mid-write.
-const OWN_TEMPS: [&str; 6] =
-    ["manifest.tmp", "stats.tmp", "README.tmp", "campaign.tmp", ".morphgen-writer.tmp", ".extension-kept.parquet.tmp"];
+const OWN_TEMPS: [&str; 7] = [
+    "manifest.tmp",
+    "stats.tmp",
+    "README.tmp",
+    "croissant.tmp",
+    "campaign.tmp",
+    ".morphgen-writer.tmp",
+    ".extension-kept.parquet.tmp",
+];
 
 /// True when `dir` holds only what a generation of campaign `c` writes before its first
 /// manifest: campaign.toml (same text), an empty or temp-only shards/ folder.
@@ -581,16 +603,22 @@ fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
                 if c.design == Design::Lhs { "lhs" } else { "table" }
             )));
         }
-        if opts.shard.count > 1 {
-            return Err(input("--extend-to: not available with --shard; extend the merged dataset".into()));
-        }
         let m = read_manifest(dir).map_err(Error::Input)?.ok_or_else(|| {
             input(format!("--extend-to: {} holds no dataset; generate it first (without --extend-to)", dir.display()))
         })?;
-        if m.cluster_shard.is_some() {
+        // A cluster task grows its own folder: the shard files k ≡ I (mod N) of the larger
+        // campaign, the partial last shard included when it is this task's; `merge` then
+        // joins the grown folders as it joined the first ones.
+        let want = opts.shard_label();
+        if m.cluster_shard != want {
+            let name = |l: &Option<String>| {
+                l.as_deref().map_or("no --shard (a whole run)".to_string(), |l| format!("--shard {l}"))
+            };
             return Err(input(format!(
-                "--extend-to: {} is a cluster shard folder; extend the merged dataset",
-                dir.display()
+                "--extend-to: {} was generated with {}, not {}; extend each folder with its own --shard",
+                dir.display(),
+                name(&m.cluster_shard),
+                name(&want)
             )));
         }
         if !m.complete {
@@ -842,7 +870,8 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
     write_atomic(&dir.join("stats.json"), text.as_bytes()).map_err(Error::Failure)?;
     let pictures = draw_pictures(dir, c, &files);
     let card = stats::card(c, &st, opts.shard_label().as_deref(), &pictures, &builds_of(entries.values()));
-    write_atomic(&dir.join("README.md"), card.as_bytes()).map_err(Error::Failure)?;
+    let listed: Vec<ShardEntry> = entries.values().cloned().collect();
+    super::publish::write_card(dir, c, &card, &listed, opts.shard_label().as_deref()).map_err(Error::Failure)?;
     write_manifest(&entries, true)?;
     write_s += tw.elapsed().as_secs_f64();
     let wall_s = t0.elapsed().as_secs_f64();

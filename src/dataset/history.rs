@@ -87,6 +87,64 @@ pub fn table(entries: &[Entry]) -> String {
     s
 }
 
+/// The picture `inspect --history` draws, beside history.jsonl (not in plots/, which each
+/// run redraws from the rows).
+pub const PICTURE: &str = "history.png";
+
+/// Seconds since the Unix epoch of an entry's RFC 3339 time.
+fn unix_s(t: &str) -> Result<f64, String> {
+    let st = humantime::parse_rfc3339(t).map_err(|e| format!("\"{t}\" is not an RFC 3339 UTC time ({e})"))?;
+    Ok(st.duration_since(std::time::UNIX_EPOCH).map_err(|e| e.to_string())?.as_secs_f64())
+}
+
+/// The runs that computed rows (generate, resume, extend) as (days after the first run's
+/// start, failure rate in %, rows per second); merges only link files, so their
+/// throughput says nothing about the simulations and is left out.
+pub fn series(entries: &[Entry]) -> Result<Vec<(f64, f64, f64)>, String> {
+    let computing: Vec<&Entry> = entries.iter().filter(|e| e.command != "merge" && e.rows_added > 0).collect();
+    let Some(first) = computing.first() else { return Ok(Vec::new()) };
+    let t0 = unix_s(&first.started)?;
+    computing
+        .iter()
+        .map(|e| {
+            let failed: u64 = e.failures_by_class.values().sum();
+            Ok(((unix_s(&e.started)? - t0) / 86_400.0, 100.0 * failed as f64 / e.rows_added as f64, e.rows_per_s))
+        })
+        .collect()
+}
+
+/// Draws failure rate and throughput against the run date into `dir`/[`PICTURE`]; `None`
+/// when no run computed rows.
+pub fn draw(dir: &Path, entries: &[Entry]) -> Result<Option<super::pictures::Picture>, String> {
+    use crate::output::plot::{self, Series};
+    use crate::scene::Quantity;
+    let pts = series(entries)?;
+    let Some(first) = entries.iter().find(|e| e.command != "merge" && e.rows_added > 0) else { return Ok(None) };
+    let merges = entries.iter().filter(|e| e.command == "merge").count();
+    let one = |f: fn(&(f64, f64, f64)) -> (f64, f64)| {
+        vec![Series { label: String::new(), points: pts.iter().map(f).collect() }]
+    };
+    let x = Quantity::new(&format!("run start, days after {}", first.started), "d");
+    let panels = [
+        (Quantity::new("failure rate of the rows added", "%"), one(|p| (p.0, p.1))),
+        (Quantity::new("throughput", "rows/s"), one(|p| (p.0, p.2))),
+    ];
+    let title = format!("Run history: {} runs that computed rows", pts.len());
+    let drawn = plot::stacked_line_plots(&dir.join(PICTURE), &title, &x, &panels)?;
+    let left_out = if merges > 0 {
+        format!("; merges (they link files, computing nothing) are left out: {merges}")
+    } else {
+        String::new()
+    };
+    Ok(Some(super::pictures::Picture {
+        file: PICTURE.into(),
+        caption: format!(
+            "Run history from {FILE}: per run that computed rows (generate, resume, extend), the share of the rows it added that failed (top) and the rows it added per second of wall time (bottom), against the run's start{left_out}."
+        ),
+        drawn,
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -119,6 +177,41 @@ mod tests {
         assert!(warnings[0].contains(":3: skipped"), "{warnings:?}");
         let t = table(&entries);
         assert!(t.lines().nth(1).unwrap().contains("20.00"), "2 of 10 rows failed: {t}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn the_history_picture_plots_computing_runs_against_days() {
+        let e = |command: &str, started: &str, added: u64, failed: u64, rate: f64| Entry {
+            command: command.into(),
+            started: started.into(),
+            finished: started.into(),
+            rows_added: added,
+            rows_total: added,
+            failures_by_class: BTreeMap::from([("min_step".to_string(), failed)]),
+            wall_s: added as f64 / rate,
+            rows_per_s: rate,
+            threads: 2,
+            host: "h".into(),
+            build: Build::this(),
+        };
+        let entries = [
+            e("generate", "2026-01-01T00:00:00.000Z", 10, 2, 5.0),
+            e("merge", "2026-01-01T06:00:00.000Z", 10, 2, 900.0),
+            e("extend", "2026-01-02T12:00:00.000Z", 4, 1, 2.5),
+        ];
+        // 36 h later is 1.5 days; 2 of 10 and 1 of 4 rows failed.
+        assert_eq!(series(&entries).unwrap(), vec![(0.0, 20.0, 5.0), (1.5, 25.0, 2.5)]);
+        let d = std::env::temp_dir().join(format!("morphgen-history-picture-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = draw(&d, &entries).unwrap().unwrap();
+        assert!(d.join(PICTURE).is_file());
+        assert!(p.caption.contains("are left out: 1"), "{}", p.caption);
+        assert_eq!(p.drawn.panels.len(), 2);
+        assert_eq!(p.drawn.panels[1].y_range, Some([2.5, 5.0]));
+        let bad = [e("generate", "yesterday", 1, 0, 1.0)];
+        assert!(series(&bad).unwrap_err().contains("\"yesterday\" is not an RFC 3339"));
+        assert!(draw(&d, &entries[1..2]).unwrap().is_none(), "a merge alone computed nothing");
         let _ = std::fs::remove_dir_all(&d);
     }
 }

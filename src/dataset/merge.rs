@@ -430,11 +430,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     let text = serde_json::to_string_pretty(&st).map_err(|e| fail(e.to_string()))?;
     generate::write_atomic(&tmp.path.join("stats.json"), text.as_bytes()).map_err(fail)?;
     let pictures = generate::draw_pictures(&tmp.path, &c, &files);
-    generate::write_atomic(
-        &tmp.path.join("README.md"),
-        stats::card(&c, &st, None, &pictures, &generate::builds_of(entries.iter())).as_bytes(),
-    )
-    .map_err(fail)?;
+    let card = stats::card(&c, &st, None, &pictures, &generate::builds_of(entries.iter()));
+    super::publish::write_card(&tmp.path, &c, &card, &entries, None).map_err(fail)?;
     let m = &first.manifest;
     let manifest = Manifest {
         morphgen_version: m.morphgen_version.clone(),

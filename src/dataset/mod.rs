@@ -7,6 +7,7 @@ pub mod generate;
 pub mod history;
 pub mod merge;
 pub mod pictures;
+pub mod publish;
 pub mod query;
 pub mod row;
 pub mod stats;

@@ -374,7 +374,12 @@ fn check_summaries(dir: &Path, m: &Manifest) -> Vec<String> {
         problems.push("manifest.json: no checksums of stats.json and README.md (an older or edited manifest)".into());
         return problems;
     };
-    for (name, sha) in [("stats.json", &want.stats), ("README.md", &want.card)] {
+    let mut recorded = vec![("stats.json", &want.stats), ("README.md", &want.card)];
+    // Checked where the manifest recorded it (manifests of older builds did not).
+    if let Some(sha) = &want.croissant {
+        recorded.push((super::publish::CROISSANT, sha));
+    }
+    for (name, sha) in recorded {
         match generate::file_sha256(&dir.join(name)) {
             Err(e) => problems.push(format!("{name}: missing or unreadable ({e}); {rewrite}")),
             Ok(h) if h != *sha => {

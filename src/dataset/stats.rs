@@ -358,7 +358,7 @@ pub fn card(
     }
     let _ = writeln!(
         s,
-        "## Loading\n\n```python\nimport pyarrow.dataset as ds\ntable = ds.dataset(\"shards\", format=\"parquet\").to_table()\n\nimport polars as pl\ndf = pl.scan_parquet(\"shards/*.parquet\").filter(pl.col(\"status\") == \"ok\").collect()\n\n# numpy arrays, a PyTorch Dataset and a JAX batch iterator: scripts/morphgen_data.py\n```\n\nRe-run and check one row: `morphgen spot-check <this folder> --index K`."
+        "## Loading\n\n```python\nimport pyarrow.dataset as ds\ntable = ds.dataset(\"shards\", format=\"parquet\").to_table()\n\nimport polars as pl\ndf = pl.scan_parquet(\"shards/*.parquet\").filter(pl.col(\"status\") == \"ok\").collect()\n\nfrom datasets import load_dataset  # the front matter above names the shards and features\nhf = load_dataset(\"<this folder>\")\n\n# numpy arrays (reshaped by the `shape` metadata), streaming by row group (a PyTorch\n# IterableDataset when torch is importable) and JAX batches: pip install ./python\nimport morphgen_data\n```\n\n`croissant.json` describes the columns (units included), the files (SHA-256) and the record set in Croissant 1.0.\n\nRe-run and check one row: `morphgen spot-check <this folder> --index K`."
     );
     s
 }

@@ -119,6 +119,42 @@ pub fn line_plot(path: &Path, title: &str, x: &Quantity, y: &Quantity, series: &
     Ok(drawn)
 }
 
+/// Line plots stacked one above the other, sharing the quantity on x, each panel with its
+/// own y quantity and series (text only when a font is available).
+pub fn stacked_line_plots(
+    path: &Path,
+    title: &str,
+    x: &Quantity,
+    panels: &[(Quantity, Vec<Series>)],
+) -> Result<Drawn, String> {
+    if panels.is_empty() {
+        return Err("stacked_line_plots: no panels".into());
+    }
+    let f = font();
+    let mut drawn = Drawn { title: title.into(), text: f.is_some(), ..Drawn::default() };
+    let mut scaled_panels = Vec::with_capacity(panels.len());
+    for (y, series) in panels {
+        check_series("stacked_line_plots", series)?;
+        let series = scaled(series, x, y);
+        let mut d = Drawn::new(&y.name, x, y, f, series.iter().flat_map(|s| s.points.iter()));
+        d.legend = legend(&series, f);
+        drawn.panels.push(d);
+        scaled_panels.push((y.label(), series));
+    }
+    let size = (SIZE.0, 320 * panels.len() as u32 + 50);
+    render_png_sized(path, size, |root| {
+        root.fill(&WHITE).map_err(draw_err)?;
+        let area = titled(root, f, title)?;
+        for (cell, ((y_label, series), (y, _))) in
+            area.split_evenly((panels.len(), 1)).iter().zip(scaled_panels.iter().zip(panels))
+        {
+            draw_line_plot(cell, f, &y.name, &x.label(), y_label, series, false)?;
+        }
+        Ok(())
+    })?;
+    Ok(drawn)
+}
+
 /// The deformed mesh (x + u), each element filled with the colour of its
 /// `cell_values` entry on a viridis scale, with a colour bar labelled with `field`.
 /// The geometry keeps its aspect ratio (`x` and `y` must share a scale).
