@@ -124,7 +124,7 @@ pub fn draw(dir: &Path, entries: &[Entry]) -> Result<Option<super::pictures::Pic
     let one = |f: fn(&(f64, f64, f64)) -> (f64, f64)| {
         vec![Series { label: String::new(), points: pts.iter().map(f).collect() }]
     };
-    let x = Quantity::new(&format!("run start, days after {}", first.started), "d");
+    let x = Quantity::new(&format!("run start after {}", first.started), "d");
     let panels = [
         (Quantity::new("failure rate of the rows added", "%"), one(|p| (p.0, p.1))),
         (Quantity::new("throughput", "rows/s"), one(|p| (p.0, p.2))),
