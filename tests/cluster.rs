@@ -486,5 +486,38 @@ fn cluster_tasks_extend_their_folders_and_merge_into_the_single_process_extensio
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["rows_added"].as_u64().unwrap())
         .collect();
     assert_eq!(added, [6, 6], "task 0 computed rows 0..4 and 8..10, then 10..12 and 16..20: {h0}");
+    // The merged folder's history: both tasks' runs of both nights, oldest first, then the
+    // merge; `inspect --history` draws the runs that computed rows.
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(night2.join("history.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let runs: Vec<(&str, &str, u64)> = lines
+        .iter()
+        .map(|l| {
+            (
+                l["command"].as_str().unwrap(),
+                l["cluster_shard"].as_str().unwrap_or("-"),
+                l["rows_added"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let mut tasks: Vec<_> = runs[..4].to_vec();
+    tasks.sort();
+    assert_eq!(
+        tasks,
+        // `shards` runs the first night with --resume, as the cluster job scripts do.
+        [("extend", "0/2", 6), ("extend", "1/2", 5), ("resume", "0/2", 6), ("resume", "1/2", 4)],
+        "{runs:?}"
+    );
+    assert_eq!(runs[4], ("merge", "-", 21), "{runs:?}");
+    let started: Vec<&str> = lines.iter().map(|l| l["started"].as_str().unwrap()).collect();
+    assert!(started.windows(2).all(|w| w[0] <= w[1]), "{started:?}");
+    let o = bin().args(["inspect", "--history"]).arg(&night2).output().unwrap();
+    ok(&o);
+    let t = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(t.contains("history.png: Run history") && night2.join("history.png").is_file(), "{t}");
+    assert_eq!(t.lines().filter(|l| l.contains(" 0/2 ") || l.contains(" 1/2 ")).count(), 4, "{t}");
     let _ = std::fs::remove_dir_all(&d);
 }

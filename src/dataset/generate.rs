@@ -894,6 +894,7 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         threads: opts.threads as u64,
         host,
         build: build_info::Build::this(),
+        cluster_shard: opts.shard_label(),
     };
     // The rows are complete and valid by now; a history that cannot be written is a warning.
     // A run that added no rows (a finished task run again) leaves the folder as it was.

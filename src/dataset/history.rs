@@ -17,7 +17,7 @@ pub struct Entry {
     pub started: String,
     pub finished: String,
     pub rows_added: u64,
-    /// Rows of the folder after the run.
+    /// Rows of the folder after the run (of the task's folder for a cluster task).
     pub rows_total: u64,
     /// Failed rows among those added, by `reason_class`.
     pub failures_by_class: BTreeMap<String, u64>,
@@ -27,6 +27,11 @@ pub struct Entry {
     pub threads: u64,
     pub host: String,
     pub build: Build,
+    /// "I/N" when the run wrote the folder of cluster task I of N (a merge carries those
+    /// lines into the merged folder, so its history says what each task computed); absent
+    /// for a whole run and in the lines of older builds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cluster_shard: Option<String>,
 }
 
 /// Appends one line (a single write on an O_APPEND file, then fsync): a crash leaves at
@@ -41,6 +46,24 @@ pub fn append(dir: &Path, e: &Entry) -> Result<(), String> {
         .open(&p)
         .map_err(|err| format!("cannot open {}: {err}", p.display()))?;
     f.write_all(line.as_bytes())
+        .and_then(|_| f.sync_all())
+        .map_err(|err| format!("cannot append to {}: {err}", p.display()))
+}
+
+/// Appends the lines of `entries` in their order, as one write (see [`append`]).
+pub fn append_all(dir: &Path, entries: &[Entry]) -> Result<(), String> {
+    let p = dir.join(FILE);
+    let mut text = String::new();
+    for e in entries {
+        text.push_str(&serde_json::to_string(e).map_err(|err| err.to_string())?);
+        text.push('\n');
+    }
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&p)
+        .map_err(|err| format!("cannot open {}: {err}", p.display()))?;
+    f.write_all(text.as_bytes())
         .and_then(|_| f.sync_all())
         .map_err(|err| format!("cannot append to {}: {err}", p.display()))
 }
@@ -66,13 +89,13 @@ pub fn read(dir: &Path) -> Result<(Vec<Entry>, Vec<String>), String> {
 /// The history as a text table, one run a line.
 pub fn table(entries: &[Entry]) -> String {
     let mut s = format!(
-        "{:<24} {:<8} {:>9} {:>9} {:>7} {:>8} {:>9} {:>9}  {}\n",
-        "started (UTC)", "command", "added", "total", "failed", "fail %", "wall s", "rows/s", "build"
+        "{:<24} {:<8} {:>9} {:>9} {:>7} {:>8} {:>9} {:>9} {:>6}  {}\n",
+        "started (UTC)", "command", "added", "total", "failed", "fail %", "wall s", "rows/s", "task", "build"
     );
     for e in entries {
         let failed: u64 = e.failures_by_class.values().sum();
         s.push_str(&format!(
-            "{:<24} {:<8} {:>9} {:>9} {:>7} {:>8.2} {:>9.1} {:>9.2}  {}\n",
+            "{:<24} {:<8} {:>9} {:>9} {:>7} {:>8.2} {:>9.1} {:>9.2} {:>6}  {}\n",
             e.started,
             e.command,
             e.rows_added,
@@ -81,6 +104,7 @@ pub fn table(entries: &[Entry]) -> String {
             100.0 * failed as f64 / e.rows_added.max(1) as f64,
             e.wall_s,
             e.rows_per_s,
+            e.cluster_shard.as_deref().unwrap_or("-"),
             e.build.label()
         ));
     }
@@ -166,6 +190,7 @@ mod tests {
             threads: 2,
             host: "h".into(),
             build: Build::this(),
+            cluster_shard: None,
         };
         append(&d, &e).unwrap();
         append(&d, &e).unwrap();
@@ -194,6 +219,7 @@ mod tests {
             threads: 2,
             host: "h".into(),
             build: Build::this(),
+            cluster_shard: None,
         };
         let entries = [
             e("generate", "2026-01-01T00:00:00.000Z", 10, 2, 5.0),

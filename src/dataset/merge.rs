@@ -463,8 +463,27 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
         threads: 1,
         host: crate::build_info::host_name(),
         build: crate::build_info::Build::this(),
+        cluster_shard: None,
     };
-    super::history::append(&tmp.path, &line).map_err(fail)?;
+    // The runs that computed these rows, from each task's own history, oldest first, then
+    // this merge: the merged folder's history says what each task added, how fast.
+    let mut runs = Vec::new();
+    for f in &folders {
+        let (lines, warnings) = super::history::read(&f.dir).map_err(input)?;
+        for w in warnings {
+            eprintln!("warning: {w}");
+        }
+        let label = (f.label.1 > 1).then(|| label_text(f.label));
+        runs.extend(lines.into_iter().map(|mut e| {
+            if e.cluster_shard.is_none() {
+                e.cluster_shard = label.clone();
+            }
+            e
+        }));
+    }
+    runs.sort_by(|a, b| a.started.cmp(&b.started));
+    runs.push(line);
+    super::history::append_all(&tmp.path, &runs).map_err(fail)?;
     synced(&tmp.path)?;
 
     // Publish. rename(2) replaces an empty folder atomically; a folder that gained files
