@@ -238,6 +238,10 @@ fn inspect_history_draws_failure_rate_and_throughput() {
     }
     assert_eq!(pts[0].0, 0.0);
     assert!(pts[1].0 >= 0.0 && pts[1].0 < 1.0, "{pts:?}");
+    // Replacing the dataset removes the picture of its old history with that history.
+    ok(&bin().arg("generate").arg(&cfg).arg("--out").arg(&ds).args(["--quiet", "--force"]).output().unwrap());
+    assert!(!ds.join("history.png").exists());
+    assert_eq!(std::fs::read_to_string(ds.join("history.jsonl")).unwrap().lines().count(), 1);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -376,6 +376,7 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
                 super::publish::CROISSANT,
                 "campaign.toml",
                 super::history::FILE,
+                super::history::PICTURE,
                 KEPT_FILE,
             ] {
                 let _ = std::fs::remove_file(dir.join(f));
