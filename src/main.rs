@@ -533,8 +533,7 @@ fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
         }
         return Ok(());
     }
-    let s = morphgen::dataset::query::inspect(&dataset).map_err(Error::Input)?;
-    say!("{s}");
+    say!("{}", inspect_report(&dataset)?);
     if plots {
         let pictures = morphgen::dataset::query::redraw_pictures(&dataset).map_err(Error::Failure)?;
         say!("pictures ({}):", pictures.len());
@@ -543,6 +542,23 @@ fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
         }
     }
     Ok(())
+}
+
+#[cfg(feature = "query")]
+fn inspect_report(dataset: &std::path::Path) -> Result<String, Error> {
+    morphgen::dataset::query::inspect(dataset).map_err(Error::Input)
+}
+
+#[cfg(not(feature = "query"))]
+fn inspect_report(dataset: &std::path::Path) -> Result<String, Error> {
+    // The folder is checked first, so a wrong path is reported as such.
+    morphgen::dataset::query::load_campaign(dataset).map_err(Error::Input)?;
+    Err(Error::Input(format!(
+        "inspect {}: this morphgen was built without the cargo feature `query` (polars), which inspect's report \
+         needs; rebuild with default features (cargo build --release) or use `inspect --history`, `validate` \
+         and `spot-check`, which work without it",
+        dataset.display()
+    )))
 }
 
 fn cmd_validate(args: ValidateArgs) -> Result<(), Error> {

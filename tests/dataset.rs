@@ -186,6 +186,49 @@ fn bad_campaigns_exit_2_and_leave_data_untouched() {
     assert_eq!(std::fs::read(existing.join("shards/part-00000.parquet")).unwrap(), shard0);
 }
 
+/// A copy of `ds` whose row 13 has its headline scalar moved by one ulp: spot-check must
+/// name that column (and only it), and an index no shard holds is a usage error.
+fn spot_check_finds_an_edited_value(ds: &Path, copy: &Path) {
+    use arrow_array::{ArrayRef, Float64Array};
+    std::fs::create_dir_all(copy.join("shards")).unwrap();
+    for f in ["campaign.toml", "manifest.json"] {
+        std::fs::copy(ds.join(f), copy.join(f)).unwrap();
+    }
+    let mut edited = false;
+    for e in std::fs::read_dir(ds.join("shards")).unwrap() {
+        let path = e.unwrap().path();
+        let reader = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap();
+        let schema = reader.schema().clone();
+        let mut batches: Vec<RecordBatch> = reader.build().unwrap().map(|b| b.unwrap()).collect();
+        for b in batches.iter_mut() {
+            let idx = b.column_by_name("index").unwrap().as_primitive::<UInt64Type>().clone();
+            let Some(r) = idx.values().iter().position(|&i| i == 13) else { continue };
+            let k = schema.index_of("out.lambda_par_end").unwrap();
+            let mut v: Vec<Option<f64>> = b.column(k).as_primitive::<Float64Type>().iter().collect();
+            v[r] = v[r].map(|x| f64::from_bits(x.to_bits() + 1));
+            let mut cols: Vec<ArrayRef> = b.columns().to_vec();
+            cols[k] = std::sync::Arc::new(Float64Array::from(v));
+            *b = RecordBatch::try_new(schema.clone(), cols).unwrap();
+            edited = true;
+        }
+        let out = std::fs::File::create(copy.join("shards").join(path.file_name().unwrap())).unwrap();
+        let mut w = parquet::arrow::ArrowWriter::try_new(out, schema, None).unwrap();
+        for b in &batches {
+            w.write(b).unwrap();
+        }
+        w.close().unwrap();
+    }
+    assert!(edited, "row 13 found");
+    let o = bin().arg("spot-check").arg(copy).args(["--index", "13", "--out"]).arg(copy.join("spot")).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("differs in out.lambda_par_end") && !err.contains(','), "{err}");
+    let o = bin().arg("spot-check").arg(copy).args(["--index", "100000"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("0 rows match"), "{err}");
+}
+
 #[test]
 fn spot_check_validate_inspect_and_python_consumers() {
     let d = scratch("spot");
@@ -224,10 +267,17 @@ fn spot_check_validate_inspect_and_python_consumers() {
     let fid: serde_json::Value = serde_json::from_str(&fid).unwrap();
     assert_eq!(fid["requested"], "standard", "{fid}");
     let o = bin().arg("inspect").arg(&ds).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("material.t_ni min"));
+    if cfg!(feature = "query") {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("material.t_ni min"));
+    } else {
+        // A lean build names the feature its report needs, and is a usage error.
+        assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("feature `query`"));
+    }
     let o = bin().arg("validate").arg(&ds).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    spot_check_finds_an_edited_value(&ds, &d.join("edited"));
 
     // Expected values for the Python side, read here with arrow.
     let batches = content(&ds);

@@ -1,7 +1,9 @@
-//! Reading datasets back: `spot-check` (find a row with a polars lazy scan, re-run it,
-//! report bit-identity, write its pictures), `inspect` (counts, failures, coverage,
-//! output statistics, `--plots` redraws the pictures) and `validate` (checksums, schema,
-//! completeness).
+//! Reading datasets back: `spot-check` (find a row in the shards, re-run it, report
+//! bit-identity, write its pictures), `inspect` (counts, failures, coverage, output
+//! statistics, `--plots` redraws the pictures) and `validate` (checksums, schema,
+//! completeness). Only `inspect`'s report needs polars (the `query` feature, on by
+//! default); everything else reads the shards with arrow/parquet, so a generator built
+//! without polars can still check what it wrote.
 
 use super::campaign::Campaign;
 use super::generate::{self, Manifest};
@@ -9,9 +11,11 @@ use super::{row, writer};
 use arrow_array::cast::AsArray;
 use arrow_array::types::UInt64Type;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+#[cfg(feature = "query")]
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "query")]
 fn polars_error(e: PolarsError) -> String {
     format!("polars: {e}")
 }
@@ -21,6 +25,7 @@ pub enum Selector {
     Seed(u64),
 }
 
+#[cfg(feature = "query")]
 fn scan(dir: &Path) -> Result<LazyFrame, String> {
     let glob = dir.join("shards").join("*.parquet");
     LazyFrame::scan_parquet(PlRefPath::new(glob.to_string_lossy().to_string()), ScanArgsParquet::default())
@@ -35,23 +40,36 @@ pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
     Ok((Campaign::parse(&text)?, m))
 }
 
-/// The stored row(s) matching the selector.
-pub fn find(dir: &Path, sel: &Selector) -> Result<DataFrame, String> {
-    // Compared as u64 in Rust: a polars literal of a u64 at or above 2^63 needs the
-    // i128 dtype (half of all seeds are that large).
+/// The stored row(s) matching the selector, one single-row batch each, in file order.
+pub fn find(dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>, String> {
     let (name, v) = match sel {
         Selector::Index(k) => ("index", *k),
         Selector::Seed(s) => ("seed", *s),
     };
-    let df = scan(dir)?.collect().map_err(polars_error)?;
-    let mask = df.column(name).map_err(polars_error)?.u64().map_err(polars_error)?.equal(v);
-    df.filter(&mask).map_err(polars_error)
-}
-
-fn read_single(path: &Path) -> Result<DataFrame, String> {
-    LazyFrame::scan_parquet(PlRefPath::new(path.to_string_lossy().to_string()), ScanArgsParquet::default())
-        .and_then(|l| l.collect())
-        .map_err(polars_error)
+    let shards = dir.join("shards");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&shards)
+        .map_err(|e| format!("cannot read {}: {e}", shards.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .collect();
+    files.sort();
+    let mut rows = Vec::new();
+    for path in &files {
+        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+            .and_then(|b| b.build())
+            .map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
+        for batch in reader {
+            let batch = batch.map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
+            let col = batch
+                .column_by_name(name)
+                .and_then(|a| a.as_primitive_opt::<UInt64Type>())
+                .ok_or_else(|| format!("{}: no u64 column {name}", path.display()))?;
+            rows.extend(col.values().iter().enumerate().filter(|(_, x)| **x == v).map(|(i, _)| batch.slice(i, 1)));
+        }
+    }
+    Ok(rows)
 }
 
 #[derive(Debug)]
@@ -68,28 +86,28 @@ pub struct SpotCheck {
 /// (pictures, VTU) to `out`.
 pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, String> {
     let (c, _) = load_campaign(dir)?;
-    let stored = find(dir, sel)?;
-    if stored.height() != 1 {
-        return Err(format!("{} rows match the selector in {} (expected exactly one)", stored.height(), dir.display()));
-    }
-    let index =
-        stored.column("index").map_err(polars_error)?.u64().map_err(polars_error)?.get(0).ok_or("missing index")?;
+    let found = find(dir, sel)?;
+    let [stored] = found.as_slice() else {
+        return Err(format!("{} rows match the selector in {} (expected exactly one)", found.len(), dir.display()));
+    };
+    let index = stored
+        .column_by_name("index")
+        .and_then(|a| a.as_primitive_opt::<UInt64Type>())
+        .map(|a| a.value(0))
+        .ok_or("missing index")?;
     let fresh = row::compute(&c, index);
-    let tmp = std::env::temp_dir().join(format!("morphgen-spot-{}-{index}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-    let tmp_file = tmp.join("row.parquet");
-    writer::write_shard(&c, &tmp_file, &[], std::slice::from_ref(&fresh), None)?;
-    let recomputed = read_single(&tmp_file)?;
-    let _ = std::fs::remove_dir_all(&tmp);
+    let recomputed = writer::batch(&c, &writer::schema(&c), std::slice::from_ref(&fresh))?;
     let mut differing = Vec::new();
-    for name in stored.get_column_names() {
-        if name.as_str() == "wall_time_s" {
+    for field in stored.schema().fields() {
+        let name = field.name();
+        if name == "wall_time_s" {
             continue;
         }
-        let a = stored.column(name).map_err(polars_error)?;
-        let b = recomputed.column(name).map_err(|_| format!("recomputed row lacks column {name}"))?;
-        if !a.as_materialized_series().equals_missing(b.as_materialized_series()) {
-            differing.push(name.to_string());
+        let a = stored.column_by_name(name).ok_or("stored row lacks a column")?;
+        let b = recomputed.column_by_name(name).ok_or_else(|| format!("recomputed row lacks column {name}"))?;
+        // Bit-identity (NaN payloads aside): any difference at all is reported.
+        if !column_difference(a.as_ref(), b.as_ref()).2 {
+            differing.push(name.clone());
         }
     }
     // Pictures and VTU of the sample.
@@ -108,6 +126,7 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
 }
 
 /// Text report: counts, failures by reason, per-parameter coverage, output statistics.
+#[cfg(feature = "query")]
 pub fn inspect(dir: &Path) -> Result<String, String> {
     let (c, m) = load_campaign(dir)?;
     let lf = scan(dir)?;
@@ -191,6 +210,7 @@ pub fn redraw_pictures(dir: &Path) -> Result<Vec<super::pictures::Picture>, Stri
 }
 
 /// A one-row frame of aggregates as "name = value" lines (wide tables wrap unreadably).
+#[cfg(feature = "query")]
 fn one_row_listing(df: &DataFrame) -> Result<String, String> {
     let mut s = String::new();
     for c in df.columns() {
@@ -387,6 +407,7 @@ fn check_summaries(dir: &Path, m: &Manifest) -> Vec<String> {
 }
 
 /// The shards of this folder's task that are neither in the manifest nor on disk.
+#[cfg(feature = "query")]
 fn missing_shards(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
     let task = m.cluster_shard.as_deref().and_then(generate::Shard::parse).unwrap_or(generate::Shard::WHOLE);
     (0..c.n_shards())
