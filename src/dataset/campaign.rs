@@ -189,12 +189,20 @@ impl Campaign {
             None => &empty,
         };
         // The preset sets the numerical knobs; [fixed] overrides any of them.
-        let fidelity = match c.get("fidelity") {
-            Some(v) => scene::Fidelity::parse("campaign.fidelity", v)?,
-            None => scene::Fidelity::Standard,
+        // A tolerance instead of a preset name chooses the cheapest measured setting.
+        let (fidelity, choice) = match c.get("fidelity") {
+            Some(toml::Value::Table(t)) => {
+                let ch = super::levels::choose_from(scene.as_ref(), t)?;
+                (ch.preset, Some(ch))
+            }
+            Some(v) => (scene::Fidelity::parse("campaign.fidelity", v)?, None),
+            None => (scene::Fidelity::Standard, None),
         };
         let mut preset = Params::defaults(&specs);
         scene::apply_preset(scene.as_ref(), fidelity, &mut preset)?;
+        if let Some((k, v)) = choice.as_ref().and_then(|ch| ch.knob.clone()) {
+            preset.set(&specs, &k, v).map_err(|e| format!("key `campaign.fidelity`: chosen {k}: {e}"))?;
+        }
         let base = Params::from_table_over(preset, fixed, &specs, &[]).map_err(|e| format!("[fixed]: {e}"))?;
 
         let mut sampled = Vec::new();
@@ -445,11 +453,28 @@ impl Campaign {
             }
         }
         let fixed_keys = fixed_keys_of(fixed);
-        let fidelity = scene::FidelityUse::new(scene.as_ref(), fidelity, &base, |k| {
+        let pinned = |k: &str| {
             fixed_keys.iter().any(|x| x == k)
                 || sampled.iter().any(|s| s.key == k)
                 || table.as_ref().is_some_and(|t| t.keys.iter().any(|x| x == k))
-        });
+        };
+        let mut fidelity = scene::FidelityUse::new(scene.as_ref(), fidelity, &base, pinned);
+        if let Some(ch) = choice {
+            let set: Vec<String> = super::levels::knobs_of(scene.as_ref()).into_iter().filter(|k| pinned(k)).collect();
+            if !set.is_empty() {
+                return Err(format!(
+                    "key `campaign.fidelity`: a tolerance chooses the numerical knobs itself, but the campaign sets {} \
+                     (the measured errors would not hold); remove {} or give a preset name instead",
+                    set.join(", "),
+                    if set.len() == 1 { "it" } else { "them" }
+                ));
+            }
+            if let Some((k, _)) = &ch.knob {
+                let v = base.values.get(k.as_str()).map_or(serde_json::Value::Null, |v| v.to_json());
+                fidelity.knobs.insert(k.clone(), v);
+            }
+            fidelity.chosen = Some(serde_json::to_value(&ch).map_err(|e| e.to_string())?);
+        }
         Ok(Self {
             fidelity,
             scene,

@@ -5,6 +5,7 @@ pub mod campaign;
 pub mod design;
 pub mod generate;
 pub mod history;
+pub mod levels;
 pub mod merge;
 pub mod pictures;
 pub mod query;

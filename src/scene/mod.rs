@@ -257,6 +257,10 @@ pub struct FidelityUse {
     pub requested: &'static str,
     pub pinned: Vec<String>,
     pub knobs: BTreeMap<String, serde_json::Value>,
+    /// What a campaign's `fidelity = { tolerance, output }` chose and the measurement it
+    /// rests on (`dataset::levels::Choice`); absent when a preset was named.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chosen: Option<serde_json::Value>,
 }
 
 impl FidelityUse {
@@ -271,7 +275,7 @@ impl FidelityUse {
             .map(|k| (k.to_string(), params.values.get(*k).map_or(serde_json::Value::Null, |v| v.to_json())))
             .collect();
         let pinned = scene.preset(level).into_iter().map(|(k, _)| k).filter(|k| pinned(k)).map(String::from).collect();
-        Self { requested: level.name(), pinned, knobs }
+        Self { requested: level.name(), pinned, knobs, chosen: None }
     }
 
     /// A warning when the input pins knobs of a non-default preset it asked for.
