@@ -14,9 +14,11 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// (scene, variant) → (wall, headline error, worst output, worst error, failures), read
-/// from the doc's per-scene tables by their header row.
-fn doc_tables() -> BTreeMap<(String, String), (f64, f64, String, f64, u64)> {
+/// (wall, headline error, worst output, worst error, failures) of one table row.
+type Row = (f64, f64, String, f64, u64);
+
+/// (scene, variant) → its row, read from the doc's per-scene tables by their header row.
+fn doc_tables() -> BTreeMap<(String, String), Row> {
     const HEADER: &str =
         "| variant | wall per sample (s) | speed-up vs reference | headline error | worst output (error) | failures |";
     let doc = std::fs::read_to_string(root().join("docs/fidelity.md")).unwrap();
