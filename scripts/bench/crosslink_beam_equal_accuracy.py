@@ -12,8 +12,8 @@ Accuracy
     Richardson extrapolation of FEniCSx Q3 on three meshes (each twice as fine as the one
     before, along x and through each layer), with the observed order; its uncertainty is
     the distance of the extrapolated path from the finest mesh's path (an upper estimate:
-    the finest mesh is that far off, the extrapolation is closer), also reported as a
-    fraction of each accuracy level.
+    the finest mesh is that far off, the extrapolation is closer). A setting meets an
+    accuracy level when its error plus that uncertainty is at most the level.
 
 FEniCSx, tuned
     dolfinx 0.5.2 (Debian) with PETSc's own sparse LU (not MUMPS: at these sizes MUMPS's
@@ -27,12 +27,14 @@ FEniCSx, tuned
     the JIT cache) is timed once per setting and reported beside it.
 
 morphgen
-    `morphgen run` on the same config with --set mesh.order, mesh.cells_x, mesh.cells_y;
-    the time is the median of the rows' `wall_time_s` (the sample inside the process).
+    `morphgen run` on the same config with --set mesh.order, mesh.cells_x, mesh.cells_y,
+    and once at its beam level (model.beam = "reissner"); the time is the median of the
+    runs' `wall_time_s` (the sample inside the process).
 
 Each setting is timed --repeats times (median); both codes run one thread, one after the
 other on the same machine. The grids are fixed below; "cheapest" means the cheapest
-setting of the grid whose error is at most the level.
+setting of the grid that meets the level, among the FE settings and, for morphgen, also
+at its beam level.
 
     /usr/bin/python3 scripts/bench/crosslink_beam_equal_accuracy.py \
         --morphgen target/release/morphgen [--repeats 3] [--out out/bench/equal_accuracy.json]
@@ -81,7 +83,8 @@ Q2_MESHES = [(8, 1), (16, 1), (16, 2), (24, 1), (32, 1), (32, 2), (48, 1), (48, 
 Q3_MESHES = [(8, 1), (12, 1), (16, 1), (16, 2), (24, 1), (24, 2), (32, 1), (32, 2), (44, 2)]
 FENICSX_GRID = [(1, nx, ny) for nx, ny in Q1_MESHES] + [(2, nx, ny) for nx, ny in Q2_MESHES] + \
     [(3, nx, ny) for nx, ny in Q3_MESHES]
-MORPHGEN_GRID = [("linear", nx, ny) for nx, ny in Q1_MESHES] + [("quadratic", nx, ny) for nx, ny in Q2_MESHES]
+MORPHGEN_GRID = [("linear", nx, ny) for nx, ny in Q1_MESHES] + [("quadratic", nx, ny) for nx, ny in Q2_MESHES] + \
+    [("reissner", 0, 0)]  # morphgen's beam level (model.beam = "reissner"), a cheaper model of the same cantilever
 REFERENCE_MESHES = [(32, 2), (64, 4), (128, 8)]  # Q3, each twice as fine
 
 
@@ -161,8 +164,11 @@ class FenicsxSample:
 
 def morphgen_run(binary, config, t_start, order, nx, ny):
     out = Path(tempfile.mkdtemp(prefix="morphgen_eqacc_"))
-    cmd = [str(binary), "run", str(config), "--out", str(out), "--set", f'mesh.order="{order}"',
-           "--set", f"mesh.cells_x={nx}", "--set", f"mesh.cells_y={ny}"]
+    cmd = [str(binary), "run", str(config), "--out", str(out)]
+    if order == "reissner":  # the beam level: no 2D mesh
+        cmd += ["--set", 'model.beam="reissner"']
+    else:
+        cmd += ["--set", f'mesh.order="{order}"', "--set", f"mesh.cells_x={nx}", "--set", f"mesh.cells_y={ny}"]
     try:
         p = subprocess.run(cmd, capture_output=True, text=True)
         if p.returncode != 0:
@@ -221,9 +227,9 @@ def main():
         path, temps, s = runs[0]
         if len(path) != len(ref):
             raise SystemExit(f"morphgen tip path has {len(path)} temperatures, the reference {len(ref)}: {temps}")
-        q = "Q1" if order_name == "linear" else "Q2"
+        q = {"linear": "Q1", "quadratic": "Q2"}.get(order_name)
         times = [r[2]["wall_time_s"] for r in runs]
-        return {"code": "morphgen", "setting": f"{q} {nx}x({ny}+{ny})",
+        return {"code": "morphgen", "setting": f"{q} {nx}x({ny}+{ny})" if q else "Reissner beam level",
                 "newton_iterations": s["solve"]["newton_iterations"], "steps": s["solve"]["steps"],
                 "time_s": statistics.median(times), "min_s": min(times), "times_s": times,
                 "error_L": error(path, ref, L)}
@@ -242,25 +248,34 @@ def main():
     shutil.rmtree(tmp_bin.parent, ignore_errors=True)
     load.append(os.getloadavg()[0])
 
-    def cheapest(code, level):
-        ok = [r for r in rows if r["code"] == code and r["error_L"] <= level]
+    # A setting meets a level when its error plus the reference's uncertainty does: a
+    # margin smaller than what the reference itself is unsure of proves nothing.
+    def cheapest(code, level, fe_only):
+        ok = [r for r in rows if r["code"] == code and r["error_L"] + ref_unc <= level
+              and not (fe_only and r["setting"].startswith("Reissner"))]
         return min(ok, key=lambda r: r["time_s"]) if ok else None
 
     out = [f"reference: Richardson of FEniCSx Q3 {', '.join(f'{a}x({b}+{b})' for a, b in REFERENCE_MESHES)}, "
            f"observed order {order:.2f}, uncertainty {ref_unc:.1e} L "
            f"(load average {load[0]:.1f} -> {load[1]:.1f} on {os.cpu_count()} CPUs, "
-           f"{time.time() - t_start:.0f} s)", "",
-           "| accuracy (tip path, max over 15 T) | cheapest FEniCSx | its | s/sample | cheapest morphgen | its | "
-           "s/sample | FEniCSx / morphgen |", "|---|---|---:|---:|---|---:|---:|---:|"]
+           f"{time.time() - t_start:.0f} s); a setting meets a level when error + uncertainty <= level", "",
+           "| accuracy (tip path, max over 15 T) | cheapest FEniCSx | s/sample | cheapest morphgen FE | s/sample | "
+           "FEniCSx / morphgen FE | cheapest morphgen, any level | s/sample | FEniCSx / morphgen |",
+           "|---|---|---:|---|---:|---:|---|---:|---:|"]
     table = []
+
+    def cell(r):
+        return (f"{r['setting']} ({r['error_L']:.1e}, {r['newton_iterations']} its)", f"{r['time_s']:.4f}") \
+            if r else ("none in the grid", "")
+
     for lv in LEVELS:
-        f, m = cheapest("FEniCSx", lv), cheapest("morphgen", lv)
-        cell = lambda r: (f"{r['setting']} ({r['error_L']:.1e})", r["newton_iterations"], f"{r['time_s']:.4f}") \
-            if r else ("none in the grid", "", "")
-        ratio = f"{f['time_s'] / m['time_s']:.2f}x" if f and m else "n/a"
-        out.append(f"| {lv:.0e} L | " + " | ".join(map(str, cell(f))) + " | " + " | ".join(map(str, cell(m)))
-                   + f" | {ratio} |")
-        table.append({"level": lv, "fenicsx": f, "morphgen": m, "ratio": (f["time_s"] / m["time_s"]) if f and m else None})
+        f, m, a = cheapest("FEniCSx", lv, True), cheapest("morphgen", lv, True), cheapest("morphgen", lv, False)
+        ratio = lambda x: f"{f['time_s'] / x['time_s']:.2f}x" if f and x else "n/a"
+        out.append(f"| {lv:.0e} L | " + " | ".join(cell(f)) + " | " + " | ".join(cell(m)) + f" | {ratio(m)} | "
+                   + " | ".join(cell(a)) + f" | {ratio(a)} |")
+        table.append({"level": lv, "fenicsx": f, "morphgen_fe": m, "morphgen_any": a,
+                      "ratio_fe": (f["time_s"] / m["time_s"]) if f and m else None,
+                      "ratio_any": (f["time_s"] / a["time_s"]) if f and a else None})
     out += ["", "| code | setting | error / L | s/sample (median) | fastest | Newton its |",
             "|---|---|---:|---:|---:|---:|"]
     out += [f"| {r['code']} | {r['setting']} | {r['error_L']:.2e} | {r['time_s']:.4f} | {r['min_s']:.4f} | "
