@@ -486,7 +486,7 @@ fn cases() -> Vec<Case> {
             "campaign: unknown preset",
             "design = \"lhs\"",
             "design = \"lhs\"\nfidelity = \"ultra\"",
-            "error: {D}/c.toml: key `campaign.fidelity`: value \"ultra\" is not allowed; allowed one of draft, standard, reference",
+            "error: {D}/c.toml: key `campaign.fidelity`: value \"ultra\" is not allowed; allowed one of draft, standard, reference, or a tolerance: { tolerance = 1e-3, output = \"headline\" }",
         ),
         cli(
             "fidelity: sweep of an unknown key",

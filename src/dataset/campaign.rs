@@ -195,7 +195,11 @@ impl Campaign {
                 let ch = super::levels::choose_from(scene.as_ref(), t)?;
                 (ch.preset, Some(ch))
             }
-            Some(v) => (scene::Fidelity::parse("campaign.fidelity", v)?, None),
+            Some(v) => (
+                scene::Fidelity::parse("campaign.fidelity", v)
+                    .map_err(|e| format!("{e}, or a tolerance: {{ tolerance = 1e-3, output = \"headline\" }}"))?,
+                None,
+            ),
             None => (scene::Fidelity::Standard, None),
         };
         let mut preset = Params::defaults(&specs);
