@@ -1,0 +1,314 @@
+"""Inverse design of voxel beams for target shapes (docs/inverse-design.md, "Voxel beams").
+
+    python voxel_invert.py --dataset DIR --model MODEL_DIR --bin MORPHGEN --out OUT \
+        [--targets reachable,arc,s,hook,drawn,two,coil] [--reachable 3] [--pop 384 --gens 120]
+
+For every target: a genetic search on the surrogate (tournament selection, uniform voxel
+crossover, per-voxel mutation, elitism; seeded with the closest training designs) and a
+gradient search through a softmax relaxation of every voxel's choices (optax Adam, the
+softmax temperature annealed, then rounded to the most likely letter), each scored by the
+surrogate. The best distinct designs of both are verified in one `table` campaign with
+the FE model; a target's error is the Hausdorff distance between the target curve and the
+FE midline, largest over the target's temperatures, in % of L. The baseline is the
+closest training design (its FE shape from the dataset, the same metric): a search that
+does not beat it added nothing to a dataset lookup.
+
+Targets (drawn ones get the dataset's median midline length at their temperature, start at
+the clamp along +x): `reachable` held-out test designs' shapes at every temperature; `arc`
+constant curvature κ L = 1.5; `s` κ(s) L = 3 cos(π s / ℓ); `hook` straight half, then 3 rad
+over the second half; `drawn` the hand-drawn curve of hand_drawn_curve.csv; `two` (campaigns
+that sample inks) curling up at the first and down at the last temperature, κ L = ±1.2;
+`coil` two full turns, the deliberately unreachable one. Single-temperature targets are
+set at the last shape temperature.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+import voxel_common as vc
+
+jax, jnp, eqx, optax = vc.jax, vc.jnp, vc.eqx, vc.optax
+
+
+# ------------------------------------------------------------------- targets
+
+
+def make_targets(space: vc.Space, names, n_reach: int, test_x, test_y, drawn_csv: str):
+    k_last = len(space.temps) - 1
+    n = space.n_points
+    length = space.meta["median_length"]
+    targets = []
+
+    def single(name, kind, kappa, about):
+        curve = vc.curve_from_curvature(kappa, length[k_last], n, space.p0)
+        targets.append({"name": name, "kind": kind, "temps": [k_last], "curves": curve[None], "about": about})
+
+    for name in names:
+        if name == "reachable":
+            # Held-out designs spread over the range of tip heights at the last temperature.
+            order = np.argsort(test_y[:, k_last, -1, 1], kind="stable")
+            picks = order[(np.linspace(0.15, 0.85, n_reach) * (len(order) - 1)).round().astype(int)] \
+                if n_reach > 1 else order[[len(order) // 2]]
+            for j, i in enumerate(picks):
+                targets.append({"name": f"held-out {j + 1}", "kind": "reachable", "temps": list(range(len(space.temps))),
+                                "curves": test_y[i], "true_design": test_x[i],
+                                "about": "FE shape of a test-split design at every temperature"})
+        elif name == "arc":
+            single("arc", "drawn", lambda s: np.full_like(s, 1.5), "constant curvature κ L = 1.5")
+        elif name == "s":
+            ell = length[k_last]
+            single("S-shape", "drawn", lambda s: 3.0 * np.cos(np.pi * s / ell), "κ L = 3 cos(π s / ℓ)")
+        elif name == "hook":
+            ell = length[k_last]
+            single("hook", "drawn", lambda s: np.where(s < 0.5 * ell, 0.0, 3.0 / (0.5 * ell)),
+                   "straight half, then 3 rad of turning over the second half")
+        elif name == "drawn":
+            pts = vc.read_points_csv(drawn_csv)
+            curve = vc.resample(pts, length[k_last], n, space.p0)
+            targets.append({"name": "hand-drawn", "kind": "drawn", "temps": [k_last], "curves": curve[None],
+                            "about": f"{os.path.basename(drawn_csv)}, resampled to {n} arc-length points"})
+        elif name == "two":
+            if "design.inks" not in space.factors:
+                raise SystemExit("target `two` needs a campaign that samples design.inks (two inks of different T_NI)")
+            a = vc.curve_from_curvature(lambda s: np.full_like(s, 1.2), length[0], n, space.p0)
+            b = vc.curve_from_curvature(lambda s: np.full_like(s, -1.2), length[k_last], n, space.p0)
+            targets.append({"name": "two-temperature", "kind": "two-temperature", "temps": [0, k_last],
+                            "curves": np.stack([a, b]),
+                            "about": f"up (κ L = +1.2) at {space.temps[0]:g} °C, down (κ L = −1.2) at "
+                                     f"{space.temps[k_last]:g} °C"})
+        elif name == "coil":
+            single("coil (unreachable)", "unreachable", lambda s: np.full_like(s, 4 * np.pi / length[k_last]),
+                   "two full turns, κ L = 4π / ℓ: beyond any curvature in the design space")
+        else:
+            raise SystemExit(f"unknown target {name!r}; allowed reachable, arc, s, hook, drawn, two, coil")
+    return targets
+
+
+def fe_error(shapes, target):
+    """Exact polyline Hausdorff distance (units of L), largest over the target temperatures;
+    NaN for a failed simulation. shapes (M, K, N, 2) -> (M,)."""
+    out = np.full(len(shapes), np.nan)
+    for m, s in enumerate(shapes):
+        if np.isfinite(s[target["temps"]]).all():
+            out[m] = max(vc.hausdorff(s[k], c) for k, c in zip(target["temps"], target["curves"]))
+    return out
+
+
+def closest_training(shapes, target):
+    """The training row whose dataset FE shape is closest (a coarse pre-screen on the
+    upsampled-point Hausdorff distance, then the exact metric on the 32 best)."""
+    tc = jnp.asarray(target["curves"], dtype=jnp.float32)
+    f = jax.jit(lambda s: jnp.max(vc.hausdorff_fast(s, tc), axis=-1))
+    sel = shapes[:, target["temps"]]
+    approx = np.concatenate([np.asarray(f(jnp.asarray(sel[i:i + 512], dtype=jnp.float32)))
+                             for i in range(0, len(sel), 512)])
+    best = np.argsort(approx)[:32]
+    exact = fe_error(shapes[best], target)
+    j = int(np.nanargmin(exact))
+    return int(best[j]), float(exact[j]), best
+
+
+# ------------------------------------------------------------------- searches
+
+
+def objective_fn(model, space, target):
+    tc = jnp.asarray(target["curves"], dtype=jnp.float32)
+    ti = np.asarray(target["temps"])
+
+    @jax.jit
+    def score(designs):
+        pred = jax.vmap(model)(space.one_hot(designs))[:, ti]
+        return jnp.max(vc.hausdorff_fast(pred, tc), axis=-1)
+
+    return score
+
+
+def genetic(space, score, rng, pop: int, gens: int, seeds, elite: int = 4):
+    """Minimise score over designs (F, ny, nx) of choice indices; returns the final
+    population sorted by score and the best score per generation."""
+    nc = np.asarray(space.n_choices)
+    shape = (len(nc), space.ny, space.nx)
+
+    def random(m):
+        return np.stack([rng.integers(0, c, (m, space.ny, space.nx)) for c in nc], 1).astype(np.int32)
+
+    p = random(pop)
+    p[: len(seeds)] = seeds[:pop]
+    s = np.asarray(score(p))
+    hist = [float(s.min())]
+    rate = 1.5 / np.prod(shape)
+    for _ in range(gens):
+        order = np.argsort(s, kind="stable")
+        kids = [p[order[:elite]]]
+        m = pop - elite
+        a = rng.integers(0, pop, (m, 3))
+        b = rng.integers(0, pop, (m, 3))
+        pa = p[a[np.arange(m), s[a].argmin(1)]]
+        pb = p[b[np.arange(m), s[b].argmin(1)]]
+        # Uniform crossover by voxel (all factors of a voxel from one parent), then mutation.
+        take = rng.random((m, 1, space.ny, space.nx)) < 0.5
+        child = np.where(take, pa, pb)
+        mut = rng.random((m,) + shape) < rate
+        child = np.where(mut, random(m), child)
+        kids.append(child)
+        p = np.concatenate(kids).astype(np.int32)
+        s = np.asarray(score(p))
+        hist.append(float(s.min()))
+    order = np.argsort(s, kind="stable")
+    return p[order], s[order], hist
+
+
+def gradient(space, model, target, rng, starts: int, steps: int, lr: float = 0.1):
+    """Softmax relaxation: logits per voxel and factor, Adam on the summed soft distance,
+    softmax temperature annealed 1 -> 0.05; returns the rounded designs (starts, F, ny, nx)."""
+    tc = jnp.asarray(target["curves"], dtype=jnp.float32)
+    ti = np.asarray(target["temps"])
+    logits = [jnp.asarray(rng.normal(0, 0.5, (starts, space.ny, space.nx, c)), dtype=jnp.float32)
+              for c in space.n_choices]
+    opt = optax.adam(lr)
+    state = opt.init(logits)
+
+    def loss(lg, tau):
+        pred = jax.vmap(model)(space.soft(lg, tau))[:, ti]
+        return jnp.sum(jax.vmap(lambda p: jnp.sum(jax.vmap(vc.soft_distance)(p, tc)))(pred)), pred
+
+    @jax.jit
+    def step(lg, st, tau):
+        (val, _), g = jax.value_and_grad(loss, has_aux=True)(lg, tau)
+        upd, st = opt.update(g, st, lg)
+        return optax.apply_updates(lg, upd), st, val
+
+    for it in range(steps):
+        tau = float(np.exp(np.log(1.0) + (np.log(0.05) - np.log(1.0)) * it / max(steps - 1, 1)))
+        logits, state, _ = step(logits, state, tau)
+    return np.stack([np.asarray(jnp.argmax(lg, -1)) for lg in logits], 1).astype(np.int32)
+
+
+def distinct(designs, scores, k):
+    out, seen = [], set()
+    for d, s in zip(designs, scores):
+        key = d.tobytes()
+        if key not in seen:
+            seen.add(key)
+            out.append((d, float(s)))
+        if len(out) == k:
+            break
+    return out
+
+
+# ------------------------------------------------------------------- main
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--dataset", required=True)
+    ap.add_argument("--model", required=True, help="folder of voxel_train.py")
+    ap.add_argument("--kind", default="conv", help="which trained surrogate searches (conv or mlp)")
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--targets", default="reachable,arc,s,hook,drawn,coil")
+    ap.add_argument("--reachable", type=int, default=3)
+    ap.add_argument("--pop", type=int, default=384)
+    ap.add_argument("--gens", type=int, default=120)
+    ap.add_argument("--starts", type=int, default=48)
+    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--verify-top", type=int, default=2, help="distinct designs verified per method and target")
+    ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--drawn", default=os.path.join(vc.HERE, "hand_drawn_curve.csv"))
+    args = ap.parse_args()
+
+    space = vc.Space.from_dataset(args.dataset)
+    model, _ = vc.load_model(args.model, args.kind, space)
+    x_tr, y_tr, _ = space.load(args.dataset, "train")
+    x_te, y_te, idx_te = space.load(args.dataset, "test")
+    targets = make_targets(space, args.targets.split(","), args.reachable, x_te, y_te, args.drawn)
+    rng = np.random.default_rng(args.seed)
+    os.makedirs(args.out, exist_ok=True)
+
+    t_search = time.time()
+    batch, owners = [], []
+    for t in targets:
+        j, err, near = closest_training(y_tr, t)
+        t["closest_training"] = {"train_row": j, "fe_error_pct_L": 100 * err}
+        score = objective_fn(model, space, t)
+        t0 = time.time()
+        pop, s, hist = genetic(space, score, rng, args.pop, args.gens, x_tr[near[:8]])
+        t_ga = time.time() - t0
+        t0 = time.time()
+        g = gradient(space, model, t, rng, args.starts, args.steps)
+        gs = np.asarray(score(g))
+        order = np.argsort(gs, kind="stable")
+        t_gd = time.time() - t0
+        t["search"] = {
+            "genetic": {"seconds": t_ga, "best_surrogate_pct_L": 100 * float(s[0]), "history_pct_L": [100 * h for h in hist]},
+            "gradient": {"seconds": t_gd, "best_surrogate_pct_L": 100 * float(gs[order[0]])},
+        }
+        t["proposals"] = []
+        for method, (ds, ss) in (("genetic", (pop, s)), ("gradient", (g[order], gs[order]))):
+            for d, sc in distinct(ds, ss, args.verify_top):
+                t["proposals"].append({"method": method, "surrogate_pct_L": 100 * sc, "design": space.rows(d)})
+                batch.append(d)
+                owners.append((t, len(t["proposals"]) - 1))
+        if "true_design" in t:
+            batch.append(t["true_design"])
+            owners.append((t, "true"))
+        print(f"  {t['name']}: surrogate best GA {100 * s[0]:.2f} % L ({t_ga:.0f} s), "
+              f"gradient {100 * gs[order[0]]:.2f} % L ({t_gd:.0f} s); closest training design {100 * err:.2f} % L (FE)")
+    t_search = time.time() - t_search
+
+    shapes, status, t_verify = vc.simulate(space, np.stack(batch), os.path.join(args.out, "verify"), args.bin,
+                                           args.threads or None)
+    for (t, slot), sh, st in zip(owners, shapes, status):
+        e = float(fe_error(sh[None], t)[0])
+        if slot == "true":
+            t["true_design_resimulated_pct_L"] = 100 * e
+            continue
+        pr = t["proposals"][slot]
+        pr["fe_status"] = st
+        pr["fe_error_pct_L"] = 100 * e if np.isfinite(e) else None
+        pr["_shape"] = sh
+
+    for t in targets:
+        ok = [p for p in t["proposals"] if p["fe_error_pct_L"] is not None]
+        for method in ("genetic", "gradient"):
+            m = [p for p in ok if p["method"] == method]
+            t["search"][method]["verified_pct_L"] = min(p["fe_error_pct_L"] for p in m) if m else None
+        best = min(ok, key=lambda p: p["fe_error_pct_L"]) if ok else None
+        t["verified_pct_L"] = best["fe_error_pct_L"] if best else None
+        t["verified_method"] = best["method"] if best else None
+        if best:
+            slug = t["name"].split(" (")[0].replace(" ", "_").replace("-", "_").lower()
+            pic = os.path.join(args.out, f"{slug}.png")
+            d = np.stack([np.array([[space.letters[f].index(ch) for ch in row] for row in best["design"][key]])
+                          for f, key in enumerate(space.factors)])
+            vc.picture(pic, space, d, t["curves"], best["_shape"], t["temps"])
+            t["picture"] = os.path.basename(pic)
+        for p in t["proposals"]:
+            p.pop("_shape", None)
+        t["beats_closest_training"] = bool(t["verified_pct_L"] is not None
+                                           and t["verified_pct_L"] < t["closest_training"]["fe_error_pct_L"])
+        print(f"  {t['name']}: verified FE {t['verified_pct_L'] if t['verified_pct_L'] is None else round(t['verified_pct_L'], 2)} % L "
+              f"({t['verified_method']}), closest training design {t['closest_training']['fe_error_pct_L']:.2f} % L"
+              + (f", true design re-simulated {t['true_design_resimulated_pct_L']:.2g} % L" if "true_design_resimulated_pct_L" in t else ""))
+
+    report = {
+        "dataset": os.path.abspath(args.dataset), "surrogate": args.kind, "train_rows": len(x_tr),
+        "search_seconds": t_search, "verify_seconds": t_verify, "verified_designs": len(batch),
+        "settings": {"pop": args.pop, "gens": args.gens, "starts": args.starts, "steps": args.steps,
+                     "verify_top": args.verify_top},
+        "targets": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in t.items()
+                     if k not in ("true_design",)} for t in targets],
+    }
+    with open(os.path.join(args.out, "report.json"), "w") as fh:
+        json.dump(report, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
