@@ -1,7 +1,7 @@
 """Inverse design of voxel beams for target shapes (docs/inverse-design.md, "Voxel beams").
 
     python voxel_invert.py --dataset DIR --model MODEL_DIR --bin MORPHGEN --out OUT \
-        [--targets reachable,arc,s,hook,drawn,two,coil] [--reachable 3] [--pop 384 --gens 120]
+        [--targets reachable,arc,s,hook,drawn,two,loop] [--reachable 3] [--pop 384 --gens 120]
 
 For every target: a genetic search on the surrogate (tournament selection, uniform voxel
 crossover, per-voxel mutation, elitism; seeded with the closest training designs) and a
@@ -13,12 +13,17 @@ FE midline, largest over the target's temperatures, in % of L. The baseline is t
 closest training design (its FE shape from the dataset, the same metric): a search that
 does not beat it added nothing to a dataset lookup.
 
+The loop is closed by forward simulation over `--rounds` rounds: after each verification the
+FE shapes of the verified designs join the training data, the surrogate is fine-tuned on
+them (they lie where the search goes, where the dataset is thin) and both searches run
+again, seeded with the best verified designs. Every verified design counts as an FE sample.
+
 Targets (drawn ones get the dataset's median midline length at their temperature, start at
 the clamp along +x): `reachable` held-out test designs' shapes at every temperature; `arc`
 constant curvature κ L = 1.5; `s` κ(s) L = 3 cos(π s / ℓ); `hook` straight half, then 3 rad
 over the second half; `drawn` the hand-drawn curve of hand_drawn_curve.csv; `two` (campaigns
 that sample inks) curling up at the first and down at the last temperature, κ L = ±1.2;
-`coil` two full turns, the deliberately unreachable one. Single-temperature targets are
+`loop` a full circle of radius 0.35 L (2.2 L of midline), the deliberately unreachable one. Single-temperature targets are
 set at the last shape temperature.
 """
 
@@ -82,11 +87,14 @@ def make_targets(space: vc.Space, names, n_reach: int, test_x, test_y, drawn_csv
                             "curves": np.stack([a, b]),
                             "about": f"up (κ L = +1.2) at {space.temps[0]:g} °C, down (κ L = −1.2) at "
                                      f"{space.temps[k_last]:g} °C"})
-        elif name == "coil":
-            single("coil (unreachable)", "unreachable", lambda s: np.full_like(s, 4 * np.pi / length[k_last]),
-                   "two full turns, κ L = 4π / ℓ: beyond any curvature in the design space")
+        elif name == "loop":
+            # One full circle of radius 0.35 L needs 2.2 L of midline: no design of a beam of
+            # length L (stretched at most a few per cent) can trace it.
+            curve = vc.curve_from_curvature(lambda s: np.full_like(s, 1 / 0.35), 2 * np.pi * 0.35, n, space.p0)
+            targets.append({"name": "loop (unreachable)", "kind": "unreachable", "temps": [k_last], "curves": curve[None],
+                            "about": "a full circle of radius 0.35 L: 2.2 L of midline, more than twice the beam"})
         else:
-            raise SystemExit(f"unknown target {name!r}; allowed reachable, arc, s, hook, drawn, two, coil")
+            raise SystemExit(f"unknown target {name!r}; allowed reachable, arc, s, hook, drawn, two, loop")
     return targets
 
 
@@ -100,14 +108,20 @@ def fe_error(shapes, target):
     return out
 
 
+@jax.jit
+def _nearest(s, tc):
+    return jnp.max(vc.hausdorff_fast(s, tc), axis=-1)
+
+
 def closest_training(shapes, target):
     """The training row whose dataset FE shape is closest (a coarse pre-screen on the
     upsampled-point Hausdorff distance, then the exact metric on the 32 best)."""
     tc = jnp.asarray(target["curves"], dtype=jnp.float32)
-    f = jax.jit(lambda s: jnp.max(vc.hausdorff_fast(s, tc), axis=-1))
-    sel = shapes[:, target["temps"]]
-    approx = np.concatenate([np.asarray(f(jnp.asarray(sel[i:i + 512], dtype=jnp.float32)))
-                             for i in range(0, len(sel), 512)])
+    sel = shapes[:, target["temps"]].astype(np.float32)
+    n = len(sel)
+    sel = np.concatenate([sel, np.repeat(sel[-1:], -n % 512, axis=0)])  # whole batches: one compile
+    approx = np.concatenate([np.asarray(_nearest(jnp.asarray(sel[i:i + 512]), tc))
+                             for i in range(0, len(sel), 512)])[:n]
     best = np.argsort(approx)[:32]
     exact = fe_error(shapes[best], target)
     j = int(np.nanargmin(exact))
@@ -117,16 +131,23 @@ def closest_training(shapes, target):
 # ------------------------------------------------------------------- searches
 
 
+def padded(space, target):
+    """A target's curves on all K temperatures (zeros where unset) and the mask of its own:
+    one compiled search function serves every target."""
+    tc = np.zeros((len(space.temps), space.n_points, 2), np.float32)
+    mask = np.zeros(len(space.temps), np.float32)
+    tc[target["temps"]] = target["curves"]
+    mask[target["temps"]] = 1.0
+    return jnp.asarray(tc), jnp.asarray(mask)
+
+
 def objective_fn(model, space, target):
-    tc = jnp.asarray(target["curves"], dtype=jnp.float32)
-    ti = np.asarray(target["temps"])
-
-    @jax.jit
-    def score(designs):
-        pred = jax.vmap(model)(space.one_hot(designs))[:, ti]
-        return jnp.max(vc.hausdorff_fast(pred, tc), axis=-1)
-
-    return score
+    """Surrogate error of a batch of designs: upsampled-point Hausdorff distance, largest
+    over the target's temperatures."""
+    tc, mask = padded(space, target)
+    f = space.jitted("score", lambda m, d, tc, mask: jnp.max(
+        vc.hausdorff_fast(jax.vmap(m)(space.one_hot(d)), tc) * mask, axis=-1))
+    return lambda designs: f(model, designs, tc, mask)
 
 
 def genetic(space, score, rng, pop: int, gens: int, seeds, elite: int = 4):
@@ -167,26 +188,26 @@ def genetic(space, score, rng, pop: int, gens: int, seeds, elite: int = 4):
 def gradient(space, model, target, rng, starts: int, steps: int, lr: float = 0.1):
     """Softmax relaxation: logits per voxel and factor, Adam on the summed soft distance,
     softmax temperature annealed 1 -> 0.05; returns the rounded designs (starts, F, ny, nx)."""
-    tc = jnp.asarray(target["curves"], dtype=jnp.float32)
-    ti = np.asarray(target["temps"])
+    tc, mask = padded(space, target)
     logits = [jnp.asarray(rng.normal(0, 0.5, (starts, space.ny, space.nx, c)), dtype=jnp.float32)
               for c in space.n_choices]
     opt = optax.adam(lr)
     state = opt.init(logits)
 
-    def loss(lg, tau):
-        pred = jax.vmap(model)(space.soft(lg, tau))[:, ti]
-        return jnp.sum(jax.vmap(lambda p: jnp.sum(jax.vmap(vc.soft_distance)(p, tc)))(pred)), pred
+    def loss(lg, m, tau, tc, mask):
+        pred = jax.vmap(m)(space.soft(lg, tau))  # (starts, K, N, 2)
+        d = jax.vmap(lambda p: jax.vmap(vc.soft_distance)(p, tc))(pred)  # (starts, K)
+        return jnp.sum(d * mask)
 
-    @jax.jit
-    def step(lg, st, tau):
-        (val, _), g = jax.value_and_grad(loss, has_aux=True)(lg, tau)
+    def step(lg, st, m, tau, tc, mask):
+        val, g = jax.value_and_grad(loss)(lg, m, tau, tc, mask)
         upd, st = opt.update(g, st, lg)
         return optax.apply_updates(lg, upd), st, val
 
+    f = space.jitted("gradient_step", step)
     for it in range(steps):
-        tau = float(np.exp(np.log(1.0) + (np.log(0.05) - np.log(1.0)) * it / max(steps - 1, 1)))
-        logits, state, _ = step(logits, state, tau)
+        tau = jnp.float32(np.exp(np.log(0.05) * it / max(steps - 1, 1)))
+        logits, state, _ = f(logits, state, model, tau, tc, mask)
     return np.stack([np.asarray(jnp.argmax(lg, -1)) for lg in logits], 1).astype(np.int32)
 
 
@@ -212,13 +233,15 @@ def main():
     ap.add_argument("--kind", default="conv", help="which trained surrogate searches (conv or mlp)")
     ap.add_argument("--bin", required=True)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--targets", default="reachable,arc,s,hook,drawn,coil")
+    ap.add_argument("--targets", default="reachable,arc,s,hook,drawn,loop")
     ap.add_argument("--reachable", type=int, default=3)
     ap.add_argument("--pop", type=int, default=384)
     ap.add_argument("--gens", type=int, default=120)
     ap.add_argument("--starts", type=int, default=48)
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--verify-top", type=int, default=2, help="distinct designs verified per method and target")
+    ap.add_argument("--rounds", type=int, default=2, help="search-verify rounds; later ones fine-tune on the verified shapes")
+    ap.add_argument("--refine-steps", type=int, default=500)
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--drawn", default=os.path.join(vc.HERE, "hand_drawn_curve.csv"))
@@ -232,54 +255,82 @@ def main():
     rng = np.random.default_rng(args.seed)
     os.makedirs(args.out, exist_ok=True)
 
-    t_search = time.time()
-    batch, owners = [], []
     for t in targets:
         j, err, near = closest_training(y_tr, t)
         t["closest_training"] = {"train_row": j, "fe_error_pct_L": 100 * err}
-        score = objective_fn(model, space, t)
+        t["_seeds"] = x_tr[near[:8]]
+        t["proposals"], t["search"] = [], []
+    t_search = t_verify = 0.0
+    seen_x, seen_y = [], []
+    for rnd in range(args.rounds):
         t0 = time.time()
-        pop, s, hist = genetic(space, score, rng, args.pop, args.gens, x_tr[near[:8]])
-        t_ga = time.time() - t0
-        t0 = time.time()
-        g = gradient(space, model, t, rng, args.starts, args.steps)
-        gs = np.asarray(score(g))
-        order = np.argsort(gs, kind="stable")
-        t_gd = time.time() - t0
-        t["search"] = {
-            "genetic": {"seconds": t_ga, "best_surrogate_pct_L": 100 * float(s[0]), "history_pct_L": [100 * h for h in hist]},
-            "gradient": {"seconds": t_gd, "best_surrogate_pct_L": 100 * float(gs[order[0]])},
-        }
-        t["proposals"] = []
-        for method, (ds, ss) in (("genetic", (pop, s)), ("gradient", (g[order], gs[order]))):
-            for d, sc in distinct(ds, ss, args.verify_top):
-                t["proposals"].append({"method": method, "surrogate_pct_L": 100 * sc, "design": space.rows(d)})
-                batch.append(d)
-                owners.append((t, len(t["proposals"]) - 1))
-        if "true_design" in t:
-            batch.append(t["true_design"])
-            owners.append((t, "true"))
-        print(f"  {t['name']}: surrogate best GA {100 * s[0]:.2f} % L ({t_ga:.0f} s), "
-              f"gradient {100 * gs[order[0]]:.2f} % L ({t_gd:.0f} s); closest training design {100 * err:.2f} % L (FE)")
-    t_search = time.time() - t_search
-
-    shapes, status, t_verify = vc.simulate(space, np.stack(batch), os.path.join(args.out, "verify"), args.bin,
-                                           args.threads or None)
-    for (t, slot), sh, st in zip(owners, shapes, status):
-        e = float(fe_error(sh[None], t)[0])
-        if slot == "true":
-            t["true_design_resimulated_pct_L"] = 100 * e
-            continue
-        pr = t["proposals"][slot]
-        pr["fe_status"] = st
-        pr["fe_error_pct_L"] = 100 * e if np.isfinite(e) else None
-        pr["_shape"] = sh
+        if rnd:
+            # Close the loop: the FE shapes of the verified proposals join the training
+            # data (weighted up: they sit where the search goes) before searching again.
+            vx, vy = np.stack(seen_x), np.stack(seen_y)
+            ok = np.isfinite(vy).all(axis=(1, 2, 3))
+            rep = max(1, len(x_tr) // (4 * max(int(ok.sum()), 1)))
+            xa = np.concatenate([x_tr] + [vx[ok]] * rep)
+            ya = np.concatenate([y_tr] + [vy[ok]] * rep)
+            model, _ = vc.train(model, space, xa, ya, args.refine_steps, min(128, len(xa)), 1e-3, args.seed + rnd)
+        batch, owners = [], []
+        for t in targets:
+            score = objective_fn(model, space, t)
+            t1 = time.time()
+            pop, s, hist = genetic(space, score, rng, args.pop, args.gens, t["_seeds"])
+            t_ga = time.time() - t1
+            t1 = time.time()
+            g = gradient(space, model, t, rng, args.starts, args.steps)
+            gs = np.asarray(score(g))
+            order = np.argsort(gs, kind="stable")
+            t_gd = time.time() - t1
+            t["search"].append({
+                "round": rnd,
+                "genetic": {"seconds": t_ga, "best_surrogate_pct_L": 100 * float(s[0]),
+                            "history_pct_L": [100 * h for h in hist]},
+                "gradient": {"seconds": t_gd, "best_surrogate_pct_L": 100 * float(gs[order[0]])},
+            })
+            done = {np.asarray(p["_design"]).tobytes() for p in t["proposals"]}
+            for method, (ds, ss) in (("genetic", (pop, s)), ("gradient", (g[order], gs[order]))):
+                keep = [(d, sc) for d, sc in zip(ds, ss) if d.tobytes() not in done]
+                for d, sc in distinct([k[0] for k in keep], [k[1] for k in keep], args.verify_top):
+                    t["proposals"].append({"round": rnd, "method": method, "surrogate_pct_L": 100 * sc,
+                                           "design": space.rows(d), "_design": d})
+                    batch.append(d)
+                    owners.append((t, len(t["proposals"]) - 1))
+            if "true_design" in t and rnd == 0:
+                batch.append(t["true_design"])
+                owners.append((t, "true"))
+            print(f"  round {rnd + 1}, {t['name']}: surrogate best GA {100 * s[0]:.2f} % L ({t_ga:.0f} s), "
+                  f"gradient {100 * gs[order[0]]:.2f} % L ({t_gd:.0f} s); closest training design "
+                  f"{t['closest_training']['fe_error_pct_L']:.2f} % L (FE)")
+        t_search += time.time() - t0
+        shapes, status, wall = vc.simulate(space, np.stack(batch), os.path.join(args.out, f"verify_{rnd + 1}"),
+                                           args.bin, args.threads or None)
+        t_verify += wall
+        for (t, slot), d, sh, st in zip(owners, batch, shapes, status):
+            seen_x.append(d)
+            seen_y.append(sh)
+            e = float(fe_error(sh[None], t)[0])
+            if slot == "true":
+                t["true_design_resimulated_pct_L"] = 100 * e
+                continue
+            pr = t["proposals"][slot]
+            pr["fe_status"] = st
+            pr["fe_error_pct_L"] = 100 * e if np.isfinite(e) else None
+            pr["_shape"] = sh
+        for t in targets:
+            ok = [p for p in t["proposals"] if p.get("fe_error_pct_L") is not None]
+            best = sorted(ok, key=lambda p: p["fe_error_pct_L"])[:4]
+            t["_seeds"] = np.concatenate([np.stack([p["_design"] for p in best]), t["_seeds"]])[:8] if best else t["_seeds"]
 
     for t in targets:
-        ok = [p for p in t["proposals"] if p["fe_error_pct_L"] is not None]
+        ok = [p for p in t["proposals"] if p.get("fe_error_pct_L") is not None]
+        t["verified_by_method_pct_L"] = {}
         for method in ("genetic", "gradient"):
             m = [p for p in ok if p["method"] == method]
-            t["search"][method]["verified_pct_L"] = min(p["fe_error_pct_L"] for p in m) if m else None
+            t["verified_by_method_pct_L"][method] = min(p["fe_error_pct_L"] for p in m) if m else None
+        t["verified_round_1_pct_L"] = min((p["fe_error_pct_L"] for p in ok if p["round"] == 0), default=None)
         best = min(ok, key=lambda p: p["fe_error_pct_L"]) if ok else None
         t["verified_pct_L"] = best["fe_error_pct_L"] if best else None
         t["verified_method"] = best["method"] if best else None
@@ -292,6 +343,7 @@ def main():
             t["picture"] = os.path.basename(pic)
         for p in t["proposals"]:
             p.pop("_shape", None)
+            p.pop("_design", None)
         t["beats_closest_training"] = bool(t["verified_pct_L"] is not None
                                            and t["verified_pct_L"] < t["closest_training"]["fe_error_pct_L"])
         print(f"  {t['name']}: verified FE {t['verified_pct_L'] if t['verified_pct_L'] is None else round(t['verified_pct_L'], 2)} % L "
@@ -300,11 +352,11 @@ def main():
 
     report = {
         "dataset": os.path.abspath(args.dataset), "surrogate": args.kind, "train_rows": len(x_tr),
-        "search_seconds": t_search, "verify_seconds": t_verify, "verified_designs": len(batch),
+        "search_seconds": t_search, "verify_seconds": t_verify, "verified_designs": len(seen_x),
         "settings": {"pop": args.pop, "gens": args.gens, "starts": args.starts, "steps": args.steps,
-                     "verify_top": args.verify_top},
+                     "verify_top": args.verify_top, "rounds": args.rounds, "refine_steps": args.refine_steps},
         "targets": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in t.items()
-                     if k not in ("true_design",)} for t in targets],
+                     if k not in ("true_design", "_seeds")} for t in targets],
     }
     with open(os.path.join(args.out, "report.json"), "w") as fh:
         json.dump(report, fh, indent=2)

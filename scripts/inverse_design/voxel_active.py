@@ -1,0 +1,134 @@
+"""Active learning of the voxel shape surrogate against random sampling (docs/inverse-design.md,
+"Active learning").
+
+    python voxel_active.py --dataset DIR --bin MORPHGEN --out OUT [--start 100 --add 100 --rounds 4]
+
+Both arms start from the same `--start` random designs (the first training rows) and add
+`--add` designs per round. The pool is the rest of the training split, its FE shapes
+hidden. The random arm takes pool designs in a random order (each is a random draw of the
+campaign: its shapes are what simulating it gives, so the dataset's are used). The active
+arm trains an ensemble of `--members` conv surrogates (different seeds) on its designs,
+scores every pool design by the ensemble's disagreement (largest standard deviation of a
+predicted midline point over the members, any temperature) and writes the `--add` most
+disputed ones as a `table` campaign, simulates them with the FE model and appends their
+shapes. After every round both arms' surrogates (a fresh ensemble each, the ensemble mean
+as the prediction) are scored on the test split: mean max midline distance in % of L.
+Writes report.json and active_learning.png (error against FE samples; random grey, active
+blue).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+import voxel_common as vc
+
+jax = vc.jax
+
+
+def ensemble(space, x, y, members, steps, seed):
+    models = []
+    for m in range(members):
+        model = vc.make_model("conv", space, jax.random.PRNGKey(seed + m))
+        model, _ = vc.train(model, space, x, y, steps, min(64, len(x)), 3e-3, seed + m)
+        models.append(model)
+    return models
+
+
+def predict_all(models, space, x):
+    return np.stack([vc.predict(m, space, x) for m in models])  # (M, rows, K, N, 2)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--dataset", required=True)
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--start", type=int, default=100)
+    ap.add_argument("--add", type=int, default=100)
+    ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--members", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    space = vc.Space.from_dataset(args.dataset)
+    x_tr, y_tr, _ = space.load(args.dataset, "train")
+    x_te, y_te, _ = space.load(args.dataset, "test")
+    need = args.start + args.add * args.rounds
+    if need > len(x_tr):
+        raise SystemExit(f"--start + --add × --rounds = {need} exceeds the {len(x_tr)} training designs of the pool")
+    os.makedirs(args.out, exist_ok=True)
+    rng = np.random.default_rng(args.seed)
+    pool = np.arange(args.start, len(x_tr))
+    rand_order = rng.permutation(pool)
+    arms = {"random": {"x": x_tr[: args.start], "y": y_tr[: args.start], "curve": []},
+            "active": {"x": x_tr[: args.start], "y": y_tr[: args.start], "curve": [], "left": pool.copy()}}
+    fe_seconds, mismatch = 0.0, 0.0
+    t0 = time.time()
+    for rnd in range(args.rounds + 1):
+        for name, arm in arms.items():
+            models = ensemble(space, arm["x"], arm["y"], args.members, args.steps, args.seed + 100 * rnd)
+            pred = predict_all(models, space, x_te).mean(0)
+            err = vc.pointwise_max(pred, y_te)  # (rows, K)
+            arm["curve"].append({"fe_samples": len(arm["x"]), "mean_pct_L": 100 * float(err.mean()),
+                                 "p95_pct_L": 100 * float(np.percentile(err.max(-1), 95))})
+            print(f"  {name}, {len(arm['x'])} FE samples: held-out mean max distance {100 * err.mean():.2f} % L")
+            if rnd == args.rounds:
+                continue
+            if name == "random":
+                take = rand_order[rnd * args.add:(rnd + 1) * args.add]
+                arm["x"] = np.concatenate([arm["x"], x_tr[take]])
+                arm["y"] = np.concatenate([arm["y"], y_tr[take]])
+            else:
+                left = arm["left"]
+                spread = predict_all(models, space, x_tr[left]).std(0)  # (rows, K, N, 2)
+                dis = np.linalg.norm(spread, axis=-1).max(axis=(1, 2))
+                pick = left[np.argsort(-dis, kind="stable")[: args.add]]
+                arm["left"] = np.setdiff1d(left, pick)
+                shapes, _, wall = vc.simulate(space, x_tr[pick], os.path.join(args.out, f"round_{rnd + 1}"), args.bin,
+                                              args.threads or None, name=f"active_{rnd + 1}")
+                fe_seconds += wall
+                ok = np.isfinite(shapes).all(axis=(1, 2, 3))
+                # The table campaign reruns dataset designs: its shapes must be the dataset's.
+                mismatch = max(mismatch, float(np.abs(shapes[ok] - y_tr[pick][ok]).max(initial=0.0)))
+                arm["x"] = np.concatenate([arm["x"], x_tr[pick][ok]])
+                arm["y"] = np.concatenate([arm["y"], shapes[ok]])
+    report = {"start": args.start, "add": args.add, "rounds": args.rounds, "members": args.members,
+              "steps": args.steps, "seconds": time.time() - t0, "fe_seconds_active": fe_seconds,
+              "table_rerun_max_abs_diff_L": mismatch,
+              "random": arms["random"]["curve"], "active": arms["active"]["curve"]}
+    with open(os.path.join(args.out, "report.json"), "w") as fh:
+        json.dump(report, fh, indent=2)
+
+    # The curve as a picture: error (y) against FE samples (x), grid lines every 100
+    # samples and every 1 % of L.
+    xs = [c["fe_samples"] for c in arms["random"]["curve"]]
+    ys = [c["mean_pct_L"] for a in arms.values() for c in a["curve"]]
+    xlim, ylim = (0, max(xs) * 1.05), (0, max(ys) * 1.1)
+    c = vc.Canvas(480, 320, (0, 1.5), (0, 1))
+    sx = lambda v: 1.5 * v / xlim[1]  # noqa: E731
+    sy = lambda v: v / ylim[1]  # noqa: E731
+    step = 10 ** np.floor(np.log10(max(xs)))
+    for gx in np.arange(0, xlim[1], step):
+        c.line(np.array([[sx(gx), 0], [sx(gx), 1]]), (225, 225, 225), 0)
+    for gy in np.arange(0, ylim[1], 1.0 if ylim[1] > 2 else 0.1):
+        c.line(np.array([[0, sy(gy)], [1.5, sy(gy)]]), (225, 225, 225), 0)
+    c.line(np.array([[0, 0], [1.5, 0]]), (0, 0, 0), 1)
+    c.line(np.array([[0, 0], [0, 1]]), (0, 0, 0), 1)
+    for name, col in (("random", (150, 150, 150)), ("active", (31, 119, 180))):
+        pts = np.array([[sx(p["fe_samples"]), sy(p["mean_pct_L"])] for p in arms[name]["curve"]])
+        c.line(pts, col, 2)
+        for q in c.px(pts):
+            c.dot(q[0], q[1], col, 5)
+    c.save(os.path.join(args.out, "active_learning.png"))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,163 @@
+#!/usr/bin/env bash
+# Voxel-beam inverse design end to end (docs/inverse-design.md, "Voxel beams"):
+# generate -> train (conv vs MLP) -> invert (genetic + softmax gradient, FE-verified) ->
+# direct FE search (cost ratio) -> active learning.
+#
+#   scripts/inverse_design/voxel_run.sh [--quick] [--out DIR] [--bin MORPHGEN] [--threads N]
+#                                       [--dataset DIR] [--inks-dataset DIR]
+#
+#   full:    configs/voxel_beam.toml (16 × 4 voxels {x, y, p}, 10 000 designs) for the
+#            held-out, arc, S, hook, hand-drawn and unreachable targets, the direct search
+#            and active learning; configs/voxel_beam_inks.toml (LTNI/HTNI inks, 1000 designs)
+#            for the two-temperature target
+#   --quick: configs/voxel_inverse_quick.toml (8 × 2 voxels with inks, 320 designs, draft)
+#            for everything, small searches (CI: tests/voxel_inverse_design.rs)
+#   --dataset / --inks-dataset: use these generated datasets as they are (no generate;
+#            e.g. a partly generated one: its complete shards)
+#
+# The binary is --bin, else $MORPHGEN, else target/release/morphgen. Python:
+# $MORPHGEN_PYTHON (default python3) with numpy, pyarrow, jax, equinox and optax
+# (scripts/requirements.txt). Writes DIR/{dataset,model,invert,direct,active} (and
+# DIR/inks/{dataset,model,invert} in the full run) and DIR/report.json with every stage's
+# report and wall time. An existing DIR/dataset is resumed (`generate --resume`).
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+quick=0
+out=""
+bin="${MORPHGEN:-$root/target/release/morphgen}"
+threads=2
+dataset=""
+inks_dataset=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --quick) quick=1 ;;
+    --out) out="$2"; shift ;;
+    --bin) bin="$2"; shift ;;
+    --threads) threads="$2"; shift ;;
+    --dataset) dataset="$2"; shift ;;
+    --inks-dataset) inks_dataset="$2"; shift ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    *) echo "unknown argument: $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+py="${MORPHGEN_PYTHON:-python3}"
+export PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1
+[ -x "$bin" ] || { echo "morphgen binary not found: $bin (build with cargo build --release, or --bin)" >&2; exit 2; }
+if [ "$quick" = 1 ]; then
+  out="${out:-$root/out/voxel_inverse_quick}"
+  campaign="$root/configs/voxel_inverse_quick.toml"
+  train_args=(--steps 1500 --batch 64)
+  invert_args=(--targets reachable,arc,s,hook,drawn,two,loop --reachable 3 --pop 128 --gens 40 --starts 16
+    --steps 150 --verify-top 2 --rounds 2 --refine-steps 300)
+  direct_args=(--target arc --pop 16 --max-evals 96)
+  active_args=(--start 40 --add 40 --rounds 2 --members 2 --steps 400)
+else
+  out="${out:-$root/out/voxel_inverse}"
+  campaign="$root/configs/voxel_beam.toml"
+  train_args=(--steps 4000 --batch 128)
+  invert_args=(--targets reachable,arc,s,hook,drawn,loop --reachable 3 --pop 384 --gens 120 --starts 48
+    --steps 400 --verify-top 2 --rounds 2 --refine-steps 500)
+  direct_args=(--target arc --pop 32 --max-evals 640)
+  active_args=(--start 100 --add 100 --rounds 4 --members 3 --steps 1000)
+fi
+mkdir -p "$out"
+now() { date +%s.%N; }
+since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }'; }
+declare -A wall
+
+stage_generate() {  # campaign dir name
+  local t
+  t=$(now)
+  echo "== generate $(basename "$1") -> $2"
+  "$bin" generate "$1" --out "$2" --quiet --resume --threads "$threads"
+  wall[$3]=$(since "$t")
+}
+
+if [ -z "$dataset" ]; then
+  dataset="$out/dataset"
+  stage_generate "$campaign" "$dataset" generate
+else
+  echo "== using dataset $dataset as it is"
+  wall[generate]=0
+fi
+t=$(now); echo "== train (conv, mlp)"
+"$py" "$here/voxel_train.py" --dataset "$dataset" --out "$out/model" "${train_args[@]}"
+wall[train]=$(since "$t")
+t=$(now); echo "== invert + verify"
+"$py" "$here/voxel_invert.py" --dataset "$dataset" --model "$out/model" --bin "$bin" --out "$out/invert" \
+  --threads "$threads" "${invert_args[@]}"
+wall[invert]=$(since "$t")
+
+if [ "$quick" = 0 ]; then
+  if [ -z "$inks_dataset" ]; then
+    inks_dataset="$out/inks/dataset"
+    stage_generate "$root/configs/voxel_beam_inks.toml" "$inks_dataset" inks_generate
+  else
+    echo "== using inks dataset $inks_dataset as it is"
+    wall[inks_generate]=0
+  fi
+  t=$(now); echo "== inks: train + invert the two-temperature target"
+  "$py" "$here/voxel_train.py" --dataset "$inks_dataset" --out "$out/inks/model" --models conv "${train_args[@]}"
+  "$py" "$here/voxel_invert.py" --dataset "$inks_dataset" --model "$out/inks/model" --bin "$bin" \
+    --out "$out/inks/invert" --threads "$threads" "${invert_args[@]}" --targets two,reachable --reachable 1
+  wall[inks]=$(since "$t")
+fi
+
+# The surrogate pipeline's cost for the direct comparison: its FE samples (dataset rows +
+# verified designs) and wall time (generation as measured here; for a given dataset, the
+# sum of its rows' wall times over the threads, an estimate of generating it here).
+read -r gen_s fe_n <<<"$("$py" - "$dataset" "$out/invert/report.json" "$threads" "${wall[generate]}" <<'EOF'
+import json, sys
+import pyarrow.dataset as ds
+t = ds.dataset(sys.argv[1] + "/shards", format="parquet").to_table(columns=["wall_time_s"])
+inv = json.load(open(sys.argv[2]))
+measured = float(sys.argv[4])
+gen = measured if measured > 0 else float(sum(t.column("wall_time_s").to_pylist())) / float(sys.argv[3])
+print(gen, t.num_rows + inv["verified_designs"])
+EOF
+)"
+pipeline_s=$(awk -v a="$gen_s" -v b="${wall[train]}" -v c="${wall[invert]}" 'BEGIN { printf "%.2f", a + b + c }')
+t=$(now); echo "== direct FE search (budget $pipeline_s s)"
+"$py" "$here/voxel_direct.py" --dataset "$dataset" --bin "$bin" --out "$out/direct" --threads "$threads" \
+  --surrogate-report "$out/invert/report.json" --pipeline-seconds "$pipeline_s" --pipeline-fe-samples "$fe_n" \
+  "${direct_args[@]}"
+wall[direct]=$(since "$t")
+t=$(now); echo "== active learning"
+"$py" "$here/voxel_active.py" --dataset "$dataset" --bin "$bin" --out "$out/active" --threads "$threads" \
+  "${active_args[@]}"
+wall[active]=$(since "$t")
+
+walls="{"
+for k in "${!wall[@]}"; do walls+="\"$k\": ${wall[$k]}, "; done
+walls="${walls%, }}"
+"$py" - "$out" "$quick" "$walls" "$gen_s" <<'EOF'
+import json, os, sys
+out, quick, walls, gen_s = sys.argv[1], sys.argv[2] == "1", json.loads(sys.argv[3]), float(sys.argv[4])
+rd = lambda p: json.load(open(os.path.join(out, p)))  # noqa: E731
+train, inv, direct, active = rd("model/report.json"), rd("invert/report.json"), rd("direct/report.json"), rd("active/report.json")
+for m in train["models"].values():
+    m.pop("history", None)
+targets = [{k: t.get(k) for k in ("name", "kind", "about", "verified_pct_L", "verified_method", "verified_round_1_pct_L",
+                                   "verified_by_method_pct_L", "closest_training", "beats_closest_training",
+                                   "true_design_resimulated_pct_L", "picture")} for t in inv["targets"]]
+report = {"mode": "quick" if quick else "full", "rows": train["rows"], "surrogates": train["models"],
+          "baseline_mean_shape": train["baseline_mean_shape"], "targets": targets,
+          "direct": direct, "active": active, "wall_time_s": walls, "generation_seconds_used": gen_s}
+if os.path.exists(os.path.join(out, "inks/invert/report.json")):
+    ink = rd("inks/invert/report.json")
+    report["inks_surrogate"] = rd("inks/model/report.json")["models"]
+    for m in report["inks_surrogate"].values():
+        m.pop("history", None)
+    report["inks_targets"] = [{k: t.get(k) for k in ("name", "kind", "about", "verified_pct_L", "verified_method",
+                                                      "closest_training", "beats_closest_training", "picture")}
+                              for t in ink["targets"]]
+with open(os.path.join(out, "report.json"), "w") as fh:
+    json.dump(report, fh, indent=2)
+print(f"== done: {sum(walls.values()):.0f} s")
+for t in targets + report.get("inks_targets", []):
+    print(f"   {t['name']}: verified FE {t['verified_pct_L']:.2f} % L ({t['verified_method']}), "
+          f"closest training design {t['closest_training']['fe_error_pct_L']:.2f} % L")
+print(f"-> {out}/report.json")
+EOF
