@@ -73,6 +73,9 @@ fn pins() -> Vec<Pin> {
         pin("lce_voxel_beam.toml", "tip_y_end", ReferenceRun(0.0013349362668175506), 1e-2),
         // draft run 1.188323e-03, error 7.0e-02 (one Q9 cell per voxel, 10 K steps)
         pin("voxel_beam.toml", "tip_y_end", ReferenceRun(0.0011111152039407438), 1e-1),
+        // draft run -2.761624e-03, error 1.8e-01 (8 × 2 voxels curled into a hook at the
+        // campaign's own draft preset: the CI design space of the voxel inverse design)
+        pin("voxel_inverse_quick.toml", "tip_y_end", ReferenceRun(-0.0023474340197883097), 3.5e-1),
         // draft run 8.334517e-01, error 6.2e-06
         pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 2e-5),
         // draft run 2.663211e-01, error 1.9e-04

@@ -48,11 +48,11 @@ export PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1
 if [ "$quick" = 1 ]; then
   out="${out:-$root/out/voxel_inverse_quick}"
   campaign="$root/configs/voxel_inverse_quick.toml"
-  train_args=(--steps 1500 --batch 64)
+  train_args=(--steps 1200 --batch 64)
   invert_args=(--targets reachable,arc,s,hook,drawn,two,loop --reachable 3 --pop 128 --gens 40 --starts 16
     --steps 150 --verify-top 2 --rounds 2 --refine-steps 300)
-  direct_args=(--target arc --pop 16 --max-evals 96)
-  active_args=(--start 40 --add 40 --rounds 2 --members 2 --steps 400)
+  direct_args=(--target arc --pop 16 --max-evals 384)
+  active_args=(--start 40 --add 40 --rounds 2 --members 2 --steps 300)
 else
   out="${out:-$root/out/voxel_inverse}"
   campaign="$root/configs/voxel_beam.toml"
