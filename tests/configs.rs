@@ -76,6 +76,9 @@ fn pins() -> Vec<Pin> {
         // draft run -2.761624e-03, error 1.8e-01 (8 × 2 voxels curled into a hook at the
         // campaign's own draft preset: the CI design space of the voxel inverse design)
         pin("voxel_inverse_quick.toml", "tip_y_end", ReferenceRun(-0.0023474340197883097), 3.5e-1),
+        // draft run 5.794523e-03, error 9.4e-02 (tip_x_end: at one Q9 cell per voxel and 10 K
+        // steps the LTNI transition flips the sign of tip_y_end; the campaign runs standard)
+        pin("voxel_beam_inks.toml", "tip_x_end", ReferenceRun(0.005294566723080363), 2e-1),
         // draft run 8.334517e-01, error 6.2e-06
         pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 2e-5),
         // draft run 2.663211e-01, error 1.9e-04

@@ -192,8 +192,9 @@ def soft_distance(pred, target):
 
 
 def hausdorff_fast(pred, target):
-    """Hausdorff distance of upsampled point sets (jax, batched): the GA's fitness."""
-    p, t = upsample(pred, 8), upsample(target, 8)
+    """Hausdorff distance of the point sets upsampled 4× (jax, batched; within L/(8(N−1)) of
+    the polyline distance): the genetic search's fitness."""
+    p, t = upsample(pred, 4), upsample(target, 4)
     d2 = ((p[..., :, None, :] - t[..., None, :, :]) ** 2).sum(-1)
     return jnp.sqrt(jnp.maximum(d2.min(-1).max(-1), d2.min(-2).max(-1)))
 

@@ -56,11 +56,11 @@ if [ "$quick" = 1 ]; then
 else
   out="${out:-$root/out/voxel_inverse}"
   campaign="$root/configs/voxel_beam.toml"
-  train_args=(--steps 4000 --batch 128)
-  invert_args=(--targets reachable,arc,s,hook,drawn,loop --reachable 3 --pop 384 --gens 120 --starts 48
-    --steps 400 --verify-top 2 --rounds 2 --refine-steps 500)
-  direct_args=(--target arc --pop 32 --max-evals 640)
-  active_args=(--start 100 --add 100 --rounds 4 --members 3 --steps 1000)
+  train_args=(--steps 3000 --batch 128)
+  invert_args=(--targets reachable,arc,s,hook,drawn,loop --reachable 3 --pop 192 --gens 50 --starts 16
+    --steps 200 --verify-top 2 --rounds 2 --refine-steps 400)
+  direct_args=(--target arc --pop 24 --max-evals 480)
+  active_args=(--start 100 --add 100 --rounds 3 --members 2 --steps 800)
 fi
 mkdir -p "$out"
 now() { date +%s.%N; }
