@@ -59,7 +59,8 @@ def main():
             if os.path.isdir(src):
                 for f in os.listdir(src):
                     if f.endswith(".png"):
-                        shutil.copy(os.path.join(src, f), os.path.join(args.figures, f))
+                        prefix = "inks_" if sub.startswith("inks") else ""
+                        shutil.copy(os.path.join(src, f), os.path.join(args.figures, prefix + f))
         shutil.copy(os.path.join(args.out, "active", "active_learning.png"), os.path.join(args.figures, "active_learning.png"))
 
 
