@@ -151,6 +151,7 @@ if os.path.exists(os.path.join(out, "inks/invert/report.json")):
     for m in report["inks_surrogate"].values():
         m.pop("history", None)
     report["inks_targets"] = [{k: t.get(k) for k in ("name", "kind", "about", "verified_pct_L", "verified_method",
+                                                      "verified_round_1_pct_L", "verified_by_method_pct_L",
                                                       "closest_training", "beats_closest_training", "picture")}
                               for t in ink["targets"]]
 with open(os.path.join(out, "report.json"), "w") as fh:
