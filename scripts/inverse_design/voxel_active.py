@@ -107,19 +107,13 @@ def main():
     with open(os.path.join(args.out, "report.json"), "w") as fh:
         json.dump(report, fh, indent=2)
 
-    # The curve as a picture: error (y) against FE samples (x), grid lines every 100
-    # samples and every 1 % of L.
+    # The curve as a picture: error (y, from 0) against FE samples (x, from 0), axes only.
     xs = [c["fe_samples"] for c in arms["random"]["curve"]]
     ys = [c["mean_pct_L"] for a in arms.values() for c in a["curve"]]
     xlim, ylim = (0, max(xs) * 1.05), (0, max(ys) * 1.1)
     c = vc.Canvas(480, 320, (0, 1.5), (0, 1))
     sx = lambda v: 1.5 * v / xlim[1]  # noqa: E731
     sy = lambda v: v / ylim[1]  # noqa: E731
-    step = 10 ** np.floor(np.log10(max(xs)))
-    for gx in np.arange(0, xlim[1], step):
-        c.line(np.array([[sx(gx), 0], [sx(gx), 1]]), (225, 225, 225), 0)
-    for gy in np.arange(0, ylim[1], 1.0 if ylim[1] > 2 else 0.1):
-        c.line(np.array([[0, sy(gy)], [1.5, sy(gy)]]), (225, 225, 225), 0)
     c.line(np.array([[0, 0], [1.5, 0]]), (0, 0, 0), 1)
     c.line(np.array([[0, 0], [0, 1]]), (0, 0, 0), 1)
     for name, col in (("random", (150, 150, 150)), ("active", (31, 119, 180))):
