@@ -10,7 +10,6 @@ mod common;
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
 
 fn num(v: &Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("no number `{key}` in {v}"))
@@ -39,26 +38,7 @@ fn check_targets(r: &Value, expect: usize, slack: f64) -> Vec<Value> {
 
 #[test]
 fn quick_fdelta_design_meets_its_targets_in_forward_simulation() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let d = std::env::temp_dir().join(format!("morphgen-fdelta-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    let py = common::python().get_program().to_owned();
-    let o = Command::new("bash")
-        .arg(root.join("scripts/inverse_design/fdelta_run.sh"))
-        .args(["--quick", "--threads", "2", "--out"])
-        .arg(&d)
-        .arg("--bin")
-        .arg(env!("CARGO_BIN_EXE_morphgen"))
-        .env("JAX_PLATFORMS", "cpu")
-        .env("MORPHGEN_PYTHON", py)
-        .output()
-        .expect("bash must be installed");
-    assert!(
-        o.status.success(),
-        "fdelta_run.sh --quick failed\n{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let d = common::run_quick_example("fdelta_run.sh", "fdelta");
     // Cantilever: linear and stiffening targets within a few per cent (the family's
     // S-shaped curves leave ~1 % to a pure power law: docs/photopolymerization.md).
     let cant = report(&d, "cantilever");

@@ -5,40 +5,12 @@
 
 mod common;
 
+use common::num;
 use serde_json::Value;
-use std::path::Path;
-use std::process::Command;
-
-fn num(v: &Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for k in path {
-        x = &x[*k];
-    }
-    x.as_f64().unwrap_or_else(|| panic!("report has no number at {path:?}"))
-}
 
 #[test]
 fn quick_inverse_design_meets_a_held_out_curve_in_forward_simulation() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let d = std::env::temp_dir().join(format!("morphgen-inverse-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    let py = common::python().get_program().to_owned();
-    let o = Command::new("bash")
-        .arg(root.join("scripts/inverse_design/run_all.sh"))
-        .args(["--quick", "--threads", "2", "--out"])
-        .arg(&d)
-        .arg("--bin")
-        .arg(env!("CARGO_BIN_EXE_morphgen"))
-        .env("JAX_PLATFORMS", "cpu")
-        .env("MORPHGEN_PYTHON", py)
-        .output()
-        .expect("bash must be installed");
-    assert!(
-        o.status.success(),
-        "run_all.sh --quick failed (MORPHGEN_PYTHON needs numpy, pyarrow, jax: run the tests with scripts/test)\n{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let d = common::run_quick_example("run_all.sh", "inverse");
     let report: Value = serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
 
     // Held-out error of the surrogate: finite and well below predicting the train-mean

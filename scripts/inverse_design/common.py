@@ -14,7 +14,9 @@ import json
 import math
 import os
 import re
+import subprocess
 import sys
+import time
 import tomllib
 from typing import Dict, List, Sequence
 
@@ -199,3 +201,28 @@ def setup_jax():
 
     jax.config.update("jax_enable_x64", True)
     return jax
+
+
+def toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(type(v))
+
+
+def morphgen_run(binary: str, cfg: str, sim: str):
+    """`morphgen run CFG --out SIM`: its summary.json and the wall time; raises on failure."""
+    t0 = time.perf_counter()
+    p = subprocess.run([binary, "run", cfg, "--out", sim], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if p.returncode != 0:
+        raise RuntimeError(f"morphgen run {cfg} exited {p.returncode}:\n{p.stdout}\n{p.stderr}")
+    with open(os.path.join(sim, "summary.json")) as fh:
+        return json.load(fh), wall

@@ -30,7 +30,6 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 import tomllib
@@ -41,6 +40,7 @@ sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))  # scripts/, for morphgen_data
 import morphgen_data as md  # noqa: E402
+import common  # noqa: E402
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import jax  # noqa: E402
@@ -198,13 +198,7 @@ def simulate(binary, campaign, speeds, intens, folder):
     with open(cfg, "w") as fh:
         fh.write(scene_config(campaign, speeds, intens))
     sim = os.path.join(folder, "sim")
-    t0 = time.perf_counter()
-    p = subprocess.run([binary, "run", cfg, "--out", sim], capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if p.returncode != 0:
-        raise RuntimeError(f"morphgen run {cfg} exited {p.returncode}:\n{p.stdout}\n{p.stderr}")
-    with open(os.path.join(sim, "summary.json")) as fh:
-        summary = json.load(fh)
+    summary, wall = common.morphgen_run(binary, cfg, sim)
     name, col = CURVES[campaign["campaign"]["scene"]]
     with open(os.path.join(sim, name)) as fh:
         header = fh.readline().strip().split(",")

@@ -36,7 +36,6 @@ import csv
 import json
 import os
 import shutil
-import subprocess
 import sys
 import time
 
@@ -44,18 +43,6 @@ import numpy as np
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 import common  # noqa: E402
-
-
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    raise ValueError(f"cannot write {v!r} to TOML")
 
 
 def scene_config(campaign: dict, box: common.Box, x: np.ndarray) -> str:
@@ -73,7 +60,7 @@ def scene_config(campaign: dict, box: common.Box, x: np.ndarray) -> str:
              f"scene = {json.dumps(campaign['campaign']['scene'])}", ""]
     for sec, table in sections.items():
         lines.append(f"[{sec}]")
-        lines += [f"{k} = {toml_value(v)}" for k, v in table.items()]
+        lines += [f"{k} = {common.toml_value(v)}" for k, v in table.items()]
         lines.append("")
     return "\n".join(lines)
 
@@ -88,13 +75,7 @@ def simulate(binary: str, campaign: dict, box: common.Box, x: np.ndarray, folder
     sim = os.path.join(folder, "sim")
     if os.path.exists(sim):
         shutil.rmtree(sim)
-    t0 = time.perf_counter()
-    p = subprocess.run([binary, "run", cfg, "--out", sim], capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if p.returncode != 0:
-        raise RuntimeError(f"morphgen run {cfg} exited {p.returncode}:\n{p.stdout}\n{p.stderr}")
-    with open(os.path.join(sim, "summary.json")) as fh:
-        summary = json.load(fh)
+    summary, wall = common.morphgen_run(binary, cfg, sim)
     # The simulated parameters are the proposed ones (up to the 7 digits written).
     for name, value in zip(box.names, x):
         used = summary["parameters"][name]["value"]

@@ -29,6 +29,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))  # scripts/, for morphgen_data
 
 import morphgen_data  # noqa: E402
+from common import toml_value  # noqa: E402
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import equinox as eqx  # noqa: E402
@@ -381,20 +382,6 @@ def read_points_csv(path: str) -> np.ndarray:
 
 
 # ------------------------------------------------------------------- FE verification
-
-
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(type(v))
 
 
 def table_campaign(space: Space, name: str, table_file: str) -> str:

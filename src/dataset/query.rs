@@ -56,12 +56,8 @@ pub fn find(dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>,
     files.sort();
     let mut rows = Vec::new();
     for path in &files {
-        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let reader = ParquetRecordBatchReaderBuilder::try_new(f)
-            .and_then(|b| b.build())
-            .map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
-        for batch in reader {
-            let batch = batch.map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
+        for batch in shard_batches(path)? {
+            let batch = batch?;
             let col = batch
                 .column_by_name(name)
                 .and_then(|a| a.as_primitive_opt::<UInt64Type>())
@@ -608,14 +604,18 @@ pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Resu
     Ok(DriftReport { indices: chosen, tolerance, columns: cols })
 }
 
+/// The record batches of one shard file, each error naming the file.
+fn shard_batches(path: &Path) -> Result<impl Iterator<Item = Result<arrow_array::RecordBatch, String>> + '_, String> {
+    let unreadable = move |e: &dyn std::fmt::Display| format!("{}: unreadable Parquet: {e}", path.display());
+    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(f).and_then(|b| b.build()).map_err(|e| unreadable(&e))?;
+    Ok(reader.map(move |b| b.map_err(|e| unreadable(&e))))
+}
+
 /// The row of `index` in one shard file, as a one-row batch.
 fn stored_row(path: &Path, index: u64) -> Result<arrow_array::RecordBatch, String> {
-    let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(f)
-        .and_then(|b| b.build())
-        .map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
-    for batch in reader {
-        let batch = batch.map_err(|e| format!("{}: unreadable Parquet: {e}", path.display()))?;
+    for batch in shard_batches(path)? {
+        let batch = batch?;
         let idx = batch.column_by_name("index").ok_or("no index column")?.as_primitive::<UInt64Type>();
         if let Some(pos) = idx.values().iter().position(|&v| v == index) {
             return Ok(batch.slice(pos, 1));

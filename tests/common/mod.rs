@@ -157,3 +157,38 @@ pub fn temp_files(dir: &std::path::Path) -> Vec<PathBuf> {
     }
     out
 }
+
+/// Runs an example script of scripts/inverse_design/ in its quick mode, with the test's
+/// binary and 2 threads, into a fresh folder (returned); panics with its output on failure.
+pub fn run_quick_example(script: &str, tag: &str) -> PathBuf {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let d = std::env::temp_dir().join(format!("morphgen-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let py = python().get_program().to_owned();
+    let o = Command::new("bash")
+        .arg(root.join("scripts/inverse_design").join(script))
+        .args(["--quick", "--threads", "2", "--out"])
+        .arg(&d)
+        .arg("--bin")
+        .arg(env!("CARGO_BIN_EXE_morphgen"))
+        .env("JAX_PLATFORMS", "cpu")
+        .env("MORPHGEN_PYTHON", py)
+        .output()
+        .expect("bash must be installed");
+    assert!(
+        o.status.success(),
+        "{script} --quick failed (MORPHGEN_PYTHON needs the packages of scripts/requirements.txt: run the tests with scripts/test)\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    d
+}
+
+/// The number at `path` in a JSON report.
+pub fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for k in path {
+        x = &x[*k];
+    }
+    x.as_f64().unwrap_or_else(|| panic!("report has no number at {path:?}: {v}"))
+}
