@@ -311,7 +311,7 @@ impl Campaign {
                 ));
             }
         }
-        check_plan(scene.as_ref(), &base, &sampled, &specs, &budget)?;
+        check_plan(scene.as_ref(), &base, &sampled, &specs, &budget, table.is_some())?;
 
         let decl = scene.outputs();
         if decl.scalars.is_empty() && decl.curves.is_empty() && scene.arrays().is_empty() {
@@ -578,6 +578,7 @@ fn check_plan(
     sampled: &[Sampled],
     specs: &[Spec],
     budget: &crate::budget::Limits,
+    tabled: bool,
 ) -> Result<(), String> {
     let at = |s: &Sampled, u: f64| -> Option<Value> {
         let spec = specs.iter().find(|p| p.key == s.key)?;
@@ -606,6 +607,11 @@ fn check_plan(
     let plan = |p: &Params| scene::plan::check(p, budget);
     plan(base).map_err(|e| format!("[fixed]: {e}"))?;
     ends(base, &plan)?;
+    // A table's rows are each checked once the campaign is built (the fixed parameters
+    // alone may hold default maps of another shape than the rows').
+    if tabled {
+        return Ok(());
+    }
     // The scene's check also reads maps, whose defaults need not fit the campaign's
     // shape: the other sampled keys sit at mid-range.
     let mut mid = base.clone();
