@@ -121,6 +121,7 @@ def main():
 
     jax = common.setup_jax()
     import jax.numpy as jnp
+    import optax
 
     binary = os.path.abspath(args.bin)
     if not os.access(binary, os.X_OK):
@@ -164,20 +165,15 @@ def main():
             return fit(u) + args.prior * jnp.sum((u - 0.5) ** 2)
 
         g = jax.grad(objective)
-        b1, b2, eps = 0.9, 0.999, 1e-8
+        opt = optax.adam(args.lr, b1=0.9, b2=0.999, eps=1e-8)
 
         def step(k, s):
-            u, m, v = s
-            d = g(u)
-            m = b1 * m + (1 - b1) * d
-            v = b2 * v + (1 - b2) * d * d
-            t = k + 1.0
-            u = u - args.lr * (m / (1 - b1 ** t)) / (jnp.sqrt(v / (1 - b2 ** t)) + eps)
-            return jnp.clip(u, 0.0, 1.0), m, v  # projection onto the box
+            u, state = s
+            updates, state = opt.update(g(u), state, u)
+            return jnp.clip(optax.apply_updates(u, updates), 0.0, 1.0), state  # projection onto the box
 
         def solve(u0):
-            z = jnp.zeros_like(u0)
-            u, _, _ = jax.lax.fori_loop(0, args.steps, step, (u0, z, z))
+            u, _ = jax.lax.fori_loop(0, args.steps, step, (u0, opt.init(u0)))
             return u, objective(u), fit(u)
 
         return jax.jit(jax.vmap(solve))

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Train an MLP surrogate of a morphgen curve (default: the hinge's rotation vs T_B) in
-pure JAX: jax.numpy + jax.grad + a hand-written Adam. No flax/optax.
+JAX: jax.numpy + jax.grad, trained with optax's Adam (cosine-decayed step).
 
     python3 scripts/inverse_design/train.py --dataset datasets/inverse_hinge --out out/inverse/model
 
@@ -47,6 +47,7 @@ def main():
 
     jax = common.setup_jax()
     import jax.numpy as jnp
+    import optax
 
     t0 = time.perf_counter()
     campaign = common.read_campaign(args.dataset)
@@ -83,22 +84,17 @@ def main():
         return mse + args.weight_decay * l2
 
     grad = jax.grad(loss)
-    b1, b2, eps = 0.9, 0.999, 1e-8
 
     def lr_at(k):
         frac = jnp.minimum(k / args.steps, 1.0)
         return args.lr * (0.01 + 0.99 * 0.5 * (1.0 + jnp.cos(jnp.pi * frac)))
 
+    opt = optax.adam(lr_at, b1=0.9, b2=0.999, eps=1e-8)
+
     def adam_step(k, state):
-        p, m, v = state
-        g = grad(p, u["train"], yn["train"])
-        t = k + 1.0
-        m = jax.tree_util.tree_map(lambda a, b: b1 * a + (1 - b1) * b, m, g)
-        v = jax.tree_util.tree_map(lambda a, b: b2 * a + (1 - b2) * b * b, v, g)
-        lr = lr_at(k)
-        p = jax.tree_util.tree_map(
-            lambda w, mm, vv: w - lr * (mm / (1 - b1 ** t)) / (jnp.sqrt(vv / (1 - b2 ** t)) + eps), p, m, v)
-        return p, m, v
+        p, s = state
+        updates, s = opt.update(grad(p, u["train"], yn["train"]), s, p)
+        return optax.apply_updates(p, updates), s
 
     @jax.jit
     def run_chunk(state, k0):
@@ -110,8 +106,7 @@ def main():
         r = (common.mlp(p, u[s]) - yn[s]) * mask_j
         return float(jnp.sqrt((r ** 2).sum() / (mask_j.sum() * u[s].shape[0]))) * y_scale
 
-    zeros = jax.tree_util.tree_map(jnp.zeros_like, params)
-    state = (params, zeros, zeros)
+    state = (params, opt.init(params))
     best = (float("inf"), params, 0)
     history = []
     for k0 in range(0, args.steps, args.eval_every):
