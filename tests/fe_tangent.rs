@@ -1,5 +1,5 @@
 //! The assembled FE tangent equals a central finite difference of the assembled
-//! residual (docs/model.md §6), for both element orders and, per layer, an anisotropic LCE
+//! residual (docs/model.md §6), for the three element orders and, per layer, an anisotropic LCE
 //! state, a Mooney–Rivlin solid and an Arruda–Boyce solid (N = 2, so the 8-chain
 //! nonlinearity is strong at the test's strains).
 
@@ -41,7 +41,7 @@ fn solid(order: Order, law_of_layer: Layers) -> Solid {
     let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
     let left = mesh.side_nodes(Side::Left);
     b.fix_nodes(&left, 0).fix_nodes(&left, 1);
-    let nq = if order == Order::Linear { 4 } else { 9 };
+    let nq = morphgen::fe::element::Quadrature::for_order(order).weights.len();
     let laws: Vec<Law> = mesh.tags.iter().flat_map(|&t| std::iter::repeat_n(law_of_layer(t), nq)).collect();
     let dofs = b.build();
     Solid::new(mesh, dofs, 1e-3, laws).unwrap()
@@ -51,7 +51,9 @@ fn solid(order: Order, law_of_layer: Layers) -> Solid {
 fn assembled_tangent_matches_central_difference() {
     let cases: [(&str, Layers); 3] =
         [("LCE", lce_layers), ("Mooney–Rivlin", mooney_rivlin_layers), ("Arruda–Boyce", arruda_boyce_layers)];
-    for ((name, law), order) in cases.into_iter().flat_map(|c| [Order::Linear, Order::Quadratic].map(|o| (c, o))) {
+    for ((name, law), order) in
+        cases.into_iter().flat_map(|c| [Order::Linear, Order::Quadratic, Order::Cubic].map(|o| (c, o)))
+    {
         let mut s = solid(order, law);
         // A smooth, finite, non-trivial displacement.
         let u: Vec<f64> = (0..s.u.len())

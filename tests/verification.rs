@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use morphgen::fe::assembly::{DofMapBuilder, FIXED};
+use morphgen::fe::element::Quadrature;
 use morphgen::fe::mesh::{Axis, Mesh, Order, Side};
 use morphgen::fe::newton::{self, NewtonSettings};
 use morphgen::fe::solid::Solid;
@@ -11,10 +12,10 @@ use morphgen::fe::stepping::{StepControl, march};
 use morphgen::material::lce::{Director, Lce, OrderLaw, spontaneous_stretch, step_ratios};
 use morphgen::material::{ArrudaBoyce, Law, MooneyRivlin, NeoClassical};
 
-const ORDERS: [Order; 2] = [Order::Linear, Order::Quadratic];
+const ORDERS: [Order; 3] = [Order::Linear, Order::Quadratic, Order::Cubic];
 
 fn nq(order: Order) -> usize {
-    if order == Order::Linear { 4 } else { 9 }
+    Quadrature::for_order(order).weights.len()
 }
 
 fn strip_mesh(order: Order, l: f64, h: f64, nx: usize, ny: usize) -> Mesh {
@@ -103,10 +104,13 @@ fn patch_test_reproduces_homogeneous_deformation() {
         let affine = |x: [f64; 2]| {
             [(fbar[0][0] - 1.0) * x[0] + fbar[0][1] * x[1], fbar[1][0] * x[0] + (fbar[1][1] - 1.0) * x[1]]
         };
-        // Boundary exact; interior started 20 % short so Newton has work to do.
+        // Boundary exact; interior started 20 % short so Newton has work to do (5 % for
+        // Q16: its nodes a third of a cell inside the boundary would see a strain jump
+        // that locks the Arruda–Boyce chains).
+        let short = if order == Order::Cubic { 0.95 } else { 0.8 };
         for nd in 0..s.mesh.n_nodes() {
             let d = affine(s.mesh.nodes[nd]);
-            let w = if boundary.contains(&nd) { 1.0 } else { 0.8 };
+            let w = if boundary.contains(&nd) { 1.0 } else { short };
             s.u[2 * nd] = w * d[0];
             s.u[2 * nd + 1] = w * d[1];
         }
@@ -344,4 +348,72 @@ fn chain_locking_is_reported_by_name() {
         Err(AssemblyError::Inadmissible { reason, .. }) => assert!(reason.contains("chain locking"), "{reason}"),
         other => panic!("expected chain locking, got {other:?}"),
     }
+}
+
+/// Convergence order against an exact large-deformation solution: a strip whose natural
+/// metric stretches the fibre at height Y by λ(Y) = 1 + Y/R along x (neo-classical law with
+/// A = diag(λ⁻⁴, λ⁻²), A33 = 1, stress-free at F = Rot · diag(λ, 1)) bends, clamped at
+/// X = 0, into the arc x = (R + Y) sin(X/R), y = (R + Y) cos(X/R) − R, with no stress
+/// anywhere (here to a tip rotation of 1 rad). The map is smooth, so the L2 error of the
+/// displacement of degree p elements falls at least as h^(p+1): the observed order between
+/// the two finest meshes must not be more than 0.3 below it, and Q16 must beat Q9 on the
+/// same cells by 10×.
+#[test]
+fn elements_converge_at_their_order_to_the_exact_bent_strip() {
+    let (l, h, r) = (4e-3, 1e-3, 4e-3);
+    let exact = |x: [f64; 2]| {
+        let (s, c) = (x[0] / r).sin_cos();
+        [(r + x[1]) * s - x[0], (r + x[1]) * c - r - x[1]]
+    };
+    let error = |order: Order, nx: usize| -> f64 {
+        let mesh = Mesh::structured(&Axis::uniform(0.0, l, nx), &Axis::uniform(0.0, h, nx / 4), order, |_, _| 0);
+        let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+        let left = mesh.side_nodes(Side::Left);
+        b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+        let dofs = b.build();
+        let n = mesh.n_elements() * nq(order);
+        let law = |y: f64, s: f64| {
+            let lam = 1.0 + s * y / r;
+            Law::from(NeoClassical { g: 1e5, a: [lam.powi(-4), 0.0, lam.powi(-2)], a33: 1.0 })
+        };
+        let mut solid = Solid::new(mesh, dofs, 1e-3, vec![law(0.0, 0.0); n]).unwrap();
+        let report = march(
+            &mut solid,
+            0.0,
+            &[1.0],
+            &StepControl::new(0.1, 1e-3, 0.25),
+            &NewtonSettings { rel_tol: 1e-12, ..Default::default() },
+            &mut |s, t| {
+                for (k, l) in s.laws.iter_mut().enumerate() {
+                    *l = law(s.values.xq[k][1], t);
+                }
+            },
+            &mut |_, _, _| {},
+        );
+        assert!(report.ok(), "{order:?} {nx}: {report:?}");
+        // ‖u_h − u‖_L2 / (L √area), with the element's own quadrature.
+        let (mut sq, mut area) = (0.0, 0.0);
+        let v = &solid.values;
+        for e in 0..solid.mesh.n_elements() {
+            let conn = solid.mesh.element(e);
+            for q in 0..v.n_qp {
+                let k = e * v.n_qp + q;
+                let ex = exact(v.xq[k]);
+                let at = |c: usize| v.values(q).iter().zip(conn).map(|(n, &a)| n * solid.u[2 * a + c]).sum::<f64>();
+                let (ux, uy) = (at(0), at(1));
+                sq += v.jxw[k] * ((ux - ex[0]).powi(2) + (uy - ex[1]).powi(2));
+                area += v.jxw[k];
+            }
+        }
+        (sq / area).sqrt() / l
+    };
+    let mut finest = Vec::new();
+    for (order, p) in [(Order::Linear, 1.0), (Order::Quadratic, 2.0), (Order::Cubic, 3.0)] {
+        let e: Vec<f64> = [8, 16, 32].iter().map(|&nx| error(order, nx)).collect();
+        let observed = (e[1] / e[2]).log2();
+        eprintln!("{order:?}: errors {e:?} / L, observed order {observed:.2}");
+        assert!(observed > p + 0.7, "{order:?}: order {observed:.2}, expected at least {}", p + 1.0);
+        finest.push(e[2]);
+    }
+    assert!(finest[2] < 0.1 * finest[1], "Q16 {:e} against Q9 {:e}", finest[2], finest[1]);
 }

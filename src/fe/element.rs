@@ -2,7 +2,7 @@
 //! (shape gradients in the reference configuration, integration weights) computed once
 //! per mesh and reused by every assembly.
 
-use crate::fe::mesh::{Mesh, Order};
+use crate::fe::mesh::{MAX_NODES, Mesh, Order};
 
 /// Gauss–Legendre points and weights on [−1, 1].
 pub fn gauss_1d(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -52,21 +52,43 @@ impl Quadrature {
         match order {
             Order::Linear => Self::gauss(2),
             Order::Quadratic => Self::gauss(3),
+            Order::Cubic => Self::gauss(4),
         }
     }
 }
 
-/// Position of each 9-node Lagrange node on the 3×3 tensor grid (VTK order).
-const Q9_GRID: [(usize, usize); 9] = [(0, 0), (2, 0), (2, 2), (0, 2), (1, 0), (2, 1), (1, 2), (0, 1), (1, 1)];
-
-fn lagrange3(x: f64) -> ([f64; 3], [f64; 3]) {
-    ([0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0)], [x - 0.5, -2.0 * x, x + 0.5])
+/// 1-D Lagrange polynomials of degree 1–3 on equally spaced nodes of [−1, 1] and their
+/// derivatives at x (the first `degree + 1` entries).
+pub fn lagrange_1d(degree: usize, x: f64) -> ([f64; 4], [f64; 4]) {
+    match degree {
+        1 => ([0.5 * (1.0 - x), 0.5 * (1.0 + x), 0.0, 0.0], [-0.5, 0.5, 0.0, 0.0]),
+        2 => ([0.5 * x * (x - 1.0), 1.0 - x * x, 0.5 * x * (x + 1.0), 0.0], [x - 0.5, -2.0 * x, x + 0.5, 0.0]),
+        _ => {
+            // Nodes −1, −1/3, 1/3, 1.
+            let (a, b) = (9.0 / 16.0, 27.0 / 16.0);
+            let (x2, t) = (x * x, 1.0 / 3.0);
+            (
+                [
+                    -a * (x2 - t * t) * (x - 1.0),
+                    b * (x2 - 1.0) * (x - t),
+                    -b * (x2 - 1.0) * (x + t),
+                    a * (x2 - t * t) * (x + 1.0),
+                ],
+                [
+                    -a * (3.0 * x2 - 2.0 * x - t * t),
+                    b * (3.0 * x2 - 2.0 * t * x - 1.0),
+                    -b * (3.0 * x2 + 2.0 * t * x - 1.0),
+                    a * (3.0 * x2 + 2.0 * x - t * t),
+                ],
+            )
+        }
+    }
 }
 
 /// Shape values and reference gradients at ξ; only the first `nodes_per_element` used.
-pub fn shape(order: Order, xi: [f64; 2]) -> ([f64; 9], [[f64; 2]; 9]) {
-    let mut n = [0.0; 9];
-    let mut d = [[0.0; 2]; 9];
+pub fn shape(order: Order, xi: [f64; 2]) -> ([f64; MAX_NODES], [[f64; 2]; MAX_NODES]) {
+    let mut n = [0.0; MAX_NODES];
+    let mut d = [[0.0; 2]; MAX_NODES];
     match order {
         Order::Linear => {
             let s = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
@@ -75,10 +97,10 @@ pub fn shape(order: Order, xi: [f64; 2]) -> ([f64; 9], [[f64; 2]; 9]) {
                 d[a] = [0.25 * sx * (1.0 + sy * xi[1]), 0.25 * sy * (1.0 + sx * xi[0])];
             }
         }
-        Order::Quadratic => {
-            let (lx, dx) = lagrange3(xi[0]);
-            let (ly, dy) = lagrange3(xi[1]);
-            for (a, (i, j)) in Q9_GRID.iter().enumerate() {
+        Order::Quadratic | Order::Cubic => {
+            let (lx, dx) = lagrange_1d(order.step(), xi[0]);
+            let (ly, dy) = lagrange_1d(order.step(), xi[1]);
+            for (a, (i, j)) in order.local_grid().iter().enumerate() {
                 n[a] = lx[*i] * ly[*j];
                 d[a] = [dx[*i] * ly[*j], lx[*i] * dy[*j]];
             }
@@ -182,7 +204,7 @@ mod tests {
 
     #[test]
     fn partition_of_unity_and_quadrature_exactness() {
-        for order in [Order::Linear, Order::Quadratic] {
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
             let npe = order.nodes_per_element();
             for xi in [[0.3, -0.7], [-1.0, 1.0], [0.0, 0.0]] {
                 let (n, d) = shape(order, xi);
@@ -199,11 +221,61 @@ mod tests {
         assert!((s - 0.4).abs() < 1e-14);
     }
 
+    /// Each element interpolates the polynomials of its space exactly: the nodal values of
+    /// x³y³ (Q16), x²y² (Q9), xy (Q4) give back the field and its gradient at every
+    /// quadrature point; the shape gradients are the central differences of the values.
+    #[test]
+    fn elements_reproduce_their_polynomial_space() {
+        let x = Axis::from_widths(0.0, &[1.0, 2.0], &[1, 2]);
+        let y = Axis::from_widths(0.5, &[0.5, 1.0], &[1, 1]);
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
+            let p = order.step() as i32;
+            let f = |x: [f64; 2]| x[0].powi(p) * x[1].powi(p) + 0.3 * x[0] - x[1];
+            let g = |x: [f64; 2]| {
+                let d = p as f64;
+                [d * x[0].powi(p - 1) * x[1].powi(p) + 0.3, d * x[0].powi(p) * x[1].powi(p - 1) - 1.0]
+            };
+            let m = Mesh::structured(&x, &y, order, |_, _| 0);
+            let ev = ElementValues::new(&m, &Quadrature::for_order(order)).unwrap();
+            let field: Vec<f64> = m.nodes.iter().map(|n| f(*n)).collect();
+            for e in 0..m.n_elements() {
+                let conn = m.element(e);
+                for q in 0..ev.n_qp {
+                    let xq = ev.xq[e * ev.n_qp + q];
+                    assert!((ev.interpolate(conn, q, &field) - f(xq)).abs() < 1e-12, "{order:?}");
+                    let gr = ev.grads(e, q);
+                    let gx: f64 = gr.iter().zip(conn).map(|(d, &a)| d[0] * field[a]).sum();
+                    let gy: f64 = gr.iter().zip(conn).map(|(d, &a)| d[1] * field[a]).sum();
+                    let want = g(xq);
+                    assert!((gx - want[0]).abs() < 1e-11 && (gy - want[1]).abs() < 1e-11, "{order:?}");
+                }
+            }
+            let h = 1e-6;
+            let npe = order.nodes_per_element();
+            for xi in [[0.3, -0.7], [-0.9, 0.2]] {
+                let (_, d) = shape(order, xi);
+                let (np, _) = shape(order, [xi[0] + h, xi[1]]);
+                let (nm, _) = shape(order, [xi[0] - h, xi[1]]);
+                for a in 0..npe {
+                    assert!(((np[a] - nm[a]) / (2.0 * h) - d[a][0]).abs() < 1e-8, "{order:?} node {a}");
+                }
+            }
+            // Kronecker property at the nodes of one element.
+            for (a, &(i, j)) in order.local_grid().iter().enumerate() {
+                let xi = [-1.0 + 2.0 * i as f64 / p as f64, -1.0 + 2.0 * j as f64 / p as f64];
+                let (n, _) = shape(order, xi);
+                for b in 0..npe {
+                    assert!((n[b] - if a == b { 1.0 } else { 0.0 }).abs() < 1e-14, "{order:?} {a} {b}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn area_and_gradients_on_a_block_mesh() {
         let x = Axis::from_widths(0.0, &[1.0, 2.0], &[2, 3]);
         let y = Axis::uniform(0.0, 0.5, 2);
-        for order in [Order::Linear, Order::Quadratic] {
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
             let m = Mesh::structured(&x, &y, order, |_, _| 0);
             let ev = ElementValues::new(&m, &Quadrature::for_order(order)).unwrap();
             let area: f64 = ev.jxw.iter().sum();

@@ -3,7 +3,8 @@
 //! A mesh is a tensor grid: the x axis is cut into segments at `breaks` (block edges),
 //! each segment divided into equal cells; likewise y. Every cell takes the tag of the
 //! block (x segment, y segment) it lies in, so layers, hinges and block patterns are
-//! just tag functions. Quadratic meshes carry the 9-node Lagrange element.
+//! just tag functions. Quadratic meshes carry the 9-node and cubic meshes the 16-node
+//! Lagrange element, their nodes equally spaced in each cell.
 
 /// Element order of the quadrilaterals.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -13,20 +14,69 @@ pub enum Order {
     Linear,
     /// 9-node biquadratic Lagrange quadrilateral.
     Quadratic,
+    /// 16-node bicubic Lagrange quadrilateral.
+    Cubic,
 }
+
+/// Local (column, row) of each element node on the cell's (p+1) × (p+1) node grid, in VTK
+/// Lagrange order: the corners counter-clockwise from (−1, −1), then the edge nodes
+/// (bottom and top left to right, right and left bottom to top), then the interior row
+/// by row. Q9 is the biquadratic quad of VTK in this order.
+const Q4_GRID: [(usize, usize); 4] = [(0, 0), (1, 0), (1, 1), (0, 1)];
+const Q9_GRID: [(usize, usize); 9] = [(0, 0), (2, 0), (2, 2), (0, 2), (1, 0), (2, 1), (1, 2), (0, 1), (1, 1)];
+const Q16_GRID: [(usize, usize); 16] = [
+    (0, 0),
+    (3, 0),
+    (3, 3),
+    (0, 3),
+    (1, 0),
+    (2, 0),
+    (3, 1),
+    (3, 2),
+    (1, 3),
+    (2, 3),
+    (0, 1),
+    (0, 2),
+    (1, 1),
+    (2, 1),
+    (1, 2),
+    (2, 2),
+];
+
+/// The most nodes an element has (Q16), for fixed-size element scratch.
+pub const MAX_NODES: usize = 16;
 
 impl Order {
     pub fn nodes_per_element(self) -> usize {
         match self {
             Order::Linear => 4,
             Order::Quadratic => 9,
+            Order::Cubic => 16,
         }
     }
-    /// Nodes per cell edge along one axis (1 for linear, 2 for quadratic).
-    fn step(self) -> usize {
+    /// Node spacings per cell along one axis: the polynomial degree.
+    pub fn step(self) -> usize {
         match self {
             Order::Linear => 1,
             Order::Quadratic => 2,
+            Order::Cubic => 3,
+        }
+    }
+    /// Local grid position of each element node, in connectivity order.
+    pub fn local_grid(self) -> &'static [(usize, usize)] {
+        match self {
+            Order::Linear => &Q4_GRID,
+            Order::Quadratic => &Q9_GRID,
+            Order::Cubic => &Q16_GRID,
+        }
+    }
+    /// Element nodes along the boundary, counter-clockwise from the first corner (for
+    /// outlines that keep deformed edges curved).
+    pub fn boundary_loop(self) -> &'static [usize] {
+        match self {
+            Order::Linear => &[0, 1, 2, 3],
+            Order::Quadratic => &[0, 4, 1, 5, 2, 6, 3, 7],
+            Order::Cubic => &[0, 4, 5, 1, 6, 7, 2, 9, 8, 3, 11, 10],
         }
     }
 }
@@ -123,22 +173,7 @@ impl Mesh {
         for cy in 0..ncy {
             for cx in 0..ncx {
                 let (i, j) = (cx * st, cy * st);
-                match order {
-                    Order::Linear => {
-                        connectivity.extend_from_slice(&[id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)])
-                    }
-                    Order::Quadratic => connectivity.extend_from_slice(&[
-                        id(i, j),
-                        id(i + 2, j),
-                        id(i + 2, j + 2),
-                        id(i, j + 2),
-                        id(i + 1, j),
-                        id(i + 2, j + 1),
-                        id(i + 1, j + 2),
-                        id(i, j + 1),
-                        id(i + 1, j + 1),
-                    ]),
-                }
+                connectivity.extend(order.local_grid().iter().map(|&(a, b)| id(i + a, j + b)));
                 tags.push(tag(xs[cx], ys[cy]));
             }
         }
@@ -224,12 +259,8 @@ impl Mesh {
         let k = (0..n_cells).find(|&k| v <= c[(k + 1) * st]).unwrap_or(n_cells - 1);
         let j0 = k * st;
         let eta = 2.0 * (v - c[j0]) / (c[j0 + st] - c[j0]) - 1.0;
-        match self.order {
-            Order::Linear => vec![(j0, 0.5 * (1.0 - eta)), (j0 + 1, 0.5 * (1.0 + eta))],
-            Order::Quadratic => {
-                vec![(j0, 0.5 * eta * (eta - 1.0)), (j0 + 1, 1.0 - eta * eta), (j0 + 2, 0.5 * eta * (eta + 1.0))]
-            }
-        }
+        let (w, _) = crate::fe::element::lagrange_1d(st, eta);
+        (0..=st).map(|k| (j0 + k, w[k])).collect()
     }
 
     /// Nodes of the grid column closest to abscissa `x`, ordered bottom to top.
@@ -297,14 +328,58 @@ mod tests {
         assert_eq!(m.bounds(), [0.0, 3.0, 0.0, 1.0]);
     }
 
-    /// The row interpolant reproduces fields the element spans exactly (quadratic in y for
-    /// Q9, linear for Q4) at heights between node rows of an uneven layer mesh, and is the
+    /// The local node grids follow VTK's Lagrange quadrilateral numbering (the index rule of
+    /// `vtkLagrangeQuadrilateral::PointIndexFromIJK`, restated here): corners, then the
+    /// edges bottom, right, top, left each in increasing parameter, then the interior.
+    #[test]
+    fn local_grids_follow_the_vtk_lagrange_numbering() {
+        let vtk = |i: usize, j: usize, p: usize| -> usize {
+            let (ib, jb) = (i == 0 || i == p, j == 0 || j == p);
+            if ib && jb {
+                return match (i == 0, j == 0) {
+                    (true, true) => 0,
+                    (false, true) => 1,
+                    (false, false) => 2,
+                    (true, false) => 3,
+                };
+            }
+            let e = p - 1;
+            if !ib && !jb {
+                return 4 + 4 * e + (i - 1) + e * (j - 1);
+            }
+            if !ib {
+                return 4 + (i - 1) + if j == 0 { 0 } else { 2 * e };
+            }
+            4 + (j - 1) + if i == 0 { 3 * e } else { e }
+        };
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
+            let grid = order.local_grid();
+            assert_eq!(grid.len(), order.nodes_per_element());
+            for (a, &(i, j)) in grid.iter().enumerate() {
+                assert_eq!(vtk(i, j, order.step()), a, "{order:?} node ({i}, {j})");
+            }
+            // The boundary loop walks the cell's edge nodes counter-clockwise.
+            let p = order.step();
+            let walk: Vec<(usize, usize)> = (0..p)
+                .map(|k| (k, 0))
+                .chain((0..p).map(|k| (p, k)))
+                .chain((0..p).map(|k| (p - k, p)))
+                .chain((0..p).map(|k| (0, p - k)))
+                .collect();
+            let got: Vec<(usize, usize)> = order.boundary_loop().iter().map(|&a| grid[a]).collect();
+            assert_eq!(got, walk, "{order:?}");
+        }
+    }
+
+    /// The row interpolant reproduces fields the element spans exactly (cubic in y for Q16,
+    /// quadratic for Q9, linear for Q4) at heights between node rows of an uneven layer mesh, and is the
     /// node itself on a row.
     #[test]
     fn row_interpolant_is_exact_for_the_element_space() {
         let x = Axis::uniform(0.0, 2.0, 2);
         let y = Axis::from_widths(0.0, &[0.3, 0.7], &[1, 2]);
         for (order, f) in [
+            (Order::Cubic, (|y: f64| 1.0 + 2.0 * y - 3.0 * y * y + 5.0 * y * y * y) as fn(f64) -> f64),
             (Order::Quadratic, (|y: f64| 1.0 + 2.0 * y - 3.0 * y * y) as fn(f64) -> f64),
             (Order::Linear, (|y: f64| 0.5 - 4.0 * y) as fn(f64) -> f64),
         ] {
@@ -325,13 +400,18 @@ mod tests {
         }
     }
 
-    /// The point interpolant reproduces biquadratic (Q9) and bilinear (Q4) fields at
+    /// The point interpolant reproduces bicubic (Q16), biquadratic (Q9) and bilinear (Q4) fields at
     /// points inside cells of an uneven mesh.
     #[test]
     fn point_interpolant_is_exact_for_the_element_space() {
         let x = Axis::from_widths(0.0, &[0.4, 1.6], &[1, 3]);
         let y = Axis::from_widths(0.0, &[0.3, 0.7], &[1, 2]);
         for (order, f) in [
+            (
+                Order::Cubic,
+                (|x: f64, y: f64| 1.0 + x * x * x * y - 3.0 * y * y * y * x * x + 0.5 * x * x * x * y * y * y)
+                    as fn(f64, f64) -> f64,
+            ),
             (
                 Order::Quadratic,
                 (|x: f64, y: f64| 1.0 + x * x * y - 3.0 * y * y * x + 0.5 * x * x * y * y) as fn(f64, f64) -> f64,

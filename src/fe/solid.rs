@@ -5,7 +5,7 @@
 use crate::fe::assembly::{DofMap, FIXED, SparsePattern};
 use crate::fe::element::{ElementValues, Quadrature};
 use crate::fe::linear::SymmetricSolver;
-use crate::fe::mesh::Mesh;
+use crate::fe::mesh::{MAX_NODES, Mesh};
 use crate::material::Law;
 
 /// A force on one node component, N; scaled by the solid's load factor.
@@ -136,8 +136,8 @@ impl Solid {
         if with_tangent {
             self.k_values.iter_mut().for_each(|v| *v = 0.0);
         }
-        let mut fe = [0.0f64; 18];
-        let mut ke = [0.0f64; 324];
+        let mut fe = [0.0f64; 2 * MAX_NODES];
+        let mut ke = [0.0f64; 4 * MAX_NODES * MAX_NODES];
         let mut internal_sq = 0.0;
         let bf = self.body_force;
         for e in 0..self.mesh.n_elements() {
@@ -165,24 +165,37 @@ impl Solid {
                     }
                 }
                 if with_tangent {
+                    // The tangent of a hyperelastic law is symmetric (C_iJkL = C_kLiJ): only
+                    // the upper triangle is summed here and mirrored once per element,
+                    // which halves the work of the inner loop.
                     for a in 0..npe {
                         let ga = grads[a];
                         for i in 0..2 {
-                            // row (a, i): contract dN_a/dX_J with C_iJkL first.
+                            // row (a, i): contract w dN_a/dX_J with C_iJkL first.
                             let mut ck = [[0.0; 2]; 2]; // [k][L]
                             for k in 0..2 {
                                 for l in 0..2 {
-                                    ck[k][l] = ga[0] * c[2 * i][2 * k + l] + ga[1] * c[2 * i + 1][2 * k + l];
+                                    ck[k][l] = w * (ga[0] * c[2 * i][2 * k + l] + ga[1] * c[2 * i + 1][2 * k + l]);
                                 }
                             }
                             let row = (2 * a + i) * nd;
-                            for b in 0..npe {
+                            for k in i..2 {
+                                ke[row + 2 * a + k] += ck[k][0] * ga[0] + ck[k][1] * ga[1];
+                            }
+                            for b in a + 1..npe {
                                 let gb = grads[b];
-                                for k in 0..2 {
-                                    ke[row + 2 * b + k] += w * (ck[k][0] * gb[0] + ck[k][1] * gb[1]);
-                                }
+                                let slot = &mut ke[row + 2 * b..row + 2 * b + 2];
+                                slot[0] += ck[0][0] * gb[0] + ck[0][1] * gb[1];
+                                slot[1] += ck[1][0] * gb[0] + ck[1][1] * gb[1];
                             }
                         }
+                    }
+                }
+            }
+            if with_tangent {
+                for r in 1..nd {
+                    for c in 0..r {
+                        ke[r * nd + c] = ke[c * nd + r];
                     }
                 }
             }

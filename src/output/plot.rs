@@ -21,7 +21,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::fe::mesh::{Mesh, Order};
+use crate::fe::mesh::Mesh;
 use crate::scene::Quantity;
 
 /// A named polyline or data series.
@@ -331,11 +331,8 @@ fn deformed_polygons(mesh: &Mesh, displacement: &[f64]) -> Result<Vec<Vec<(f64, 
         ));
     }
     check_values("field_plot: displacement value", displacement, 2 * mesh.n_nodes())?;
-    let boundary: &[usize] = match mesh.order {
-        Order::Linear => &[0, 1, 2, 3],
-        // Corner, edge midpoint, corner, … so curved (deformed) edges stay curved.
-        Order::Quadratic => &[0, 4, 1, 5, 2, 6, 3, 7],
-    };
+    // Corner, edge nodes, corner, … so curved (deformed) edges stay curved.
+    let boundary = mesh.order.boundary_loop();
     let mut polygons = Vec::with_capacity(n);
     for e in 0..n {
         let nodes = mesh.element(e);
@@ -684,7 +681,7 @@ fn draw_colorbar<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fe::mesh::Axis;
+    use crate::fe::mesh::{Axis, Order};
 
     struct TestDir(PathBuf);
 
@@ -931,7 +928,7 @@ mod tests {
     #[test]
     fn field_plot_q4_and_q9() {
         let dir = TestDir::new("field");
-        for order in [Order::Linear, Order::Quadratic] {
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
             let m = mesh(order);
             let u = bend(&m);
             let vals: Vec<f64> = (0..m.n_elements()).map(|e| m.nodes[m.element(e)[0]][0]).collect();

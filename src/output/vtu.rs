@@ -20,6 +20,8 @@ pub struct Field<'a> {
 
 const VTK_QUAD: u8 = 9;
 const VTK_BIQUADRATIC_QUAD: u8 = 28;
+/// Arbitrary-order Lagrange quadrilateral; its node order is the one [`Mesh`] uses.
+const VTK_LAGRANGE_QUADRILATERAL: u8 = 70;
 
 fn invalid_input(msg: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidInput, msg)
@@ -94,6 +96,7 @@ pub fn write_vtu(
         let cell_type = match mesh.order {
             Order::Linear => VTK_QUAD,
             Order::Quadratic => VTK_BIQUADRATIC_QUAD,
+            Order::Cubic => VTK_LAGRANGE_QUADRILATERAL,
         };
         writeln!(w, "      <Cells>")?;
         begin_array(w, "Int64", Some("connectivity"), 1)?;
@@ -398,6 +401,18 @@ mod tests {
         let path = dir.join("q9.vtu");
         write_vtu(&path, &m, &displacement(&m), &[], &[]).unwrap();
         check_written(&path, &m, 28.0);
+        python_check(&path, m.n_nodes(), m.n_elements());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn q16_round_trip() {
+        let dir = test_dir("q16");
+        let m = mesh(Order::Cubic);
+        assert_eq!(m.order.nodes_per_element(), 16);
+        let path = dir.join("q16.vtu");
+        write_vtu(&path, &m, &displacement(&m), &[], &[]).unwrap();
+        check_written(&path, &m, 70.0);
         python_check(&path, m.n_nodes(), m.n_elements());
         std::fs::remove_dir_all(&dir).unwrap();
     }

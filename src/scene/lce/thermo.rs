@@ -281,7 +281,7 @@ pub fn fields_spec() -> Spec {
 
 pub fn mesh_specs(cells_x: i64, cells_y: i64) -> Vec<Spec> {
     vec![
-        Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
+        Spec::choice("mesh.order", &["linear", "quadratic", "cubic"], "quadratic", "element order (Q4, Q9 or Q16)"),
         Spec::integer("mesh.cells_x", cells_x, 1, 4096, "cells along x per block"),
         Spec::integer("mesh.cells_y", cells_y, 1, 1024, "cells through the thickness per layer"),
     ]
@@ -306,7 +306,12 @@ pub fn preset(level: Fidelity, cells: [(i64, i64); 2]) -> Preset {
 }
 
 pub fn order_from(p: &Params) -> crate::fe::mesh::Order {
-    if p.text("mesh.order") == "linear" { crate::fe::mesh::Order::Linear } else { crate::fe::mesh::Order::Quadratic }
+    use crate::fe::mesh::Order;
+    match p.text("mesh.order") {
+        "linear" => Order::Linear,
+        "cubic" => Order::Cubic,
+        _ => Order::Quadratic,
+    }
 }
 
 /// Checks a list of output temperatures lies within the heating range.

@@ -162,7 +162,7 @@ impl Scene for LceVoxelBeam {
         s.extend(Heating::specs(150.0, 2.083, 0.2, false));
         s.extend(thermo::solver_specs());
         s.extend([
-            Spec::choice("mesh.order", &["linear", "quadratic"], "quadratic", "element order (Q4 or Q9)"),
+            Spec::choice("mesh.order", &["linear", "quadratic", "cubic"], "quadratic", "element order (Q4, Q9 or Q16)"),
             Spec::integer("mesh.cells_x", 2, 1, 64, "cells along x per voxel"),
             Spec::integer("mesh.cells_y", 1, 1, 64, "cells through the thickness per voxel row"),
         ]);

@@ -232,7 +232,7 @@ impl Part {
 
     /// Grid column (in the body mesh) of the part's right edge x = w.
     fn right_column(&self) -> usize {
-        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let st = self.order.step();
         self.cells.0 * st
     }
 
@@ -250,7 +250,7 @@ impl Part {
     pub fn patch(&self) -> Result<Option<PatchSegment>, String> {
         let LoadKind::Patch { width: b } = self.load_kind else { return Ok(None) };
         let (w, h) = (self.width, self.height);
-        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let st = self.order.step();
         let [x, y] = self.load_target();
         let on = |a: f64, c: f64| (a - c).abs() <= 1e-12 * w.max(h);
         let vertical = || {
@@ -304,7 +304,7 @@ impl Part {
             };
             return Ok(vec![(node, 1.0)]);
         };
-        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let st = self.order.step();
         let (nodes, s): (Vec<usize>, Vec<f64>) = if seg.along_y {
             (0..body.grid.1).map(|j| body.grid_node(seg.line, j)).map(|n| (n, body.nodes[n][1])).unzip()
         } else {
@@ -315,7 +315,7 @@ impl Part {
 
     /// Closed boundary of the part (nodes, counter-clockwise from the bottom-left corner).
     pub fn outline(&self, body: &Mesh) -> Vec<usize> {
-        let st = if self.order == Order::Quadratic { 2 } else { 1 };
+        let st = self.order.step();
         let (ix, jy) = (self.cells.0 * st, self.cells.1 * st);
         let mut v: Vec<usize> = (0..ix).map(|i| body.grid_node(i, 0)).collect();
         v.extend((0..jy).map(|j| body.grid_node(ix, j)));
