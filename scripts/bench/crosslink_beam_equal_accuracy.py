@@ -76,7 +76,7 @@ ROOT = Path(__file__).resolve().parents[2]
 LEVELS = (1e-2, 1e-3, 3e-4)
 STEP_K = 5.0
 # One grid of meshes (cells along x, cells per layer) for both codes, so that "cheapest"
-# is chosen from the same candidates; FEniCSx also gets Q3, which morphgen lacks.
+# is chosen from the same candidates.
 Q1_MESHES = [(32, 2), (64, 4), (128, 8)]
 Q2_MESHES = [(8, 1), (16, 1), (16, 2), (24, 1), (32, 1), (32, 2), (48, 1), (48, 2), (64, 1), (64, 2), (64, 3),
              (96, 2), (96, 3), (112, 3)]
@@ -84,6 +84,7 @@ Q3_MESHES = [(8, 1), (12, 1), (16, 1), (16, 2), (24, 1), (24, 2), (32, 1), (32, 
 FENICSX_GRID = [(1, nx, ny) for nx, ny in Q1_MESHES] + [(2, nx, ny) for nx, ny in Q2_MESHES] + \
     [(3, nx, ny) for nx, ny in Q3_MESHES]
 MORPHGEN_GRID = [("linear", nx, ny) for nx, ny in Q1_MESHES] + [("quadratic", nx, ny) for nx, ny in Q2_MESHES] + \
+    [("cubic", nx, ny) for nx, ny in Q3_MESHES] + \
     [("reissner", 0, 0)]  # morphgen's beam level (model.beam = "reissner"), a cheaper model of the same cantilever
 REFERENCE_MESHES = [(32, 2), (64, 4), (128, 8)]  # Q3, each twice as fine
 
@@ -227,7 +228,7 @@ def main():
         path, temps, s = runs[0]
         if len(path) != len(ref):
             raise SystemExit(f"morphgen tip path has {len(path)} temperatures, the reference {len(ref)}: {temps}")
-        q = {"linear": "Q1", "quadratic": "Q2"}.get(order_name)
+        q = {"linear": "Q1", "quadratic": "Q2", "cubic": "Q3"}.get(order_name)
         times = [r[2]["wall_time_s"] for r in runs]
         return {"code": "morphgen", "setting": f"{q} {nx}x({ny}+{ny})" if q else "Reissner beam level",
                 "newton_iterations": s["solve"]["newton_iterations"], "steps": s["solve"]["steps"],
