@@ -67,7 +67,7 @@ fn bad_inputs_exit_2_with_key_value_and_range() {
         ),
         ("scene = \"lce_hinge\"\nmaterial = 3\n", &["key `material`", "section"]),
         ("scene = [1]\n", &["key `scene`"]),
-        ("scene = \"lce_hinge\"\n[mesh]\norder = \"cubic\"\n", &["mesh.order", "linear, quadratic"]),
+        ("scene = \"lce_hinge\"\n[mesh]\norder = \"quartic\"\n", &["mesh.order", "linear, quadratic, cubic"]),
         ("scene = \"lce_hinge\"\n[mesh]\ncells_x = 0\n", &["mesh.cells_x", "0", "[1, 4096]"]),
         ("not toml = = \n", &["invalid TOML"]),
     ];

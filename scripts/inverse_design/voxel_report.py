@@ -46,10 +46,18 @@ def main():
               f"{d['ratios']['error_direct_over_surrogate']:.2f}, time {d['ratios']['seconds_direct_over_surrogate']:.2f}, "
               f"FE runs {d['ratios']['fe_evals_direct_over_surrogate']:.2f}; matched: {d['direct']['matched_surrogate']}."]
     a = r["active"]
-    lines += ["", "| FE samples | random: mean / p95 (% L) | active: mean / p95 (% L) |", "|---|---|---|"]
+    seeds = a.get("seeds", [0])
+    lines += ["", f"Active learning, {len(seeds)} seed(s) (means over the seeds; the seeds' range in brackets):", "",
+              "| FE samples | random: mean (range) / p95 (% L) | active: mean (range) / p95 (% L) | "
+              "active − random, per seed (% L) |", "|---|---|---|---|"]
+
+    def rng(e):
+        lo, hi = e.get("mean_range_pct_L", [e["mean_pct_L"]] * 2)
+        return f"{e['mean_pct_L']:.2f} ({lo:.2f}–{hi:.2f}) / {e['p95_pct_L']:.2f}"
+
     for x, y in zip(a["random"], a["active"]):
-        lines.append(f"| {x['fe_samples']} | {x['mean_pct_L']:.2f} / {x['p95_pct_L']:.2f} | "
-                     f"{y['mean_pct_L']:.2f} / {y['p95_pct_L']:.2f} |")
+        lo, hi = y.get("active_minus_random_mean_pct_L", [y["mean_pct_L"] - x["mean_pct_L"]] * 2)
+        lines.append(f"| {x['fe_samples']} | {rng(x)} | {rng(y)} | {lo:+.2f} to {hi:+.2f} |")
     lines += ["", f"Wall times (s): {json.dumps({k: round(v) for k, v in r['wall_time_s'].items()})}"]
     print("\n".join(lines))
     if args.figures:

@@ -60,7 +60,7 @@ else
   invert_args=(--targets reachable,arc,s,hook,drawn,loop --reachable 3 --pop 192 --gens 50 --starts 16
     --steps 200 --verify-top 2 --rounds 2 --refine-steps 400)
   direct_args=(--target arc --pop 24 --max-evals 480)
-  active_args=(--start 100 --add 100 --rounds 3 --members 2 --steps 800)
+  active_args=(--start 100 --add 100 --rounds 3 --members 2 --steps 800 --seeds 3)
 fi
 mkdir -p "$out"
 now() { date +%s.%N; }

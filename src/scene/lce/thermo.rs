@@ -162,7 +162,7 @@ impl ThermoMechanical {
             },
             control: StepControl {
                 min_key: Some(("solver.min_step", p.real("solver.min_step"), Unit::TemperatureDifference.si())),
-                ..StepControl::new(max.min(2.0 * per_degree), min, max)
+                ..StepControl::new(max, min, max)
             },
         })
     }
