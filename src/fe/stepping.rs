@@ -14,6 +14,9 @@ pub struct StepControl {
     pub easy_iterations: usize,
     /// Reduction factor after a failed step.
     pub cut: f64,
+    /// Degree of the polynomial through the last converged states that predicts the
+    /// next one (1: the secant; at most [`MAX_PREDICTOR_ORDER`]).
+    pub predictor_order: usize,
     /// How messages state `min` when the key that sets it has another unit than the
     /// pseudo-time (a step given in kelvin of T_B but marched in seconds): the key, its
     /// value and its unit.
@@ -23,7 +26,7 @@ pub struct StepControl {
 
 impl StepControl {
     pub fn new(initial: f64, min: f64, max: f64) -> Self {
-        Self { initial, min, max, grow: 1.5, easy_iterations: 5, cut: 0.25, min_key: None }
+        Self { initial, min, max, grow: 1.5, easy_iterations: 5, cut: 0.25, predictor_order: 3, min_key: None }
     }
 
     /// The minimum step as its key states it (e.g. "1e-4 K (solver.min_step)").
@@ -31,6 +34,66 @@ impl StepControl {
         match self.min_key {
             Some((key, v, unit)) => format!("{v:e} {unit} ({key})"),
             None => format!("{:.3e}", self.min),
+        }
+    }
+}
+
+/// Highest predictor degree: beyond cubic the extrapolation of unevenly spaced states
+/// (after a cut-back) starts to amplify their Newton-tolerance noise.
+pub const MAX_PREDICTOR_ORDER: usize = 3;
+
+/// Converged states (s, u), oldest first, the newest last: what the predictor
+/// extrapolates. Holds at most `predictor_order + 1` states.
+pub struct History {
+    states: std::collections::VecDeque<(f64, Vec<f64>)>,
+    order: usize,
+}
+
+impl History {
+    pub fn new(order: usize) -> Self {
+        let order = order.clamp(1, MAX_PREDICTOR_ORDER);
+        Self { states: std::collections::VecDeque::with_capacity(order + 1), order }
+    }
+
+    pub fn push(&mut self, s: f64, u: &[f64]) {
+        if self.states.len() > self.order {
+            // Reuse the oldest state's storage for the new one.
+            if let Some((_, mut old)) = self.states.pop_front() {
+                old.copy_from_slice(u);
+                self.states.push_back((s, old));
+                return;
+            }
+        }
+        self.states.push_back((s, u.to_vec()));
+    }
+
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// The Lagrange polynomial through the stored states, evaluated at `s` (needs two).
+    ///
+    /// The secant predictor moves every node along a straight line; a stiff part that
+    /// rotates (a hinge's tile, a bending beam's cross-section) is then stretched by the
+    /// chord error, O(Δs²), and Newton spends its first iterations undoing that. The
+    /// quadratic and cubic predictors follow the arc to O(Δs³) and O(Δs⁴): measured over
+    /// the shipped LCE configs, 18–45 % fewer Newton iterations (docs/performance.md).
+    pub fn extrapolate(&self, s: f64, out: &mut [f64]) {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for (j, (sj, uj)) in self.states.iter().enumerate() {
+            let mut l = 1.0;
+            for (m, (sm, _)) in self.states.iter().enumerate() {
+                if m != j {
+                    l *= (s - sm) / (sj - sm);
+                }
+            }
+            for (o, v) in out.iter_mut().zip(uj) {
+                *o += l * v;
+            }
         }
     }
 }
@@ -175,25 +238,22 @@ pub fn march(
     let mut s = s0;
     let mut ds = control.initial;
     let mut saved = solid.u.clone();
-    // Last converged state before the current one and the step that left it.
-    let mut previous: Option<(Vec<f64>, f64)> = None;
+    let mut history = History::new(control.predictor_order);
+    history.push(s0, &solid.u);
     // Equilibrium at the start state (non-trivial when loads or contact act at s0).
     set_state(solid, s0);
     for (i, &target) in stops.iter().enumerate() {
         while s < target {
             let s_new = if target - s <= ds * 1.0001 { target } else { s + ds };
             saved.copy_from_slice(&solid.u);
-            // Predictor. With history: extrapolate the last increment, so a smoothly
+            // Predictor. With history: extrapolate the converged states, so a smoothly
             // rotating stiff part (a tile) starts near its new position and Newton only
             // corrects it; a linearised rotation of a stiff part stretches it and
             // forces tiny line-search steps. Without history: one step with the
             // tangent of the converged state (see newton::solve).
             let mut predictor = None;
-            if let Some((ref up, ds_prev)) = previous {
-                let w = (s_new - s) / ds_prev;
-                for i in 0..solid.u.len() {
-                    solid.u[i] += w * (saved[i] - up[i]);
-                }
+            if history.len() >= 2 {
+                history.extrapolate(s_new, &mut solid.u);
             } else {
                 let u_now = solid.u.clone();
                 if solid.assemble(&u_now, true).is_ok() {
@@ -201,7 +261,7 @@ pub fn march(
                 }
             }
             set_state(solid, s_new);
-            if previous.is_some() {
+            if history.len() >= 2 {
                 let u_pred = solid.u.clone();
                 if solid.assemble(&u_pred, false).is_err() {
                     solid.u.copy_from_slice(&saved);
@@ -221,8 +281,8 @@ pub fn march(
                     report.final_residual = st.residual;
                     report.final_tolerance = st.tolerance;
                     report.max_linear_residual = report.max_linear_residual.max(st.linear_residual);
-                    previous = Some((saved.clone(), s_new - s));
                     s = s_new;
+                    history.push(s, &solid.u);
                     report.reached = s;
                     if st.iterations <= control.easy_iterations {
                         ds = (ds * control.grow).min(control.max);
@@ -254,6 +314,34 @@ pub fn march(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The predictor of degree p reproduces a path polynomial of degree p in s exactly,
+    /// on unevenly spaced states (as after a cut-back), and keeps only p + 1 states.
+    #[test]
+    fn predictor_is_exact_for_paths_of_its_degree() {
+        let path = |s: f64, p: usize| -> Vec<f64> {
+            (0..3).map(|i| (1..=p).map(|k| (s * (i + 1) as f64).powi(k as i32)).sum()).collect()
+        };
+        for p in 1..=MAX_PREDICTOR_ORDER {
+            let mut h = History::new(p);
+            for s in [0.0, 0.5, 0.625, 1.4, 2.0, 2.3] {
+                h.push(s, &path(s, p));
+            }
+            assert_eq!(h.len(), p + 1);
+            let mut out = vec![0.0; 3];
+            h.extrapolate(2.9, &mut out);
+            for (o, e) in out.iter().zip(path(2.9, p)) {
+                assert!((o - e).abs() < 1e-9 * e.abs().max(1.0), "degree {p}: {o} vs {e}");
+            }
+            // One degree more is not reproduced (the test can fail).
+            let mut h = History::new(p);
+            for s in [0.5, 1.0, 1.5, 2.0] {
+                h.push(s, &path(s, p + 1));
+            }
+            h.extrapolate(2.9, &mut out);
+            assert!((out[0] - path(2.9, p + 1)[0]).abs() > 1e-3, "degree {p}");
+        }
+    }
 
     /// The class names are the column's stable vocabulary: distinct, snake_case, and a
     /// failed status serialises with its class beside its reason.
