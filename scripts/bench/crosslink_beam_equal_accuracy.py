@@ -61,11 +61,11 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import crosslink_beam_fenicsx as base  # noqa: E402
+import fenicsx_common as common  # noqa: E402
 
 import numpy as np  # noqa: E402
 import dolfinx  # noqa: E402
 import dolfinx.fem.petsc  # noqa: E402
-import dolfinx.nls.petsc  # noqa: E402
 import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx import mesh as dmesh  # noqa: E402
@@ -122,19 +122,10 @@ class FenicsxSample:
         left = dmesh.locate_entities_boundary(msh, tdim - 1, lambda x: np.isclose(x[0], 0.0))
         bc = fem.dirichletbc(np.zeros(2, dtype=PETSc.ScalarType), fem.locate_dofs_topological(V, tdim - 1, left), V)
         problem = dolfinx.fem.petsc.NonlinearProblem(residual, self.u, bcs=[bc], J=jacobian)
-        self.solver = dolfinx.nls.petsc.NewtonSolver(MPI.COMM_WORLD, problem)
-        self.solver.convergence_criterion = "residual"
         h_min = min(L / cells_x, h1 / n1, (h - h1) / n2)
         # morphgen's absolute threshold for this unloaded cantilever (src/fe/newton.rs).
         self.atol = mp["rel_tol"] * max(mp["g1"], mp["g1"] / mp["ratio"]) * mp["depth"] * h_min
-        self.solver.atol = self.atol
-        self.solver.rtol = 0.0
-        self.solver.max_it = 25
-        self.solver.error_on_nonconvergence = True
-        ksp = self.solver.krylov_solver
-        ksp.setType("preonly")
-        ksp.getPC().setType("lu")
-        ksp.getPC().setFactorSolverType("petsc")
+        self.solver = common.lu_newton(problem, self.atol)
         xd = V.tabulate_dof_coordinates()
         self.tip = int(np.argmin(np.hypot(xd[:, 0] - L, xd[:, 1])))
         assert np.hypot(xd[self.tip, 0] - L, xd[self.tip, 1]) < 1e-12 * L

@@ -57,7 +57,6 @@ for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "RAYON_
 import argparse  # noqa: E402
 import json  # noqa: E402
 import logging  # noqa: E402
-import math  # noqa: E402
 import platform  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
@@ -78,6 +77,9 @@ import dolfinx.nls.petsc  # noqa: E402
 import ufl  # noqa: E402
 from dolfinx import fem  # noqa: E402
 from dolfinx import mesh as dmesh  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import fenicsx_common as common  # noqa: E402
 
 # Keep the JIT compiler's INFO chatter (cffi/setuptools build lines) off stderr.
 logging.disable(logging.INFO)
@@ -116,14 +118,8 @@ def run_morphgen(binary, config, cells_x=None, cells_y=None):
 
 def model_from_summary(summary):
     """The model parameters (SI, temperatures in degC) from morphgen's resolved config."""
-    p = summary["parameters"]
-
     def val(key):
-        v = p[key]
-        for tag in ("Text", "Integer", "Bool"):
-            if tag in v:
-                return v[tag]
-        return v["value"]
+        return common.param(summary, key)
 
     expect = {"design.kind": "layers", "support.kind": "cantilever", "model.beam": "fe",
               "heating.mode": "uniform", "mesh.order": "quadratic"}
@@ -147,17 +143,12 @@ def model_from_summary(summary):
 
 def order(mp, t):
     """s(T) (plain Python, for q_ref)."""
-    return mp["q0"] / (1.0 + math.exp((t - mp["t_ni"]) / mp["c"]))
+    return common.order(mp["q0"], mp["t_ni"], mp["c"], t)
 
 
 def phi(mp, g):
     """Cross-link effectiveness phi(G), as Effectiveness::phi in src/material/lce.rs."""
-    if g <= 0.0 or g >= mp["g_t"]:
-        return 0.0
-    if g < mp["g_opt"]:
-        r = (mp["g_opt"] - g) / g
-        return 1.0 / (1.0 + r ** mp["alpha_1"])
-    return 1.0 - ((g - mp["g_opt"]) / (mp["g_t"] - mp["g_opt"])) ** mp["alpha_2"]
+    return common.phi(g, mp["g_opt"], mp["g_t"], mp["alpha_1"], mp["alpha_2"])
 
 
 def layer_cells(mp, cells_y):
@@ -171,14 +162,11 @@ def layer_cells(mp, cells_y):
 def energy_density(mp, u, G, Phi, T):
     """W2(F2) per reference volume in UFL: neo-classical, plane stress, director x."""
     q_ref = order(mp, mp["t_start"])
-    s = mp["q0"] / (1.0 + ufl.exp((T - mp["t_ni"]) / mp["c"]))
+    s = common.order(mp["q0"], mp["t_ni"], mp["c"], T, exp=ufl.exp)
     q_eff = q_ref + Phi * (s - q_ref)
-    a_perp = (1.0 - q_ref) / (1.0 - q_eff)
-    a_par = (1.0 + 2.0 * q_ref) / (1.0 + 2.0 * q_eff)
+    a_perp, a_par = common.step_ratios(q_ref, q_eff)
     A2 = ufl.as_matrix([[a_par, 0.0], [0.0, a_perp]])
-    A33 = a_perp
-    F2 = ufl.Identity(2) + ufl.grad(u)
-    return 0.5 * G * (ufl.tr(F2 * A2 * F2.T) + A33 / ufl.det(F2) ** 2 - 3.0)
+    return common.neo_classical_energy(u, G, A2, a_perp)
 
 
 def solve_fenicsx(mp, cells_x, cells_y, step_k=FENICS_STEP_K):
