@@ -113,10 +113,10 @@ CONFIG = ROOT / "configs/lce_voxel_beam.toml"
 LEVELS = (1e-2, 1e-3, 3e-4)
 # Cells per voxel (mesh.cells_x, mesh.cells_y), one grid for both codes so that "cheapest"
 # is chosen from the same candidates; Q3 runs in FEniCSx, and in morphgen where it has it.
-Q1_MESHES = [(2, 2), (4, 2), (4, 4), (8, 4)]
-Q2_MESHES = [(1, 1), (2, 1), (3, 1), (2, 2), (4, 1), (4, 2), (6, 2), (8, 2), (8, 4)]
-Q3_MESHES = [(1, 1), (2, 1), (2, 2), (3, 1), (4, 2), (6, 2)]
-REFERENCE_MESHES = [(2, 1), (4, 2), (8, 4)]  # Q3, each twice as fine
+Q1_MESHES = [(2, 2), (4, 4)]
+Q2_MESHES = [(1, 1), (2, 1), (3, 1), (2, 2), (4, 1), (4, 2), (6, 2), (8, 2), (4, 4), (6, 4), (8, 4), (8, 8)]
+Q3_MESHES = [(1, 1), (2, 1), (2, 2), (3, 1), (4, 2), (6, 2), (4, 4), (8, 4)]
+REFERENCE_MESHES = [(4, 2), (8, 4), (16, 8)]  # Q3, each twice as fine
 ORDER_NAMES = {1: "linear", 2: "quadratic", 3: "cubic"}
 CROSS_ABS = 1e-6  # agreement: cross-code difference at most this many L ...
 CROSS_REL = 1e-2  # ... and at most this fraction of the discretisation error
@@ -248,25 +248,41 @@ class FenicsxVoxel:
         t0 = time.perf_counter()
         self.u.x.array[:] = 0.0
         stops, curve, shape_t = output_temperatures(mp)
-        prev, t_prev, t_cur = None, None, mp["t_start"]
-        path, shapes, its = [], [], 0
+        self.prev, self.t_prev, self.t_cur = None, None, mp["t_start"]
+        path, shapes = [], []
+        self.its, self.cutbacks = 0, 0
         for t in stops:
-            cur = self.u.x.array.copy()
-            if prev is not None:  # secant predictor along T
-                self.u.x.array[:] = cur + (t - t_cur) / (t_cur - t_prev) * (cur - prev)
-            prev, t_prev, t_cur = cur, t_cur, t
-            self.T.value = t
-            i, ok = self.solver.solve(self.u)
-            if not ok:
-                raise RuntimeError(f"FEniCSx Newton failed at T = {t}")
-            its += i
+            self.advance(t, 0)
             if any(abs(t - c) < 1e-9 for c in curve) or any(abs(t - s) < 1e-9 for s in shape_t):
                 x = self.positions()
                 if any(abs(t - c) < 1e-9 for c in curve):
                     path.append(x[-1])
                 for _ in (s for s in shape_t if abs(t - s) < 1e-9):
                     shapes.append(x)
-        return np.array(path), np.array(shapes), its, time.perf_counter() - t0
+        return np.array(path), np.array(shapes), self.its, time.perf_counter() - t0
+
+    def advance(self, t, depth):
+        """Newton from the secant predictor to temperature t; where it fails, back to the
+        last converged state and two half steps (morphgen's stepping cuts back likewise)."""
+        cur = self.u.x.array.copy()
+        if self.prev is not None:
+            self.u.x.array[:] = cur + (t - self.t_cur) / (self.t_cur - self.t_prev) * (cur - self.prev)
+        self.T.value = t
+        try:
+            i, ok = self.solver.solve(self.u)
+        except RuntimeError:
+            ok = False
+        if ok:
+            self.its += i
+            self.prev, self.t_prev, self.t_cur = cur, self.t_cur, t
+            return
+        if depth >= 10:
+            raise RuntimeError(f"FEniCSx Newton failed at T = {t} after {depth} cutbacks")
+        self.cutbacks += 1
+        self.its += self.solver.max_it
+        self.u.x.array[:] = cur
+        self.advance(0.5 * (self.t_cur + t), depth + 1)
+        self.advance(t, depth + 1)
 
 
 # ----------------------------------------------------------------------------- morphgen
@@ -430,10 +446,12 @@ def bench(args, binary, bin_info):
 
     def fenicsx(p, cx, cy):
         s = FenicsxVoxel(mp, p, cx, cy)
-        path, shapes, its, _ = s.ramp()  # first ramp: warms caches, not timed
-        times = [s.ramp()[3] for _ in range(args.repeats)]
+        runs = [s.ramp() for _ in range(args.repeats + 1)]  # the first ramp warms caches, not timed
+        path, shapes, its, _ = runs[-1]
+        times = [r[3] for r in runs[1:]]
         return scored({"code": "FEniCSx", "setting": mesh_label(mp, p, cx, cy), "dofs": s.n_dofs,
-                       "newton_iterations": its, "time_s": statistics.median(times), "min_s": min(times),
+                       "newton_iterations": its, "cutbacks": s.cutbacks, "time_s": statistics.median(times),
+                       "min_s": min(times),
                        "times_s": times, "rebuild_s": s.build_s, "atol_N": s.atol}, path, shapes)
 
     def morphgen(order_name, cx, cy):
