@@ -48,8 +48,8 @@ FEniCSx, tuned
     before each Newton solve, the same absolute Newton tolerance as morphgen's floor for
     an unloaded body (rel_tol * G_max * depth * h_min, src/fe/newton.rs; no relative
     criterion), Q1, Q2 or Q3; one equal step per output.curve_step, which lands on every
-    output temperature, halved where Newton fails (as morphgen's stepping cuts back; of
-    the meshes tried only Q1 4x2 per voxel needed it once). Warm in one process: the forms of a mesh are compiled and built
+    output temperature, halved where Newton fails (as morphgen's stepping cuts back; Q1
+    with 4x2 cells per voxel, not in the grid, needs it once). Warm in one process: the forms of a mesh are compiled and built
     once; a timed sample is the ramp from u = 0 with those forms, reading the outputs at
     every stop (what a campaign over material parameters pays). The rebuild (mesh, spaces,
     forms from the JIT cache) is timed once per setting and reported beside it.
