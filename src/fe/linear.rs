@@ -99,8 +99,16 @@ fn checked_solve(factored: bool, rhs: &mut [f64], solve: impl FnOnce(MatMut<'_, 
     Ok(())
 }
 
+/// Iterative refinement stops at this relative residual: 1e4 below what Newton accepts
+/// (1e-6) and 1e3 below [`FALLBACK_RESIDUAL`]. A linear error this small changes the
+/// Newton iterate far below its own tolerance. On the beam and hinge tangents the first
+/// LDLᵀ solve is at 1e-12–2e-10 and refinement stalls there (conditioning), so a
+/// tighter target only adds solves that gain nothing.
+pub const REFINE_TARGET: f64 = 1e-10;
+
 /// Solves A x = b (x overwritten) with `solve` and up to three steps of iterative
-/// refinement; returns the final relative residual ‖A x − b‖∞/‖b‖∞.
+/// refinement, stopping at [`REFINE_TARGET`] or when a step does not halve the residual
+/// (the better iterate is kept); returns the final relative residual ‖A x − b‖∞/‖b‖∞.
 fn refine(
     solve: &mut dyn FnMut(&mut [f64]) -> Result<(), String>,
     pattern: &SparsePattern,
@@ -115,7 +123,7 @@ fn refine(
     solve(x)?;
     let mut rel = relative_residual(pattern, values, x, b, work);
     for _ in 0..3 {
-        if rel <= 1e-13 {
+        if rel <= REFINE_TARGET {
             break;
         }
         for i in 0..b.len() {
@@ -123,9 +131,17 @@ fn refine(
         }
         solve(correction)?;
         for i in 0..b.len() {
-            x[i] += correction[i];
+            correction[i] += x[i];
         }
-        rel = relative_residual(pattern, values, x, b, work);
+        let trial = relative_residual(pattern, values, correction, b, work);
+        if trial < rel {
+            x.copy_from_slice(correction);
+        }
+        let halved = trial <= 0.5 * rel;
+        rel = rel.min(trial);
+        if !halved {
+            break;
+        }
     }
     Ok(rel)
 }
@@ -180,6 +196,22 @@ impl SparseLdlt {
         })
     }
 
+    /// Multiply–adds of one numeric factorization, Σⱼ cⱼ(cⱼ + 1)/2 over the columns of L
+    /// (cⱼ entries below the diagonal): the measure [`EnvelopeLdlt::flops`] uses.
+    pub fn flops(&self) -> f64 {
+        match self.symbolic.raw() {
+            cholesky::SymbolicCholeskyRaw::Simplicial(s) => s
+                .col_ptr()
+                .windows(2)
+                .map(|w| {
+                    let c = (w[1] - w[0]).saturating_sub(1) as f64;
+                    c * (c + 1.0) / 2.0
+                })
+                .sum(),
+            cholesky::SymbolicCholeskyRaw::Supernodal(_) => f64::INFINITY,
+        }
+    }
+
     pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
         let _phase = crate::profile::scope(crate::profile::Phase::Factorization);
         let n = self.col_ptr.len() - 1;
@@ -212,9 +244,23 @@ impl SparseLdlt {
     }
 }
 
+/// An envelope factorization is chosen while its multiply–adds are at most this many
+/// times those of the sparse (AMD) one. Per multiply–add its dense row kernel was
+/// 1.5–2.8× faster than faer's simplicial kernel on beam, hinge and square Q2 meshes
+/// (`factorization_candidates` below); the lower end keeps it from ever being the slower
+/// choice. On the beam meshes the two do the same work (RCM and AMD give the same fill
+/// to ±10 %); a square mesh has 8× the multiply–adds in its envelope and stays sparse.
+pub const ENVELOPE_FLOP_RATIO: f64 = 1.5;
+
+/// The LDLᵀ a [`SymmetricSolver`] chose for its pattern.
+enum Ldlt {
+    Envelope(EnvelopeLdlt),
+    Sparse(SparseLdlt),
+}
+
 /// The solver of a symmetric system: LDLᵀ, with LU as the fallback (module doc).
 pub struct SymmetricSolver {
-    ldlt: SparseLdlt,
+    ldlt: Ldlt,
     /// Built on first need from the pattern the caller passes.
     lu: Option<SparseLu>,
     use_lu: bool,
@@ -228,8 +274,15 @@ pub struct SymmetricSolver {
 
 impl SymmetricSolver {
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
+        let envelope = EnvelopeLdlt::new(pattern);
+        let sparse = SparseLdlt::new(pattern)?;
+        let ldlt = if envelope.flops() <= ENVELOPE_FLOP_RATIO * sparse.flops() {
+            Ldlt::Envelope(envelope)
+        } else {
+            Ldlt::Sparse(sparse)
+        };
         Ok(Self {
-            ldlt: SparseLdlt::new(pattern)?,
+            ldlt,
             lu: None,
             use_lu: false,
             threshold: FALLBACK_RESIDUAL,
@@ -241,6 +294,15 @@ impl SymmetricSolver {
     /// Times this solver switched from LDLᵀ to LU (0 or 1).
     pub fn fallbacks(&self) -> usize {
         self.fallbacks
+    }
+
+    /// The factorization in use: "envelope LDLT", "sparse LDLT" or "LU".
+    pub fn factorization(&self) -> &'static str {
+        match (&self.ldlt, self.use_lu) {
+            (_, true) => "LU",
+            (Ldlt::Envelope(_), false) => "envelope LDLT",
+            (Ldlt::Sparse(_), false) => "sparse LDLT",
+        }
     }
 
     fn factor_lu(&mut self, pattern: &SparsePattern, values: &[f64]) -> Result<(), String> {
@@ -264,7 +326,11 @@ impl SymmetricSolver {
         if self.use_lu {
             return self.factor_lu(pattern, values);
         }
-        match self.ldlt.factor(values) {
+        let r = match &mut self.ldlt {
+            Ldlt::Envelope(e) => e.factor(values),
+            Ldlt::Sparse(s) => s.factor(values),
+        };
+        match r {
             Ok(()) => Ok(()),
             Err(e) if e.starts_with("non-finite entry") => Err(e),
             Err(_) => {
@@ -277,7 +343,10 @@ impl SymmetricSolver {
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
         match (&mut self.lu, self.use_lu) {
             (Some(lu), true) => lu.solve(rhs),
-            _ => self.ldlt.solve(rhs),
+            _ => match &mut self.ldlt {
+                Ldlt::Envelope(e) => e.solve(rhs),
+                Ldlt::Sparse(s) => s.solve(rhs),
+            },
         }
     }
 
@@ -316,6 +385,249 @@ impl SymmetricSolver {
             self.threshold = 10.0 * r;
             Ok(r)
         }
+    }
+}
+
+/// Reverse Cuthill–McKee ordering of the graph of a structurally symmetric pattern:
+/// `perm[new] = old`. Each connected component starts from a pseudo-peripheral vertex
+/// (George–Liu), and neighbours are visited by increasing degree, index breaking ties,
+/// so the ordering depends on the pattern only.
+pub fn reverse_cuthill_mckee(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Vec<usize> {
+    let degree: Vec<usize> = (0..n).map(|v| col_ptr[v + 1] - col_ptr[v]).collect();
+    let mut placed = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut level = vec![usize::MAX; n];
+    let mut queue = Vec::with_capacity(n);
+    let mut neighbours = Vec::new();
+    // Breadth-first levels from `root` over the unplaced vertices; returns the visited
+    // vertices in order and the eccentricity of `root`.
+    let bfs = |root: usize, level: &mut Vec<usize>, queue: &mut Vec<usize>, placed: &[bool]| -> usize {
+        for &v in queue.iter() {
+            level[v] = usize::MAX;
+        }
+        queue.clear();
+        queue.push(root);
+        level[root] = 0;
+        let mut head = 0;
+        let mut depth = 0;
+        while head < queue.len() {
+            let v = queue[head];
+            head += 1;
+            depth = level[v];
+            for &w in &row_idx[col_ptr[v]..col_ptr[v + 1]] {
+                if !placed[w] && level[w] == usize::MAX {
+                    level[w] = level[v] + 1;
+                    queue.push(w);
+                }
+            }
+        }
+        depth
+    };
+    for seed in 0..n {
+        if placed[seed] {
+            continue;
+        }
+        // The lowest-degree vertex of this component, then pseudo-peripheral search.
+        let _ = bfs(seed, &mut level, &mut queue, &placed);
+        let mut root = *queue.iter().min_by_key(|&&v| (degree[v], v)).unwrap_or(&seed);
+        let mut ecc = bfs(root, &mut level, &mut queue, &placed);
+        loop {
+            let far =
+                queue.iter().filter(|&&v| level[v] == ecc).min_by_key(|&&v| (degree[v], v)).copied().unwrap_or(root);
+            let e = bfs(far, &mut level, &mut queue, &placed);
+            if e > ecc {
+                root = far;
+                ecc = e;
+            } else {
+                let _ = bfs(root, &mut level, &mut queue, &placed);
+                break;
+            }
+        }
+        for &v in queue.iter() {
+            level[v] = usize::MAX;
+        }
+        // Cuthill–McKee from the root.
+        let begin = order.len();
+        order.push(root);
+        placed[root] = true;
+        let mut head = begin;
+        while head < order.len() {
+            let v = order[head];
+            head += 1;
+            neighbours.clear();
+            neighbours.extend(row_idx[col_ptr[v]..col_ptr[v + 1]].iter().copied().filter(|&w| !placed[w]));
+            neighbours.sort_unstable_by_key(|&w| (degree[w], w));
+            for &w in &neighbours {
+                placed[w] = true;
+                order.push(w);
+            }
+        }
+        queue.clear();
+    }
+    order.reverse();
+    order
+}
+
+/// Dot product with four partial sums, so that the compiler can vectorize it; the
+/// summation order is fixed, so results do not depend on anything but the inputs.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[1]) + (s[2] + s[3]);
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        t += x * y;
+    }
+    t
+}
+
+/// LDLᵀ in envelope (skyline) storage on a reverse Cuthill–McKee ordering: row i of L
+/// is stored densely from its first nonzero column to the diagonal, which holds dᵢ.
+/// Every fill entry of LDLᵀ lies inside this envelope. No pivoting, like
+/// [`SparseLdlt`]: the caller refines and checks the residual.
+pub struct EnvelopeLdlt {
+    /// `perm[new] = old`.
+    perm: Vec<usize>,
+    /// First stored column of each (permuted) row.
+    first: Vec<usize>,
+    /// Row i occupies `l[start[i]..start[i + 1]]`, its last entry the diagonal.
+    start: Vec<usize>,
+    l: Vec<f64>,
+    /// Slot in `l` of each stored entry of the pattern on or below the permuted
+    /// diagonal; `usize::MAX` above it (its mirror image is read instead).
+    slot: Vec<usize>,
+    y: Vec<f64>,
+    factored: bool,
+}
+
+impl EnvelopeLdlt {
+    pub fn new(pattern: &SparsePattern) -> Self {
+        let _phase = crate::profile::scope(crate::profile::Phase::Symbolic);
+        let n = pattern.n;
+        let perm = reverse_cuthill_mckee(n, &pattern.col_ptr, &pattern.row_idx);
+        let mut inv = vec![0; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old] = new;
+        }
+        let mut first: Vec<usize> = (0..n).collect();
+        for c in 0..n {
+            for &r in &pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]] {
+                let (i, j) = (inv[r], inv[c]);
+                let (hi, lo) = if i >= j { (i, j) } else { (j, i) };
+                first[hi] = first[hi].min(lo);
+            }
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        for i in 0..n {
+            start.push(start[i] + i - first[i] + 1);
+        }
+        let mut slot = Vec::with_capacity(pattern.nnz());
+        for c in 0..n {
+            for &r in &pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]] {
+                let (i, j) = (inv[r], inv[c]);
+                slot.push(if i >= j { start[i] + j - first[i] } else { usize::MAX });
+            }
+        }
+        // The storage of L is allocated on the first factorization, once the solver has
+        // chosen this factorization over the sparse one (the envelope of a badly ordered
+        // pattern can be large).
+        Self { l: Vec::new(), perm, first, start, slot, y: vec![0.0; n], factored: false }
+    }
+
+    /// Entries of the envelope (the storage of L and D).
+    pub fn len_val(&self) -> usize {
+        self.start[self.first.len()]
+    }
+
+    /// Multiply–adds of one factorization: Σᵢ Σⱼ (j − max(fᵢ, fⱼ)) over the envelope.
+    pub fn flops(&self) -> f64 {
+        let mut f = 0.0;
+        for i in 0..self.first.len() {
+            for j in self.first[i]..i {
+                f += (j - self.first[i].max(self.first[j])) as f64;
+            }
+            f += (i - self.first[i]) as f64;
+        }
+        f
+    }
+
+    pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Factorization);
+        self.factored = false;
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err("non-finite entry in the system matrix".into());
+        }
+        self.l.clear();
+        self.l.resize(self.len_val(), 0.0);
+        for (&s, &v) in self.slot.iter().zip(values) {
+            if s != usize::MAX {
+                self.l[s] = v;
+            }
+        }
+        let n = self.first.len();
+        for i in 0..n {
+            let fi = self.first[i];
+            let (done, rest) = self.l.split_at_mut(self.start[i]);
+            let row = &mut rest[..i - fi + 1];
+            // Row i of U = L D (u_ij = l_ij d_j), by dot products with the finished rows.
+            for j in fi..i {
+                let fj = self.first[j];
+                let k0 = fi.max(fj);
+                let rj = &done[self.start[j]..self.start[j + 1]];
+                let s = dot(&row[k0 - fi..j - fi], &rj[k0 - fj..j - fj]);
+                row[j - fi] -= s;
+            }
+            let mut d = row[i - fi];
+            for j in fi..i {
+                let u = row[j - fi];
+                let lij = u / done[self.start[j + 1] - 1];
+                d -= u * lij;
+                row[j - fi] = lij;
+            }
+            if d == 0.0 || !d.is_finite() {
+                return Err(format!("LDLT breakdown at pivot {i} (d = {d:e})"));
+            }
+            row[i - fi] = d;
+        }
+        self.factored = true;
+        Ok(())
+    }
+
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+        let (perm, first, start, l, y) = (&self.perm, &self.first, &self.start, &self.l, &mut self.y);
+        checked_solve(self.factored, rhs, |mut m| {
+            let n = perm.len();
+            for (yi, &p) in y.iter_mut().zip(perm) {
+                *yi = m[(p, 0)];
+            }
+            for i in 0..n {
+                let s = dot(&l[start[i]..start[i + 1] - 1], &y[first[i]..i]);
+                y[i] -= s;
+            }
+            for i in 0..n {
+                y[i] /= l[start[i + 1] - 1];
+            }
+            for i in (0..n).rev() {
+                let xi = y[i];
+                let (head, _) = y.split_at_mut(i);
+                for (yj, lij) in head[first[i]..].iter_mut().zip(&l[start[i]..start[i + 1] - 1]) {
+                    *yj -= lij * xi;
+                }
+            }
+            for (yi, &p) in y.iter().zip(perm) {
+                m[(p, 0)] = *yi;
+            }
+        })
     }
 }
 
@@ -399,5 +711,330 @@ mod tests {
         }
         assert!(rel < 1e-13);
         assert_eq!(s.fallbacks(), 0);
+    }
+
+    /// Candidates for the symmetric factorization, timed side by side on tangents of
+    /// the beam, voxel-beam and hinge meshes. A benchmark, not a check (no timing is
+    /// asserted): `cargo test --release --lib factorization_candidates -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn factorization_candidates() {
+        use crate::fe::mesh::{Axis, Mesh, Order, Side as MeshSide};
+        use crate::fe::solid::Solid;
+        use crate::material::Law;
+        use faer::perm::PermRef;
+        use faer::sparse::linalg::SupernodalThreshold;
+        use std::time::Instant;
+
+        struct Faer {
+            sym: SymbolicCholesky<usize>,
+            l: Vec<f64>,
+            buf: MemBuffer,
+            llt: bool,
+            col_ptr: Vec<usize>,
+            row_idx: Vec<usize>,
+            ok: bool,
+        }
+        impl Faer {
+            fn new(p: &SparsePattern, perm: Option<&[usize]>, supernodal: bool, llt: bool) -> Self {
+                let n = p.n;
+                let s = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
+                let inv: Vec<usize> = match perm {
+                    Some(f) => {
+                        let mut v = vec![0; n];
+                        for (i, &o) in f.iter().enumerate() {
+                            v[o] = i;
+                        }
+                        v
+                    }
+                    None => Vec::new(),
+                };
+                let ordering = match perm {
+                    Some(f) => SymmetricOrdering::Custom(PermRef::new_checked(f, &inv, n)),
+                    None => SymmetricOrdering::Amd,
+                };
+                let params = cholesky::CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: if supernodal {
+                        SupernodalThreshold::FORCE_SUPERNODAL
+                    } else {
+                        SupernodalThreshold::FORCE_SIMPLICIAL
+                    },
+                    ..Default::default()
+                };
+                let sym = cholesky::factorize_symbolic_cholesky(s, Side::Lower, ordering, params).unwrap();
+                let req = StackReq::any_of(&[
+                    sym.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+                    sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                    sym.solve_in_place_scratch::<f64>(1, Par::Seq),
+                ]);
+                Self {
+                    l: vec![0.0; sym.len_val()],
+                    sym,
+                    buf: MemBuffer::new(req),
+                    llt,
+                    col_ptr: p.col_ptr.clone(),
+                    row_idx: p.row_idx.clone(),
+                    ok: false,
+                }
+            }
+            fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+                let n = self.col_ptr.len() - 1;
+                let s = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+                let m = SparseColMatRef::new(s, values);
+                let stack = MemStack::new(&mut self.buf);
+                let r = if self.llt {
+                    self.sym
+                        .factorize_numeric_llt(
+                            &mut self.l,
+                            m,
+                            Side::Lower,
+                            Default::default(),
+                            Par::Seq,
+                            stack,
+                            Default::default(),
+                        )
+                        .map(|_| ())
+                        .map_err(|e| format!("{e:?}"))
+                } else {
+                    self.sym
+                        .factorize_numeric_ldlt(
+                            &mut self.l,
+                            m,
+                            Side::Lower,
+                            Default::default(),
+                            Par::Seq,
+                            stack,
+                            Default::default(),
+                        )
+                        .map(|_| ())
+                        .map_err(|e| format!("{e:?}"))
+                };
+                self.ok = r.is_ok();
+                r
+            }
+            fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+                let stack = MemStack::new(&mut self.buf);
+                let (sym, l, llt) = (&self.sym, &self.l, self.llt);
+                checked_solve(self.ok, rhs, |m| {
+                    if llt {
+                        cholesky::LltRef::new(sym, l).solve_in_place_with_conj(Conj::No, m, Par::Seq, stack)
+                    } else {
+                        cholesky::LdltRef::new(sym, l).solve_in_place_with_conj(Conj::No, m, Par::Seq, stack)
+                    }
+                })
+            }
+        }
+        enum Cand {
+            Faer(Faer),
+            Env(EnvelopeLdlt),
+        }
+        impl Cand {
+            fn factor(&mut self, v: &[f64]) -> Result<(), String> {
+                match self {
+                    Cand::Faer(f) => f.factor(v),
+                    Cand::Env(e) => e.factor(v),
+                }
+            }
+            fn solve(&mut self, r: &mut [f64]) -> Result<(), String> {
+                match self {
+                    Cand::Faer(f) => f.solve(r),
+                    Cand::Env(e) => e.solve(r),
+                }
+            }
+            fn len_val(&self) -> usize {
+                match self {
+                    Cand::Faer(f) => f.l.len(),
+                    Cand::Env(e) => e.len_val(),
+                }
+            }
+            fn flops(&self) -> f64 {
+                match self {
+                    Cand::Faer(f) => match f.sym.raw() {
+                        cholesky::SymbolicCholeskyRaw::Simplicial(s) => s
+                            .col_ptr()
+                            .windows(2)
+                            .map(|w| {
+                                let c = (w[1] - w[0]).saturating_sub(1) as f64;
+                                c * (c + 1.0) / 2.0
+                            })
+                            .sum(),
+                        cholesky::SymbolicCholeskyRaw::Supernodal(_) => f64::NAN,
+                    },
+                    Cand::Env(e) => e.flops(),
+                }
+            }
+        }
+        fn median(mut v: Vec<f64>) -> f64 {
+            v.sort_by(|a, b| a.total_cmp(b));
+            v[v.len() / 2]
+        }
+
+        // (label, x widths and cells, y widths and cells, moduli by tag)
+        type Case = (String, Vec<f64>, Vec<usize>, Vec<f64>, Vec<usize>);
+        let beam = |nx: usize, ny: usize| -> Case {
+            (format!("beam Q2 {nx}×({ny}+{ny})"), vec![8e-3], vec![nx], vec![2.5e-4, 2.5e-4], vec![ny, ny])
+        };
+        let cases: Vec<Case> = vec![
+            beam(8, 1),
+            beam(24, 1),
+            beam(64, 2),
+            beam(96, 2),
+            beam(112, 3),
+            ("voxel beam Q2 32×(1+1)".into(), vec![8e-3], vec![32], vec![2.5e-4, 2.5e-4], vec![1, 1]),
+            (
+                "hinge Q2 6+8+6 × (2+2)".into(),
+                vec![2e-3, 1e-3, 2e-3],
+                vec![6, 8, 6],
+                vec![1.25e-4, 1.25e-4],
+                vec![2, 2],
+            ),
+            (
+                "hinge ×4 Q2 24+32+24 × (8+8)".into(),
+                vec![2e-3, 1e-3, 2e-3],
+                vec![24, 32, 24],
+                vec![1.25e-4, 1.25e-4],
+                vec![8, 8],
+            ),
+            ("square Q2 40×40".into(), vec![1e-2], vec![40], vec![1e-2], vec![40]),
+        ];
+        println!(
+            "| mesh | equations | candidate | entries of L | multiply–adds | symbolic (ms) | factor (ms) | solve (ms) | first residual | refined to 1e-13 (solves) | refined to REFINE_TARGET (solves) |"
+        );
+        println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        for (label, xw, xc, yw, yc) in cases {
+            let mesh = Mesh::structured(
+                &Axis::from_widths(0.0, &xw, &xc),
+                &Axis::from_widths(0.0, &yw, &yc),
+                Order::Quadratic,
+                |ix, iy| if xw.len() == 3 && ix != 1 { 2 } else { iy as u32 },
+            );
+            let (l, h): (f64, f64) = (xw.iter().sum(), yw.iter().sum());
+            let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+            let left = mesh.side_nodes(MeshSide::Left);
+            b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+            let nq = 9;
+            // Two layers 5 and 4 MPa; hinge tiles 50× stiffer than the hinge.
+            let laws: Vec<Law> = mesh
+                .tags
+                .iter()
+                .flat_map(|&t| {
+                    let g = match t {
+                        0 => 5e6,
+                        1 => 4e6,
+                        _ => 2.5e8,
+                    };
+                    std::iter::repeat_n(Law::neo_hookean(g), nq)
+                })
+                .collect();
+            let mut solid = Solid::new(mesh, b.build(), 1e-3, laws).unwrap();
+            // Bent into an arc with a tip rotation of 1 rad (geometric stiffness included).
+            let r = l;
+            let mut u = vec![0.0; solid.u.len()];
+            for (a, x) in solid.mesh.nodes.iter().enumerate() {
+                let (th, yc) = (x[0] / r, x[1] - h / 2.0);
+                u[2 * a] = (r - yc) * th.sin() - x[0];
+                u[2 * a + 1] = h / 2.0 + r - (r - yc) * th.cos() - x[1];
+            }
+            solid.assemble(&u, true).unwrap();
+            let p = solid.pattern.clone();
+            let values = solid.k_values.clone();
+            let n = p.n;
+            let rcm = reverse_cuthill_mckee(n, &p.col_ptr, &p.row_idx);
+            let identity: Vec<usize> = (0..n).collect();
+            let rhs: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.61).sin()).collect();
+            let mut names: Vec<(&str, Box<dyn Fn() -> Cand>)> = vec![
+                ("simplicial LDLᵀ, AMD (today)", Box::new(|| Cand::Faer(Faer::new(&p, None, false, false)))),
+                ("supernodal LDLᵀ, AMD", Box::new(|| Cand::Faer(Faer::new(&p, None, true, false)))),
+                ("supernodal LLᵀ, AMD", Box::new(|| Cand::Faer(Faer::new(&p, None, true, true)))),
+                (
+                    "simplicial LDLᵀ, mesh numbering",
+                    Box::new(|| Cand::Faer(Faer::new(&p, Some(&identity), false, false))),
+                ),
+                ("simplicial LDLᵀ, RCM", Box::new(|| Cand::Faer(Faer::new(&p, Some(&rcm), false, false)))),
+                ("supernodal LDLᵀ, RCM", Box::new(|| Cand::Faer(Faer::new(&p, Some(&rcm), true, false)))),
+                ("envelope LDLᵀ, RCM", Box::new(|| Cand::Env(EnvelopeLdlt::new(&p)))),
+            ];
+            let reps = if n > 4000 { 15 } else { 40 };
+            let chosen = SymmetricSolver::new(&p).unwrap();
+            println!("| {label} | {n} | SymmetricSolver chooses: {} | | | | | | | | |", chosen.factorization());
+            for (name, make) in names.drain(..) {
+                // The mesh numbering (rows of nodes along the beam) is 20–400× slower:
+                // a few repeats tell that.
+                let reps = if name.contains("mesh numbering") { 3 } else { reps };
+                let t0 = Instant::now();
+                let mut c = make();
+                let sym_s = t0.elapsed().as_secs_f64();
+                let mut fs = Vec::new();
+                let mut failed = None;
+                for _ in 0..reps {
+                    let t = Instant::now();
+                    if let Err(e) = c.factor(&values) {
+                        failed = Some(e);
+                        break;
+                    }
+                    fs.push(t.elapsed().as_secs_f64());
+                }
+                if let Some(e) = failed {
+                    println!(
+                        "| {label} | {n} | {name} | {} | | {:.2} | failed: {e} | | | | |",
+                        c.len_val(),
+                        sym_s * 1e3
+                    );
+                    continue;
+                }
+                let mut ss = Vec::new();
+                let mut x = rhs.clone();
+                for _ in 0..reps {
+                    x.copy_from_slice(&rhs);
+                    let t = Instant::now();
+                    c.solve(&mut x).unwrap();
+                    ss.push(t.elapsed().as_secs_f64());
+                }
+                let mut w = vec![0.0; n];
+                let first = relative_residual(&p, &values, &x, &rhs, &mut w);
+                // The refinement before REFINE_TARGET: to 1e-13, three steps at most.
+                let (mut xr, mut corr) = (vec![0.0; n], vec![0.0; n]);
+                let mut old_count = 1;
+                xr.copy_from_slice(&rhs);
+                c.solve(&mut xr).unwrap();
+                let mut old_rel = relative_residual(&p, &values, &xr, &rhs, &mut w);
+                for _ in 0..3 {
+                    if old_rel <= 1e-13 {
+                        break;
+                    }
+                    for i in 0..n {
+                        corr[i] = rhs[i] - w[i];
+                    }
+                    c.solve(&mut corr).unwrap();
+                    old_count += 1;
+                    for i in 0..n {
+                        xr[i] += corr[i];
+                    }
+                    old_rel = relative_residual(&p, &values, &xr, &rhs, &mut w);
+                }
+                let mut count = 0;
+                let refined = refine(
+                    &mut |v| {
+                        count += 1;
+                        c.solve(v)
+                    },
+                    &p,
+                    &values,
+                    &rhs,
+                    &mut xr,
+                    &mut w,
+                    &mut corr,
+                )
+                .unwrap();
+                println!(
+                    "| {label} | {n} | {name} | {} | {:.3e} | {:.2} | {:.3} | {:.3} | {first:.1e} | {old_rel:.1e} ({old_count}) | {refined:.1e} ({count}) |",
+                    c.len_val(),
+                    c.flops(),
+                    sym_s * 1e3,
+                    median(fs) * 1e3,
+                    median(ss) * 1e3
+                );
+            }
+        }
     }
 }
