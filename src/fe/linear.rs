@@ -713,6 +713,242 @@ mod tests {
         assert_eq!(s.fallbacks(), 0);
     }
 
+    /// A reproducible sequence in [−1, 1) (64-bit LCG), for test matrices.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    fn dense(p: &SparsePattern, values: &[f64]) -> nalgebra::DMatrix<f64> {
+        let mut m = nalgebra::DMatrix::zeros(p.n, p.n);
+        for c in 0..p.n {
+            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
+                m[(p.row_idx[k], c)] = values[k];
+            }
+        }
+        m
+    }
+
+    /// The reference: nalgebra's dense LU with partial pivoting.
+    fn dense_solve(p: &SparsePattern, values: &[f64], b: &[f64]) -> Vec<f64> {
+        let x = dense(p, values).lu().solve(&nalgebra::DVector::from_column_slice(b)).expect("nonsingular");
+        x.iter().copied().collect()
+    }
+
+    fn max_rel_diff(x: &[f64], y: &[f64]) -> f64 {
+        let scale = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        x.iter().zip(y).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale
+    }
+
+    /// A banded system whose unknowns are shuffled (so the ordering has to find the
+    /// band): overlapping "elements" of `width` consecutive band positions with random
+    /// symmetric matrices; `spd` adds MᵀM-type positivity, otherwise the diagonal gets
+    /// alternating signs and dominance (indefinite, nonsingular).
+    fn shuffled_band(n: usize, width: usize, spd: bool, seed: u64) -> (SparsePattern, Vec<f64>) {
+        let mut rng = Lcg(seed);
+        let mut shuffle: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = ((rng.next() + 1.0) * 0.5 * (i + 1) as f64) as usize % (i + 1);
+            shuffle.swap(i, j);
+        }
+        let d = DofMapBuilder::new(n, 1).build();
+        let n_el = n - width + 1;
+        let p = SparsePattern::new(&d, n_el, |e| (e..e + width).map(|k| shuffle[k]).collect());
+        let mut v = vec![0.0; p.nnz()];
+        for e in 0..n_el {
+            let mut ke = vec![0.0; width * width];
+            let b: Vec<f64> = (0..width * width).map(|_| rng.next()).collect();
+            for r in 0..width {
+                for s in 0..width {
+                    ke[r * width + s] = if spd {
+                        (0..width).map(|k| b[k * width + r] * b[k * width + s]).sum::<f64>()
+                    } else {
+                        0.5 * (b[r * width + s] + b[s * width + r])
+                    };
+                }
+            }
+            p.add_element(e, &ke, &mut v);
+        }
+        // Diagonal: SPD gets a small shift; indefinite gets ±(row sum + 1), so that the
+        // matrix is diagonally dominant with both signs on its diagonal.
+        for c in 0..n {
+            let row_sum: f64 = (p.col_ptr[c]..p.col_ptr[c + 1]).map(|k| v[k].abs()).sum();
+            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
+                if p.row_idx[k] == c {
+                    v[k] = if spd {
+                        v[k] + 1e-3
+                    } else if c % 2 == 0 {
+                        row_sum + 1.0
+                    } else {
+                        -(row_sum + 1.0)
+                    };
+                }
+            }
+        }
+        (p, v)
+    }
+
+    fn bandwidth(p: &SparsePattern, perm: &[usize]) -> usize {
+        let mut inv = vec![0; p.n];
+        for (i, &o) in perm.iter().enumerate() {
+            inv[o] = i;
+        }
+        let mut b = 0;
+        for c in 0..p.n {
+            for &r in &p.row_idx[p.col_ptr[c]..p.col_ptr[c + 1]] {
+                b = b.max(inv[r].abs_diff(inv[c]));
+            }
+        }
+        b
+    }
+
+    /// Reverse Cuthill–McKee on a shuffled band of width w finds a bandwidth of at most
+    /// w − 1 (the band's own); the shuffled numbering is far wider.
+    #[test]
+    fn reverse_cuthill_mckee_recovers_a_shuffled_band() {
+        for width in [2, 3, 5] {
+            let (p, _) = shuffled_band(300, width, true, 7 + width as u64);
+            let identity: Vec<usize> = (0..p.n).collect();
+            assert!(bandwidth(&p, &identity) > 50, "the shuffle spreads the band");
+            let perm = reverse_cuthill_mckee(p.n, &p.col_ptr, &p.row_idx);
+            let mut sorted = perm.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, identity, "a permutation");
+            assert!(bandwidth(&p, &perm) <= width - 1, "width {width}: bandwidth {}", bandwidth(&p, &perm));
+        }
+    }
+
+    /// The envelope LDLᵀ against the dense LU on random SPD and symmetric indefinite
+    /// banded systems, through the solver the rest of the code uses.
+    #[test]
+    fn envelope_ldlt_matches_a_dense_solve_on_random_banded_systems() {
+        for (spd, seed) in [(true, 1), (true, 2), (false, 3), (false, 4)] {
+            let (p, v) = shuffled_band(400, 4, spd, seed);
+            let mut rng = Lcg(100 + seed);
+            let b: Vec<f64> = (0..p.n).map(|_| rng.next()).collect();
+            let reference = dense_solve(&p, &v, &b);
+            let mut s = SymmetricSolver::new(&p).unwrap();
+            assert_eq!(s.factorization(), "envelope LDLT");
+            s.factor(&p, &v).unwrap();
+            let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+            let rel = s.solve_refined(&p, &v, &b, &mut x, &mut w, &mut c).unwrap();
+            let err = max_rel_diff(&x, &reference);
+            assert!(rel < 1e-12 && err < 1e-10, "spd {spd}: residual {rel:e}, error {err:e}");
+            assert_eq!(s.fallbacks(), 0);
+            if !spd {
+                let neg = dense(&p, &v).symmetric_eigenvalues().iter().filter(|&&e| e < 0.0).count();
+                assert!(neg > 100, "indefinite: {neg} negative eigenvalues");
+            }
+        }
+    }
+
+    /// A real tangent: a two-layer Q9 beam bent into an arc (tip rotation 1 rad, so the
+    /// geometric stiffness is in the tangent), solved against the dense LU.
+    #[test]
+    fn envelope_ldlt_matches_a_dense_solve_on_a_bent_beam_tangent() {
+        use crate::fe::mesh::{Axis, Mesh, Order, Side as MeshSide};
+        use crate::fe::solid::Solid;
+        use crate::material::Law;
+        let (l, h) = (8e-3, 5e-4);
+        let mesh =
+            Mesh::structured(&Axis::uniform(0.0, l, 24), &Axis::uniform(0.0, h, 2), Order::Quadratic, |_, iy| {
+                iy as u32
+            });
+        let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+        let left = mesh.side_nodes(MeshSide::Left);
+        b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+        let laws: Vec<Law> = mesh
+            .tags
+            .iter()
+            .flat_map(|&t| std::iter::repeat_n(Law::neo_hookean(if t == 0 { 5e6 } else { 4e6 }), 9))
+            .collect();
+        let mut solid = Solid::new(mesh, b.build(), 1e-3, laws).unwrap();
+        let mut u = vec![0.0; solid.u.len()];
+        for (a, x) in solid.mesh.nodes.iter().enumerate() {
+            let (th, yc) = (x[0] / l, x[1] - h / 2.0);
+            u[2 * a] = (l - yc) * th.sin() - x[0];
+            u[2 * a + 1] = h / 2.0 + l - (l - yc) * th.cos() - x[1];
+        }
+        solid.assemble(&u, true).unwrap();
+        let (p, v) = (solid.pattern.clone(), solid.k_values.clone());
+        let rhs = solid.r.clone();
+        let reference = dense_solve(&p, &v, &rhs);
+        let mut s = SymmetricSolver::new(&p).unwrap();
+        assert_eq!(s.factorization(), "envelope LDLT");
+        s.factor(&p, &v).unwrap();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
+        let err = max_rel_diff(&x, &reference);
+        assert!(rel <= REFINE_TARGET && err < 1e-8, "residual {rel:e}, error {err:e}");
+    }
+
+    /// A square grid: the envelope would do several times the work of AMD, so the
+    /// solver keeps the sparse factorization, which also matches the dense solve.
+    #[test]
+    fn square_grid_keeps_the_sparse_factorization() {
+        let k = 30;
+        let mut b = DofMapBuilder::new((k + 1) * (k + 1), 1);
+        b.fix(0, 0);
+        let d = b.build();
+        let node = |i: usize, j: usize| j * (k + 1) + i;
+        let p = SparsePattern::new(&d, k * k, |e| {
+            let (i, j) = (e % k, e / k);
+            vec![node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)]
+        });
+        // The Q1 Laplacian element matrix on a unit square cell.
+        let ke = [4.0, -1.0, -2.0, -1.0, -1.0, 4.0, -1.0, -2.0, -2.0, -1.0, 4.0, -1.0, -1.0, -2.0, -1.0, 4.0]
+            .map(|x| x / 6.0);
+        let mut v = vec![0.0; p.nnz()];
+        for e in 0..k * k {
+            p.add_element(e, &ke, &mut v);
+        }
+        let rhs: Vec<f64> = (0..p.n).map(|i| ((i as f64) * 0.37).sin()).collect();
+        let reference = dense_solve(&p, &v, &rhs);
+        let mut s = SymmetricSolver::new(&p).unwrap();
+        assert_eq!(s.factorization(), "sparse LDLT");
+        s.factor(&p, &v).unwrap();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
+        let err = max_rel_diff(&x, &reference);
+        assert!(rel <= REFINE_TARGET && err < 1e-9, "residual {rel:e}, error {err:e}");
+    }
+
+    /// Refinement with a factorization of a slightly different matrix (1e-4 relative):
+    /// each step gains about four orders (1e-4 → 1e-8 → 1e-12), so it reaches the target
+    /// after two corrections, where a single solve stays at about 1e-4.
+    #[test]
+    fn refinement_reaches_the_target_from_an_inexact_factorization() {
+        let (p, v) = shuffled_band(200, 3, true, 11);
+        let perturbed: Vec<f64> = v.iter().map(|x| x * (1.0 + 1e-4)).collect();
+        let mut env = EnvelopeLdlt::new(&p);
+        env.factor(&perturbed).unwrap();
+        let b: Vec<f64> = (0..p.n).map(|i| 1.0 + (i % 7) as f64).collect();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let mut solves = 0;
+        let rel = refine(
+            &mut |r| {
+                solves += 1;
+                env.solve(r)
+            },
+            &p,
+            &v,
+            &b,
+            &mut x,
+            &mut w,
+            &mut c,
+        )
+        .unwrap();
+        let mut x1 = b.clone();
+        env.solve(&mut x1).unwrap();
+        let first = relative_residual(&p, &v, &x1, &b, &mut w);
+        assert!(first > 1e-5, "one solve is inexact: {first:e}");
+        assert!(rel <= 1e-11 && solves == 3, "{rel:e} after {solves} solves");
+        assert!(max_rel_diff(&x, &dense_solve(&p, &v, &b)) < 1e-9);
+    }
+
     /// Candidates for the symmetric factorization, timed side by side on tangents of
     /// the beam, voxel-beam and hinge meshes. A benchmark, not a check (no timing is
     /// asserted): `cargo test --release --lib factorization_candidates -- --ignored --nocapture`.
