@@ -1,18 +1,29 @@
-//! Sparse direct solvers with faer's low-level API: the symbolic factorization
-//! (ordering, elimination structure) is computed once per pattern; each Newton iteration
-//! only refactors numerically into preallocated storage and solves with preallocated
-//! scratch. faer runs sequentially here: parallelism comes from running samples side by
-//! side.
+//! Sparse direct solvers: the symbolic analysis (ordering, elimination structure) is
+//! computed once per pattern; each Newton iteration only refactors numerically into
+//! preallocated storage and solves with preallocated scratch. Everything runs
+//! sequentially: parallelism comes from running samples side by side.
 //!
-//! Symmetric systems (the hyperelastic tangent, heat) use a simplicial LDLᵀ with AMD
-//! ordering, 5–9× faster than the simplicial LU on the beam meshes (`morphgen bench`).
+//! Symmetric systems (the hyperelastic tangent, heat) use LDLᵀ, in one of two forms
+//! chosen per pattern by the work each would do ([`ENVELOPE_FLOP_RATIO`]):
+//! - an envelope (skyline) LDLᵀ on a reverse Cuthill–McKee ordering, for long thin
+//!   meshes (the beams, the hinge), where the band is a few columns of nodes wide. Its
+//!   rows are dense, so the kernel is a contiguous dot product. It is hand-written
+//!   because it was measured faster (`factorization_candidates` in the tests, an
+//!   `--ignored` benchmark): on the beam meshes 1.6–2.4× faster than faer's simplicial
+//!   LDLᵀ with AMD and about as fast as faer's supernodal one, while faer's own kernels
+//!   on the same RCM ordering gain nothing. The Rust sparse factorizations (faer,
+//!   nalgebra-sparse, sprs-ldl) are simplicial or supernodal; banded ones sit in C
+//!   libraries (LAPACK's banded Cholesky, SPD only; GSL);
+//! - faer's simplicial LDLᵀ with AMD ordering otherwise (squarish meshes, where the
+//!   envelope grows with the width), 5–9× faster than the simplicial LU.
+//!
 //! LDLᵀ does not pivot, so an indefinite or nearly singular tangent can lose accuracy:
 //! every solve is refined and its residual checked. A solver whose LDLᵀ breaks down, or
 //! whose refined residual is above [`FALLBACK_RESIDUAL`] while LU does at least 10×
 //! better on the same system, switches to LU for the rest of its life. When LU is no
 //! better, the floor is the conditioning (stiff tiles on a soft hinge reach 1e-7 with
 //! either), and LDLᵀ stays.
-//! The supernodal variants are not used (faer 0.24 reports accuracy problems there).
+//! faer's supernodal variants are not used (faer 0.24 reports accuracy problems there).
 
 use crate::fe::assembly::SparsePattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -255,7 +266,7 @@ pub const ENVELOPE_FLOP_RATIO: f64 = 1.5;
 /// The LDLᵀ a [`SymmetricSolver`] chose for its pattern.
 enum Ldlt {
     Envelope(EnvelopeLdlt),
-    Sparse(SparseLdlt),
+    Sparse(Box<SparseLdlt>),
 }
 
 /// The solver of a symmetric system: LDLᵀ, with LU as the fallback (module doc).
@@ -279,7 +290,7 @@ impl SymmetricSolver {
         let ldlt = if envelope.flops() <= ENVELOPE_FLOP_RATIO * sparse.flops() {
             Ldlt::Envelope(envelope)
         } else {
-            Ldlt::Sparse(sparse)
+            Ldlt::Sparse(Box::new(sparse))
         };
         Ok(Self {
             ldlt,
@@ -817,7 +828,7 @@ mod tests {
             let mut sorted = perm.clone();
             sorted.sort_unstable();
             assert_eq!(sorted, identity, "a permutation");
-            assert!(bandwidth(&p, &perm) <= width - 1, "width {width}: bandwidth {}", bandwidth(&p, &perm));
+            assert!(bandwidth(&p, &perm) < width, "width {width}: bandwidth {}", bandwidth(&p, &perm));
         }
     }
 
@@ -1061,7 +1072,7 @@ mod tests {
             }
         }
         enum Cand {
-            Faer(Faer),
+            Faer(Box<Faer>),
             Env(EnvelopeLdlt),
         }
         impl Cand {
@@ -1134,9 +1145,9 @@ mod tests {
             ("square Q2 40×40".into(), vec![1e-2], vec![40], vec![1e-2], vec![40]),
         ];
         println!(
-            "| mesh | equations | candidate | entries of L | multiply–adds | symbolic (ms) | factor (ms) | solve (ms) | first residual | refined to 1e-13 (solves) | refined to REFINE_TARGET (solves) |"
+            "| mesh | equations | candidate | entries of L | multiply–adds | symbolic (ms) | factor (ms) | solve (ms) | first residual | refined to 1e-13 (solves) | refined to REFINE_TARGET (solves) | factor + refined solve to 1e-13 (ms) | factor + refined solve to REFINE_TARGET (ms) |"
         );
-        println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+        println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for (label, xw, xc, yw, yc) in cases {
             let mesh = Mesh::structured(
                 &Axis::from_widths(0.0, &xw, &xc),
@@ -1178,21 +1189,22 @@ mod tests {
             let rcm = reverse_cuthill_mckee(n, &p.col_ptr, &p.row_idx);
             let identity: Vec<usize> = (0..n).collect();
             let rhs: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.61).sin()).collect();
-            let mut names: Vec<(&str, Box<dyn Fn() -> Cand>)> = vec![
-                ("simplicial LDLᵀ, AMD (today)", Box::new(|| Cand::Faer(Faer::new(&p, None, false, false)))),
-                ("supernodal LDLᵀ, AMD", Box::new(|| Cand::Faer(Faer::new(&p, None, true, false)))),
-                ("supernodal LLᵀ, AMD", Box::new(|| Cand::Faer(Faer::new(&p, None, true, true)))),
+            type Make<'a> = Box<dyn Fn() -> Cand + 'a>;
+            let mut names: Vec<(&str, Make)> = vec![
+                ("simplicial LDLᵀ, AMD (today)", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, None, false, false))))),
+                ("supernodal LDLᵀ, AMD", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, None, true, false))))),
+                ("supernodal LLᵀ, AMD", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, None, true, true))))),
                 (
                     "simplicial LDLᵀ, mesh numbering",
-                    Box::new(|| Cand::Faer(Faer::new(&p, Some(&identity), false, false))),
+                    Box::new(|| Cand::Faer(Box::new(Faer::new(&p, Some(&identity), false, false)))),
                 ),
-                ("simplicial LDLᵀ, RCM", Box::new(|| Cand::Faer(Faer::new(&p, Some(&rcm), false, false)))),
-                ("supernodal LDLᵀ, RCM", Box::new(|| Cand::Faer(Faer::new(&p, Some(&rcm), true, false)))),
+                ("simplicial LDLᵀ, RCM", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, Some(&rcm), false, false))))),
+                ("supernodal LDLᵀ, RCM", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, Some(&rcm), true, false))))),
                 ("envelope LDLᵀ, RCM", Box::new(|| Cand::Env(EnvelopeLdlt::new(&p)))),
             ];
-            let reps = if n > 4000 { 15 } else { 40 };
+            let reps = if n > 4000 { 25 } else { 40 };
             let chosen = SymmetricSolver::new(&p).unwrap();
-            println!("| {label} | {n} | SymmetricSolver chooses: {} | | | | | | | | |", chosen.factorization());
+            println!("| {label} | {n} | SymmetricSolver chooses: {} | | | | | | | | | | |", chosen.factorization());
             for (name, make) in names.drain(..) {
                 // The mesh numbering (rows of nodes along the beam) is 20–400× slower:
                 // a few repeats tell that.
@@ -1212,7 +1224,7 @@ mod tests {
                 }
                 if let Some(e) = failed {
                     println!(
-                        "| {label} | {n} | {name} | {} | | {:.2} | failed: {e} | | | | |",
+                        "| {label} | {n} | {name} | {} | | {:.2} | failed: {e} | | | | | | |",
                         c.len_val(),
                         sym_s * 1e3
                     );
@@ -1229,46 +1241,68 @@ mod tests {
                 let mut w = vec![0.0; n];
                 let first = relative_residual(&p, &values, &x, &rhs, &mut w);
                 // The refinement before REFINE_TARGET: to 1e-13, three steps at most.
-                let (mut xr, mut corr) = (vec![0.0; n], vec![0.0; n]);
-                let mut old_count = 1;
-                xr.copy_from_slice(&rhs);
-                c.solve(&mut xr).unwrap();
-                let mut old_rel = relative_residual(&p, &values, &xr, &rhs, &mut w);
-                for _ in 0..3 {
-                    if old_rel <= 1e-13 {
-                        break;
-                    }
-                    for i in 0..n {
-                        corr[i] = rhs[i] - w[i];
-                    }
-                    c.solve(&mut corr).unwrap();
-                    old_count += 1;
-                    for i in 0..n {
-                        xr[i] += corr[i];
-                    }
-                    old_rel = relative_residual(&p, &values, &xr, &rhs, &mut w);
-                }
-                let mut count = 0;
-                let refined = refine(
-                    &mut |v| {
+                let old_refine = |c: &mut Cand, xr: &mut [f64], w: &mut [f64], corr: &mut [f64]| {
+                    let mut count = 1;
+                    xr.copy_from_slice(&rhs);
+                    c.solve(xr).unwrap();
+                    let mut rel = relative_residual(&p, &values, xr, &rhs, w);
+                    for _ in 0..3 {
+                        if rel <= 1e-13 {
+                            break;
+                        }
+                        for i in 0..n {
+                            corr[i] = rhs[i] - w[i];
+                        }
+                        c.solve(corr).unwrap();
                         count += 1;
-                        c.solve(v)
-                    },
-                    &p,
-                    &values,
-                    &rhs,
-                    &mut xr,
-                    &mut w,
-                    &mut corr,
-                )
-                .unwrap();
+                        for i in 0..n {
+                            xr[i] += corr[i];
+                        }
+                        rel = relative_residual(&p, &values, xr, &rhs, w);
+                    }
+                    (rel, count)
+                };
+                let new_refine = |c: &mut Cand, xr: &mut [f64], w: &mut [f64], corr: &mut [f64]| {
+                    let mut count = 0;
+                    let rel = refine(
+                        &mut |v| {
+                            count += 1;
+                            c.solve(v)
+                        },
+                        &p,
+                        &values,
+                        &rhs,
+                        xr,
+                        w,
+                        corr,
+                    )
+                    .unwrap();
+                    (rel, count)
+                };
+                let (mut xr, mut corr) = (vec![0.0; n], vec![0.0; n]);
+                let (old_rel, old_count) = old_refine(&mut c, &mut xr, &mut w, &mut corr);
+                let (refined, count) = new_refine(&mut c, &mut xr, &mut w, &mut corr);
+                // A Newton iteration's linear algebra: factorization and refined solve.
+                let (mut it_old, mut it_new) = (Vec::new(), Vec::new());
+                for _ in 0..reps {
+                    let t = Instant::now();
+                    c.factor(&values).unwrap();
+                    old_refine(&mut c, &mut xr, &mut w, &mut corr);
+                    it_old.push(t.elapsed().as_secs_f64());
+                    let t = Instant::now();
+                    c.factor(&values).unwrap();
+                    new_refine(&mut c, &mut xr, &mut w, &mut corr);
+                    it_new.push(t.elapsed().as_secs_f64());
+                }
                 println!(
-                    "| {label} | {n} | {name} | {} | {:.3e} | {:.2} | {:.3} | {:.3} | {first:.1e} | {old_rel:.1e} ({old_count}) | {refined:.1e} ({count}) |",
+                    "| {label} | {n} | {name} | {} | {:.3e} | {:.2} | {:.3} | {:.3} | {first:.1e} | {old_rel:.1e} ({old_count}) | {refined:.1e} ({count}) | {:.3} | {:.3} |",
                     c.len_val(),
                     c.flops(),
                     sym_s * 1e3,
                     median(fs) * 1e3,
-                    median(ss) * 1e3
+                    median(ss) * 1e3,
+                    median(it_old) * 1e3,
+                    median(it_new) * 1e3
                 );
             }
         }
