@@ -9,7 +9,7 @@
 //!   meshes (the beams, the hinge), where the band is a few columns of nodes wide. Its
 //!   rows are dense, so the kernel is a contiguous dot product. It is hand-written
 //!   because it was measured faster (`factorization_candidates` in the tests, an
-//!   `--ignored` benchmark): on the beam meshes 1.6–2.4× faster than faer's simplicial
+//!   `--ignored` benchmark): on the beam meshes 1.5–2.3× faster than faer's simplicial
 //!   LDLᵀ with AMD and about as fast as faer's supernodal one, while faer's own kernels
 //!   on the same RCM ordering gain nothing. The Rust sparse factorizations (faer,
 //!   nalgebra-sparse, sprs-ldl) are simplicial or supernodal; banded ones sit in C
@@ -257,10 +257,11 @@ impl SparseLdlt {
 
 /// An envelope factorization is chosen while its multiply–adds are at most this many
 /// times those of the sparse (AMD) one. Per multiply–add its dense row kernel was
-/// 1.5–2.8× faster than faer's simplicial kernel on beam, hinge and square Q2 meshes
+/// 1.5–3× faster than faer's simplicial kernel on beam, hinge and square Q2 meshes
 /// (`factorization_candidates` below); the lower end keeps it from ever being the slower
-/// choice. On the beam meshes the two do the same work (RCM and AMD give the same fill
-/// to ±10 %); a square mesh has 8× the multiply–adds in its envelope and stays sparse.
+/// choice. On the beam meshes the two do about the same work (the envelope has 5–10 %
+/// more entries than AMD's factor); a square mesh has 8× the multiply–adds in its
+/// envelope and stays sparse.
 pub const ENVELOPE_FLOP_RATIO: f64 = 1.5;
 
 /// The LDLᵀ a [`SymmetricSolver`] chose for its pattern.
