@@ -288,7 +288,10 @@ impl SymmetricSolver {
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
         let envelope = EnvelopeLdlt::new(pattern);
         let sparse = SparseLdlt::new(pattern)?;
-        let ldlt = if envelope.flops() <= ENVELOPE_FLOP_RATIO * sparse.flops() {
+        // Tallying the envelope's multiply–adds takes time proportional to its size, so
+        // an envelope far larger than AMD's factor is ruled out before it is tallied.
+        let small = envelope.len_val() <= 4 * sparse.symbolic.len_val();
+        let ldlt = if small && envelope.flops() <= ENVELOPE_FLOP_RATIO * sparse.flops() {
             Ldlt::Envelope(envelope)
         } else {
             Ldlt::Sparse(Box::new(sparse))
