@@ -1,18 +1,29 @@
-//! Sparse direct solvers with faer's low-level API: the symbolic factorization
-//! (ordering, elimination structure) is computed once per pattern; each Newton iteration
-//! only refactors numerically into preallocated storage and solves with preallocated
-//! scratch. faer runs sequentially here: parallelism comes from running samples side by
-//! side.
+//! Sparse direct solvers: the symbolic analysis (ordering, elimination structure) is
+//! computed once per pattern; each Newton iteration only refactors numerically into
+//! preallocated storage and solves with preallocated scratch. Everything runs
+//! sequentially: parallelism comes from running samples side by side.
 //!
-//! Symmetric systems (the hyperelastic tangent, heat) use a simplicial LDLᵀ with AMD
-//! ordering, 5–9× faster than the simplicial LU on the beam meshes (`morphgen bench`).
+//! Symmetric systems (the hyperelastic tangent, heat) use LDLᵀ, in one of two forms
+//! chosen per pattern by the work each would do ([`ENVELOPE_FLOP_RATIO`]):
+//! - an envelope (skyline) LDLᵀ on a reverse Cuthill–McKee ordering, for long thin
+//!   meshes (the beams, the hinge), where the band is a few columns of nodes wide. Its
+//!   rows are dense, so the kernel is a contiguous dot product. It is hand-written
+//!   because it was measured faster (`factorization_candidates` in the tests, an
+//!   `--ignored` benchmark): on the beam meshes 1.5–2.3× faster than faer's simplicial
+//!   LDLᵀ with AMD and about as fast as faer's supernodal one, while faer's own kernels
+//!   on the same RCM ordering gain nothing. The Rust sparse factorizations (faer,
+//!   nalgebra-sparse, sprs-ldl) are simplicial or supernodal; banded ones sit in C
+//!   libraries (LAPACK's banded Cholesky, SPD only; GSL);
+//! - faer's simplicial LDLᵀ with AMD ordering otherwise (squarish meshes, where the
+//!   envelope grows with the width), 5–9× faster than the simplicial LU.
+//!
 //! LDLᵀ does not pivot, so an indefinite or nearly singular tangent can lose accuracy:
 //! every solve is refined and its residual checked. A solver whose LDLᵀ breaks down, or
 //! whose refined residual is above [`FALLBACK_RESIDUAL`] while LU does at least 10×
 //! better on the same system, switches to LU for the rest of its life. When LU is no
 //! better, the floor is the conditioning (stiff tiles on a soft hinge reach 1e-7 with
 //! either), and LDLᵀ stays.
-//! The supernodal variants are not used (faer 0.24 reports accuracy problems there).
+//! faer's supernodal variants are not used (faer 0.24 reports accuracy problems there).
 
 use crate::fe::assembly::SparsePattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -99,8 +110,16 @@ fn checked_solve(factored: bool, rhs: &mut [f64], solve: impl FnOnce(MatMut<'_, 
     Ok(())
 }
 
+/// Iterative refinement stops at this relative residual: 1e4 below what Newton accepts
+/// (1e-6) and 1e3 below [`FALLBACK_RESIDUAL`]. A linear error this small changes the
+/// Newton iterate far below its own tolerance. On the beam and hinge tangents the first
+/// LDLᵀ solve is at 1e-12–2e-10 and refinement stalls there (conditioning), so a
+/// tighter target only adds solves that gain nothing.
+pub const REFINE_TARGET: f64 = 1e-10;
+
 /// Solves A x = b (x overwritten) with `solve` and up to three steps of iterative
-/// refinement; returns the final relative residual ‖A x − b‖∞/‖b‖∞.
+/// refinement, stopping at [`REFINE_TARGET`] or when a step does not halve the residual
+/// (the better iterate is kept); returns the final relative residual ‖A x − b‖∞/‖b‖∞.
 fn refine(
     solve: &mut dyn FnMut(&mut [f64]) -> Result<(), String>,
     pattern: &SparsePattern,
@@ -115,7 +134,7 @@ fn refine(
     solve(x)?;
     let mut rel = relative_residual(pattern, values, x, b, work);
     for _ in 0..3 {
-        if rel <= 1e-13 {
+        if rel <= REFINE_TARGET {
             break;
         }
         for i in 0..b.len() {
@@ -123,9 +142,17 @@ fn refine(
         }
         solve(correction)?;
         for i in 0..b.len() {
-            x[i] += correction[i];
+            correction[i] += x[i];
         }
-        rel = relative_residual(pattern, values, x, b, work);
+        let trial = relative_residual(pattern, values, correction, b, work);
+        if trial < rel {
+            x.copy_from_slice(correction);
+        }
+        let halved = trial <= 0.5 * rel;
+        rel = rel.min(trial);
+        if !halved {
+            break;
+        }
     }
     Ok(rel)
 }
@@ -180,6 +207,22 @@ impl SparseLdlt {
         })
     }
 
+    /// Multiply–adds of one numeric factorization, Σⱼ cⱼ(cⱼ + 1)/2 over the columns of L
+    /// (cⱼ entries below the diagonal): the measure [`EnvelopeLdlt::flops`] uses.
+    pub fn flops(&self) -> f64 {
+        match self.symbolic.raw() {
+            cholesky::SymbolicCholeskyRaw::Simplicial(s) => s
+                .col_ptr()
+                .windows(2)
+                .map(|w| {
+                    let c = (w[1] - w[0]).saturating_sub(1) as f64;
+                    c * (c + 1.0) / 2.0
+                })
+                .sum(),
+            cholesky::SymbolicCholeskyRaw::Supernodal(_) => f64::INFINITY,
+        }
+    }
+
     pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
         let _phase = crate::profile::scope(crate::profile::Phase::Factorization);
         let n = self.col_ptr.len() - 1;
@@ -212,9 +255,24 @@ impl SparseLdlt {
     }
 }
 
+/// An envelope factorization is chosen while its multiply–adds are at most this many
+/// times those of the sparse (AMD) one. Per multiply–add its dense row kernel was
+/// 1.5–3× faster than faer's simplicial kernel on beam, hinge and square Q2 meshes
+/// (`factorization_candidates` below); the lower end keeps it from ever being the slower
+/// choice. On the beam meshes the two do about the same work (the envelope has 5–10 %
+/// more entries than AMD's factor); a square mesh has 8× the multiply–adds in its
+/// envelope and stays sparse.
+pub const ENVELOPE_FLOP_RATIO: f64 = 1.5;
+
+/// The LDLᵀ a [`SymmetricSolver`] chose for its pattern.
+enum Ldlt {
+    Envelope(EnvelopeLdlt),
+    Sparse(Box<SparseLdlt>),
+}
+
 /// The solver of a symmetric system: LDLᵀ, with LU as the fallback (module doc).
 pub struct SymmetricSolver {
-    ldlt: SparseLdlt,
+    ldlt: Ldlt,
     /// Built on first need from the pattern the caller passes.
     lu: Option<SparseLu>,
     use_lu: bool,
@@ -228,8 +286,18 @@ pub struct SymmetricSolver {
 
 impl SymmetricSolver {
     pub fn new(pattern: &SparsePattern) -> Result<Self, String> {
+        let envelope = EnvelopeLdlt::new(pattern);
+        let sparse = SparseLdlt::new(pattern)?;
+        // Tallying the envelope's multiply–adds takes time proportional to its size, so
+        // an envelope far larger than AMD's factor is ruled out before it is tallied.
+        let small = envelope.len_val() <= 4 * sparse.symbolic.len_val();
+        let ldlt = if small && envelope.flops() <= ENVELOPE_FLOP_RATIO * sparse.flops() {
+            Ldlt::Envelope(envelope)
+        } else {
+            Ldlt::Sparse(Box::new(sparse))
+        };
         Ok(Self {
-            ldlt: SparseLdlt::new(pattern)?,
+            ldlt,
             lu: None,
             use_lu: false,
             threshold: FALLBACK_RESIDUAL,
@@ -241,6 +309,15 @@ impl SymmetricSolver {
     /// Times this solver switched from LDLᵀ to LU (0 or 1).
     pub fn fallbacks(&self) -> usize {
         self.fallbacks
+    }
+
+    /// The factorization in use: "envelope LDLT", "sparse LDLT" or "LU".
+    pub fn factorization(&self) -> &'static str {
+        match (&self.ldlt, self.use_lu) {
+            (_, true) => "LU",
+            (Ldlt::Envelope(_), false) => "envelope LDLT",
+            (Ldlt::Sparse(_), false) => "sparse LDLT",
+        }
     }
 
     fn factor_lu(&mut self, pattern: &SparsePattern, values: &[f64]) -> Result<(), String> {
@@ -264,7 +341,11 @@ impl SymmetricSolver {
         if self.use_lu {
             return self.factor_lu(pattern, values);
         }
-        match self.ldlt.factor(values) {
+        let r = match &mut self.ldlt {
+            Ldlt::Envelope(e) => e.factor(values),
+            Ldlt::Sparse(s) => s.factor(values),
+        };
+        match r {
             Ok(()) => Ok(()),
             Err(e) if e.starts_with("non-finite entry") => Err(e),
             Err(_) => {
@@ -277,7 +358,10 @@ impl SymmetricSolver {
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
         match (&mut self.lu, self.use_lu) {
             (Some(lu), true) => lu.solve(rhs),
-            _ => self.ldlt.solve(rhs),
+            _ => match &mut self.ldlt {
+                Ldlt::Envelope(e) => e.solve(rhs),
+                Ldlt::Sparse(s) => s.solve(rhs),
+            },
         }
     }
 
@@ -316,6 +400,249 @@ impl SymmetricSolver {
             self.threshold = 10.0 * r;
             Ok(r)
         }
+    }
+}
+
+/// Reverse Cuthill–McKee ordering of the graph of a structurally symmetric pattern:
+/// `perm[new] = old`. Each connected component starts from a pseudo-peripheral vertex
+/// (George–Liu), and neighbours are visited by increasing degree, index breaking ties,
+/// so the ordering depends on the pattern only.
+pub fn reverse_cuthill_mckee(n: usize, col_ptr: &[usize], row_idx: &[usize]) -> Vec<usize> {
+    let degree: Vec<usize> = (0..n).map(|v| col_ptr[v + 1] - col_ptr[v]).collect();
+    let mut placed = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut level = vec![usize::MAX; n];
+    let mut queue = Vec::with_capacity(n);
+    let mut neighbours = Vec::new();
+    // Breadth-first levels from `root` over the unplaced vertices; returns the visited
+    // vertices in order and the eccentricity of `root`.
+    let bfs = |root: usize, level: &mut Vec<usize>, queue: &mut Vec<usize>, placed: &[bool]| -> usize {
+        for &v in queue.iter() {
+            level[v] = usize::MAX;
+        }
+        queue.clear();
+        queue.push(root);
+        level[root] = 0;
+        let mut head = 0;
+        let mut depth = 0;
+        while head < queue.len() {
+            let v = queue[head];
+            head += 1;
+            depth = level[v];
+            for &w in &row_idx[col_ptr[v]..col_ptr[v + 1]] {
+                if !placed[w] && level[w] == usize::MAX {
+                    level[w] = level[v] + 1;
+                    queue.push(w);
+                }
+            }
+        }
+        depth
+    };
+    for seed in 0..n {
+        if placed[seed] {
+            continue;
+        }
+        // The lowest-degree vertex of this component, then pseudo-peripheral search.
+        let _ = bfs(seed, &mut level, &mut queue, &placed);
+        let mut root = *queue.iter().min_by_key(|&&v| (degree[v], v)).unwrap_or(&seed);
+        let mut ecc = bfs(root, &mut level, &mut queue, &placed);
+        loop {
+            let far =
+                queue.iter().filter(|&&v| level[v] == ecc).min_by_key(|&&v| (degree[v], v)).copied().unwrap_or(root);
+            let e = bfs(far, &mut level, &mut queue, &placed);
+            if e > ecc {
+                root = far;
+                ecc = e;
+            } else {
+                let _ = bfs(root, &mut level, &mut queue, &placed);
+                break;
+            }
+        }
+        for &v in queue.iter() {
+            level[v] = usize::MAX;
+        }
+        // Cuthill–McKee from the root.
+        let begin = order.len();
+        order.push(root);
+        placed[root] = true;
+        let mut head = begin;
+        while head < order.len() {
+            let v = order[head];
+            head += 1;
+            neighbours.clear();
+            neighbours.extend(row_idx[col_ptr[v]..col_ptr[v + 1]].iter().copied().filter(|&w| !placed[w]));
+            neighbours.sort_unstable_by_key(|&w| (degree[w], w));
+            for &w in &neighbours {
+                placed[w] = true;
+                order.push(w);
+            }
+        }
+        queue.clear();
+    }
+    order.reverse();
+    order
+}
+
+/// Dot product with four partial sums, so that the compiler can vectorize it; the
+/// summation order is fixed, so results do not depend on anything but the inputs.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[1]) + (s[2] + s[3]);
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        t += x * y;
+    }
+    t
+}
+
+/// LDLᵀ in envelope (skyline) storage on a reverse Cuthill–McKee ordering: row i of L
+/// is stored densely from its first nonzero column to the diagonal, which holds dᵢ.
+/// Every fill entry of LDLᵀ lies inside this envelope. No pivoting, like
+/// [`SparseLdlt`]: the caller refines and checks the residual.
+pub struct EnvelopeLdlt {
+    /// `perm[new] = old`.
+    perm: Vec<usize>,
+    /// First stored column of each (permuted) row.
+    first: Vec<usize>,
+    /// Row i occupies `l[start[i]..start[i + 1]]`, its last entry the diagonal.
+    start: Vec<usize>,
+    l: Vec<f64>,
+    /// Slot in `l` of each stored entry of the pattern on or below the permuted
+    /// diagonal; `usize::MAX` above it (its mirror image is read instead).
+    slot: Vec<usize>,
+    y: Vec<f64>,
+    factored: bool,
+}
+
+impl EnvelopeLdlt {
+    pub fn new(pattern: &SparsePattern) -> Self {
+        let _phase = crate::profile::scope(crate::profile::Phase::Symbolic);
+        let n = pattern.n;
+        let perm = reverse_cuthill_mckee(n, &pattern.col_ptr, &pattern.row_idx);
+        let mut inv = vec![0; n];
+        for (new, &old) in perm.iter().enumerate() {
+            inv[old] = new;
+        }
+        let mut first: Vec<usize> = (0..n).collect();
+        for c in 0..n {
+            for &r in &pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]] {
+                let (i, j) = (inv[r], inv[c]);
+                let (hi, lo) = if i >= j { (i, j) } else { (j, i) };
+                first[hi] = first[hi].min(lo);
+            }
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        for i in 0..n {
+            start.push(start[i] + i - first[i] + 1);
+        }
+        let mut slot = Vec::with_capacity(pattern.nnz());
+        for c in 0..n {
+            for &r in &pattern.row_idx[pattern.col_ptr[c]..pattern.col_ptr[c + 1]] {
+                let (i, j) = (inv[r], inv[c]);
+                slot.push(if i >= j { start[i] + j - first[i] } else { usize::MAX });
+            }
+        }
+        // The storage of L is allocated on the first factorization, once the solver has
+        // chosen this factorization over the sparse one (the envelope of a badly ordered
+        // pattern can be large).
+        Self { l: Vec::new(), perm, first, start, slot, y: vec![0.0; n], factored: false }
+    }
+
+    /// Entries of the envelope (the storage of L and D).
+    pub fn len_val(&self) -> usize {
+        self.start[self.first.len()]
+    }
+
+    /// Multiply–adds of one factorization: Σᵢ Σⱼ (j − max(fᵢ, fⱼ)) over the envelope.
+    pub fn flops(&self) -> f64 {
+        let mut f = 0.0;
+        for i in 0..self.first.len() {
+            for j in self.first[i]..i {
+                f += (j - self.first[i].max(self.first[j])) as f64;
+            }
+            f += (i - self.first[i]) as f64;
+        }
+        f
+    }
+
+    pub fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+        let _phase = crate::profile::scope(crate::profile::Phase::Factorization);
+        self.factored = false;
+        if values.iter().any(|v| !v.is_finite()) {
+            return Err("non-finite entry in the system matrix".into());
+        }
+        self.l.clear();
+        self.l.resize(self.len_val(), 0.0);
+        for (&s, &v) in self.slot.iter().zip(values) {
+            if s != usize::MAX {
+                self.l[s] = v;
+            }
+        }
+        let n = self.first.len();
+        for i in 0..n {
+            let fi = self.first[i];
+            let (done, rest) = self.l.split_at_mut(self.start[i]);
+            let row = &mut rest[..i - fi + 1];
+            // Row i of U = L D (u_ij = l_ij d_j), by dot products with the finished rows.
+            for j in fi..i {
+                let fj = self.first[j];
+                let k0 = fi.max(fj);
+                let rj = &done[self.start[j]..self.start[j + 1]];
+                let s = dot(&row[k0 - fi..j - fi], &rj[k0 - fj..j - fj]);
+                row[j - fi] -= s;
+            }
+            let mut d = row[i - fi];
+            for j in fi..i {
+                let u = row[j - fi];
+                let lij = u / done[self.start[j + 1] - 1];
+                d -= u * lij;
+                row[j - fi] = lij;
+            }
+            if d == 0.0 || !d.is_finite() {
+                return Err(format!("LDLT breakdown at pivot {i} (d = {d:e})"));
+            }
+            row[i - fi] = d;
+        }
+        self.factored = true;
+        Ok(())
+    }
+
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+        let (perm, first, start, l, y) = (&self.perm, &self.first, &self.start, &self.l, &mut self.y);
+        checked_solve(self.factored, rhs, |mut m| {
+            let n = perm.len();
+            for (yi, &p) in y.iter_mut().zip(perm) {
+                *yi = m[(p, 0)];
+            }
+            for i in 0..n {
+                let s = dot(&l[start[i]..start[i + 1] - 1], &y[first[i]..i]);
+                y[i] -= s;
+            }
+            for i in 0..n {
+                y[i] /= l[start[i + 1] - 1];
+            }
+            for i in (0..n).rev() {
+                let xi = y[i];
+                let (head, _) = y.split_at_mut(i);
+                for (yj, lij) in head[first[i]..].iter_mut().zip(&l[start[i]..start[i + 1] - 1]) {
+                    *yj -= lij * xi;
+                }
+            }
+            for (yi, &p) in y.iter().zip(perm) {
+                m[(p, 0)] = *yi;
+            }
+        })
     }
 }
 
@@ -399,5 +726,589 @@ mod tests {
         }
         assert!(rel < 1e-13);
         assert_eq!(s.fallbacks(), 0);
+    }
+
+    /// A reproducible sequence in [−1, 1) (64-bit LCG), for test matrices.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    fn dense(p: &SparsePattern, values: &[f64]) -> nalgebra::DMatrix<f64> {
+        let mut m = nalgebra::DMatrix::zeros(p.n, p.n);
+        for c in 0..p.n {
+            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
+                m[(p.row_idx[k], c)] = values[k];
+            }
+        }
+        m
+    }
+
+    /// The reference: nalgebra's dense LU with partial pivoting.
+    fn dense_solve(p: &SparsePattern, values: &[f64], b: &[f64]) -> Vec<f64> {
+        let x = dense(p, values).lu().solve(&nalgebra::DVector::from_column_slice(b)).expect("nonsingular");
+        x.iter().copied().collect()
+    }
+
+    fn max_rel_diff(x: &[f64], y: &[f64]) -> f64 {
+        let scale = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        x.iter().zip(y).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale
+    }
+
+    /// A banded system whose unknowns are shuffled (so the ordering has to find the
+    /// band): overlapping "elements" of `width` consecutive band positions with random
+    /// symmetric matrices; `spd` adds MᵀM-type positivity, otherwise the diagonal gets
+    /// alternating signs and dominance (indefinite, nonsingular).
+    fn shuffled_band(n: usize, width: usize, spd: bool, seed: u64) -> (SparsePattern, Vec<f64>) {
+        let mut rng = Lcg(seed);
+        let mut shuffle: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = ((rng.next() + 1.0) * 0.5 * (i + 1) as f64) as usize % (i + 1);
+            shuffle.swap(i, j);
+        }
+        let d = DofMapBuilder::new(n, 1).build();
+        let n_el = n - width + 1;
+        let p = SparsePattern::new(&d, n_el, |e| (e..e + width).map(|k| shuffle[k]).collect());
+        let mut v = vec![0.0; p.nnz()];
+        for e in 0..n_el {
+            let mut ke = vec![0.0; width * width];
+            let b: Vec<f64> = (0..width * width).map(|_| rng.next()).collect();
+            for r in 0..width {
+                for s in 0..width {
+                    ke[r * width + s] = if spd {
+                        (0..width).map(|k| b[k * width + r] * b[k * width + s]).sum::<f64>()
+                    } else {
+                        0.5 * (b[r * width + s] + b[s * width + r])
+                    };
+                }
+            }
+            p.add_element(e, &ke, &mut v);
+        }
+        // Diagonal: SPD gets a small shift; indefinite gets ±(row sum + 1), so that the
+        // matrix is diagonally dominant with both signs on its diagonal.
+        for c in 0..n {
+            let row_sum: f64 = (p.col_ptr[c]..p.col_ptr[c + 1]).map(|k| v[k].abs()).sum();
+            for k in p.col_ptr[c]..p.col_ptr[c + 1] {
+                if p.row_idx[k] == c {
+                    v[k] = if spd {
+                        v[k] + 1e-3
+                    } else if c % 2 == 0 {
+                        row_sum + 1.0
+                    } else {
+                        -(row_sum + 1.0)
+                    };
+                }
+            }
+        }
+        (p, v)
+    }
+
+    fn bandwidth(p: &SparsePattern, perm: &[usize]) -> usize {
+        let mut inv = vec![0; p.n];
+        for (i, &o) in perm.iter().enumerate() {
+            inv[o] = i;
+        }
+        let mut b = 0;
+        for c in 0..p.n {
+            for &r in &p.row_idx[p.col_ptr[c]..p.col_ptr[c + 1]] {
+                b = b.max(inv[r].abs_diff(inv[c]));
+            }
+        }
+        b
+    }
+
+    /// Reverse Cuthill–McKee on a shuffled band of width w finds a bandwidth of at most
+    /// w − 1 (the band's own); the shuffled numbering is far wider.
+    #[test]
+    fn reverse_cuthill_mckee_recovers_a_shuffled_band() {
+        for width in [2, 3, 5] {
+            let (p, _) = shuffled_band(300, width, true, 7 + width as u64);
+            let identity: Vec<usize> = (0..p.n).collect();
+            assert!(bandwidth(&p, &identity) > 50, "the shuffle spreads the band");
+            let perm = reverse_cuthill_mckee(p.n, &p.col_ptr, &p.row_idx);
+            let mut sorted = perm.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, identity, "a permutation");
+            assert!(bandwidth(&p, &perm) < width, "width {width}: bandwidth {}", bandwidth(&p, &perm));
+        }
+    }
+
+    /// The envelope LDLᵀ against the dense LU on random SPD and symmetric indefinite
+    /// banded systems, through the solver the rest of the code uses.
+    #[test]
+    fn envelope_ldlt_matches_a_dense_solve_on_random_banded_systems() {
+        for (spd, seed) in [(true, 1), (true, 2), (false, 3), (false, 4)] {
+            let (p, v) = shuffled_band(400, 4, spd, seed);
+            let mut rng = Lcg(100 + seed);
+            let b: Vec<f64> = (0..p.n).map(|_| rng.next()).collect();
+            let reference = dense_solve(&p, &v, &b);
+            let mut s = SymmetricSolver::new(&p).unwrap();
+            assert_eq!(s.factorization(), "envelope LDLT");
+            s.factor(&p, &v).unwrap();
+            let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+            let rel = s.solve_refined(&p, &v, &b, &mut x, &mut w, &mut c).unwrap();
+            let err = max_rel_diff(&x, &reference);
+            assert!(rel < 1e-12 && err < 1e-10, "spd {spd}: residual {rel:e}, error {err:e}");
+            assert_eq!(s.fallbacks(), 0);
+            if !spd {
+                let neg = dense(&p, &v).symmetric_eigenvalues().iter().filter(|&&e| e < 0.0).count();
+                assert!(neg > 100, "indefinite: {neg} negative eigenvalues");
+            }
+        }
+    }
+
+    /// A real tangent: a two-layer Q9 beam bent into an arc (tip rotation 1 rad, so the
+    /// geometric stiffness is in the tangent), solved against the dense LU.
+    #[test]
+    fn envelope_ldlt_matches_a_dense_solve_on_a_bent_beam_tangent() {
+        use crate::fe::mesh::{Axis, Mesh, Order, Side as MeshSide};
+        use crate::fe::solid::Solid;
+        use crate::material::Law;
+        let (l, h) = (8e-3, 5e-4);
+        let mesh =
+            Mesh::structured(&Axis::uniform(0.0, l, 24), &Axis::uniform(0.0, h, 2), Order::Quadratic, |_, iy| {
+                iy as u32
+            });
+        let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+        let left = mesh.side_nodes(MeshSide::Left);
+        b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+        let laws: Vec<Law> = mesh
+            .tags
+            .iter()
+            .flat_map(|&t| std::iter::repeat_n(Law::neo_hookean(if t == 0 { 5e6 } else { 4e6 }), 9))
+            .collect();
+        let mut solid = Solid::new(mesh, b.build(), 1e-3, laws).unwrap();
+        let mut u = vec![0.0; solid.u.len()];
+        for (a, x) in solid.mesh.nodes.iter().enumerate() {
+            let (th, yc) = (x[0] / l, x[1] - h / 2.0);
+            u[2 * a] = (l - yc) * th.sin() - x[0];
+            u[2 * a + 1] = h / 2.0 + l - (l - yc) * th.cos() - x[1];
+        }
+        solid.assemble(&u, true).unwrap();
+        let (p, v) = (solid.pattern.clone(), solid.k_values.clone());
+        let rhs = solid.r.clone();
+        let reference = dense_solve(&p, &v, &rhs);
+        let mut s = SymmetricSolver::new(&p).unwrap();
+        assert_eq!(s.factorization(), "envelope LDLT");
+        s.factor(&p, &v).unwrap();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
+        let err = max_rel_diff(&x, &reference);
+        assert!(rel <= REFINE_TARGET && err < 1e-8, "residual {rel:e}, error {err:e}");
+    }
+
+    /// A square grid: the envelope would do several times the work of AMD, so the
+    /// solver keeps the sparse factorization, which also matches the dense solve.
+    #[test]
+    fn square_grid_keeps_the_sparse_factorization() {
+        let k = 30;
+        let mut b = DofMapBuilder::new((k + 1) * (k + 1), 1);
+        b.fix(0, 0);
+        let d = b.build();
+        let node = |i: usize, j: usize| j * (k + 1) + i;
+        let p = SparsePattern::new(&d, k * k, |e| {
+            let (i, j) = (e % k, e / k);
+            vec![node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)]
+        });
+        // The Q1 Laplacian element matrix on a unit square cell.
+        let ke = [4.0, -1.0, -2.0, -1.0, -1.0, 4.0, -1.0, -2.0, -2.0, -1.0, 4.0, -1.0, -1.0, -2.0, -1.0, 4.0]
+            .map(|x| x / 6.0);
+        let mut v = vec![0.0; p.nnz()];
+        for e in 0..k * k {
+            p.add_element(e, &ke, &mut v);
+        }
+        let rhs: Vec<f64> = (0..p.n).map(|i| ((i as f64) * 0.37).sin()).collect();
+        let reference = dense_solve(&p, &v, &rhs);
+        let mut s = SymmetricSolver::new(&p).unwrap();
+        assert_eq!(s.factorization(), "sparse LDLT");
+        s.factor(&p, &v).unwrap();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
+        let err = max_rel_diff(&x, &reference);
+        assert!(rel <= REFINE_TARGET && err < 1e-9, "residual {rel:e}, error {err:e}");
+    }
+
+    /// Refinement with a factorization of a slightly different matrix (1e-4 relative):
+    /// each step gains about four orders (1e-4 → 1e-8 → 1e-12), so it reaches the target
+    /// after two corrections, where a single solve stays at about 1e-4.
+    #[test]
+    fn refinement_reaches_the_target_from_an_inexact_factorization() {
+        let (p, v) = shuffled_band(200, 3, true, 11);
+        let perturbed: Vec<f64> = v.iter().map(|x| x * (1.0 + 1e-4)).collect();
+        let mut env = EnvelopeLdlt::new(&p);
+        env.factor(&perturbed).unwrap();
+        let b: Vec<f64> = (0..p.n).map(|i| 1.0 + (i % 7) as f64).collect();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let mut solves = 0;
+        let rel = refine(
+            &mut |r| {
+                solves += 1;
+                env.solve(r)
+            },
+            &p,
+            &v,
+            &b,
+            &mut x,
+            &mut w,
+            &mut c,
+        )
+        .unwrap();
+        let mut x1 = b.clone();
+        env.solve(&mut x1).unwrap();
+        let first = relative_residual(&p, &v, &x1, &b, &mut w);
+        assert!(first > 1e-5, "one solve is inexact: {first:e}");
+        assert!(rel <= 1e-11 && solves == 3, "{rel:e} after {solves} solves");
+        assert!(max_rel_diff(&x, &dense_solve(&p, &v, &b)) < 1e-9);
+    }
+
+    /// Candidates for the symmetric factorization, timed side by side on tangents of
+    /// the beam, voxel-beam and hinge meshes. A benchmark, not a check (no timing is
+    /// asserted): `cargo test --release --lib factorization_candidates -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn factorization_candidates() {
+        use crate::fe::mesh::{Axis, Mesh, Order, Side as MeshSide};
+        use crate::fe::solid::Solid;
+        use crate::material::Law;
+        use faer::perm::PermRef;
+        use faer::sparse::linalg::SupernodalThreshold;
+        use std::time::Instant;
+
+        struct Faer {
+            sym: SymbolicCholesky<usize>,
+            l: Vec<f64>,
+            buf: MemBuffer,
+            llt: bool,
+            col_ptr: Vec<usize>,
+            row_idx: Vec<usize>,
+            ok: bool,
+        }
+        impl Faer {
+            fn new(p: &SparsePattern, perm: Option<&[usize]>, supernodal: bool, llt: bool) -> Self {
+                let n = p.n;
+                let s = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
+                let inv: Vec<usize> = match perm {
+                    Some(f) => {
+                        let mut v = vec![0; n];
+                        for (i, &o) in f.iter().enumerate() {
+                            v[o] = i;
+                        }
+                        v
+                    }
+                    None => Vec::new(),
+                };
+                let ordering = match perm {
+                    Some(f) => SymmetricOrdering::Custom(PermRef::new_checked(f, &inv, n)),
+                    None => SymmetricOrdering::Amd,
+                };
+                let params = cholesky::CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: if supernodal {
+                        SupernodalThreshold::FORCE_SUPERNODAL
+                    } else {
+                        SupernodalThreshold::FORCE_SIMPLICIAL
+                    },
+                    ..Default::default()
+                };
+                let sym = cholesky::factorize_symbolic_cholesky(s, Side::Lower, ordering, params).unwrap();
+                let req = StackReq::any_of(&[
+                    sym.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+                    sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+                    sym.solve_in_place_scratch::<f64>(1, Par::Seq),
+                ]);
+                Self {
+                    l: vec![0.0; sym.len_val()],
+                    sym,
+                    buf: MemBuffer::new(req),
+                    llt,
+                    col_ptr: p.col_ptr.clone(),
+                    row_idx: p.row_idx.clone(),
+                    ok: false,
+                }
+            }
+            fn factor(&mut self, values: &[f64]) -> Result<(), String> {
+                let n = self.col_ptr.len() - 1;
+                let s = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+                let m = SparseColMatRef::new(s, values);
+                let stack = MemStack::new(&mut self.buf);
+                let r = if self.llt {
+                    self.sym
+                        .factorize_numeric_llt(
+                            &mut self.l,
+                            m,
+                            Side::Lower,
+                            Default::default(),
+                            Par::Seq,
+                            stack,
+                            Default::default(),
+                        )
+                        .map(|_| ())
+                        .map_err(|e| format!("{e:?}"))
+                } else {
+                    self.sym
+                        .factorize_numeric_ldlt(
+                            &mut self.l,
+                            m,
+                            Side::Lower,
+                            Default::default(),
+                            Par::Seq,
+                            stack,
+                            Default::default(),
+                        )
+                        .map(|_| ())
+                        .map_err(|e| format!("{e:?}"))
+                };
+                self.ok = r.is_ok();
+                r
+            }
+            fn solve(&mut self, rhs: &mut [f64]) -> Result<(), String> {
+                let stack = MemStack::new(&mut self.buf);
+                let (sym, l, llt) = (&self.sym, &self.l, self.llt);
+                checked_solve(self.ok, rhs, |m| {
+                    if llt {
+                        cholesky::LltRef::new(sym, l).solve_in_place_with_conj(Conj::No, m, Par::Seq, stack)
+                    } else {
+                        cholesky::LdltRef::new(sym, l).solve_in_place_with_conj(Conj::No, m, Par::Seq, stack)
+                    }
+                })
+            }
+        }
+        enum Cand {
+            Faer(Box<Faer>),
+            Env(EnvelopeLdlt),
+        }
+        impl Cand {
+            fn factor(&mut self, v: &[f64]) -> Result<(), String> {
+                match self {
+                    Cand::Faer(f) => f.factor(v),
+                    Cand::Env(e) => e.factor(v),
+                }
+            }
+            fn solve(&mut self, r: &mut [f64]) -> Result<(), String> {
+                match self {
+                    Cand::Faer(f) => f.solve(r),
+                    Cand::Env(e) => e.solve(r),
+                }
+            }
+            fn len_val(&self) -> usize {
+                match self {
+                    Cand::Faer(f) => f.l.len(),
+                    Cand::Env(e) => e.len_val(),
+                }
+            }
+            fn flops(&self) -> f64 {
+                match self {
+                    Cand::Faer(f) => match f.sym.raw() {
+                        cholesky::SymbolicCholeskyRaw::Simplicial(s) => s
+                            .col_ptr()
+                            .windows(2)
+                            .map(|w| {
+                                let c = (w[1] - w[0]).saturating_sub(1) as f64;
+                                c * (c + 1.0) / 2.0
+                            })
+                            .sum(),
+                        cholesky::SymbolicCholeskyRaw::Supernodal(_) => f64::NAN,
+                    },
+                    Cand::Env(e) => e.flops(),
+                }
+            }
+        }
+        fn median(mut v: Vec<f64>) -> f64 {
+            v.sort_by(|a, b| a.total_cmp(b));
+            v[v.len() / 2]
+        }
+
+        // (label, x widths and cells, y widths and cells, moduli by tag)
+        type Case = (String, Vec<f64>, Vec<usize>, Vec<f64>, Vec<usize>);
+        let beam = |nx: usize, ny: usize| -> Case {
+            (format!("beam Q2 {nx}×({ny}+{ny})"), vec![8e-3], vec![nx], vec![2.5e-4, 2.5e-4], vec![ny, ny])
+        };
+        let cases: Vec<Case> = vec![
+            beam(8, 1),
+            beam(24, 1),
+            beam(64, 2),
+            beam(96, 2),
+            beam(112, 3),
+            ("voxel beam Q2 32×(1+1)".into(), vec![8e-3], vec![32], vec![2.5e-4, 2.5e-4], vec![1, 1]),
+            (
+                "hinge Q2 6+8+6 × (2+2)".into(),
+                vec![2e-3, 1e-3, 2e-3],
+                vec![6, 8, 6],
+                vec![1.25e-4, 1.25e-4],
+                vec![2, 2],
+            ),
+            (
+                "hinge ×4 Q2 24+32+24 × (8+8)".into(),
+                vec![2e-3, 1e-3, 2e-3],
+                vec![24, 32, 24],
+                vec![1.25e-4, 1.25e-4],
+                vec![8, 8],
+            ),
+            ("square Q2 40×40".into(), vec![1e-2], vec![40], vec![1e-2], vec![40]),
+        ];
+        println!(
+            "| mesh | equations | candidate | entries of L | multiply–adds | symbolic (ms) | factor (ms) | solve (ms) | first residual | refined to 1e-13 (solves) | refined to REFINE_TARGET (solves) | factor + refined solve to 1e-13 (ms) | factor + refined solve to REFINE_TARGET (ms) |"
+        );
+        println!("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        for (label, xw, xc, yw, yc) in cases {
+            let mesh = Mesh::structured(
+                &Axis::from_widths(0.0, &xw, &xc),
+                &Axis::from_widths(0.0, &yw, &yc),
+                Order::Quadratic,
+                |ix, iy| if xw.len() == 3 && ix != 1 { 2 } else { iy as u32 },
+            );
+            let (l, h): (f64, f64) = (xw.iter().sum(), yw.iter().sum());
+            let mut b = DofMapBuilder::new(mesh.n_nodes(), 2);
+            let left = mesh.side_nodes(MeshSide::Left);
+            b.fix_nodes(&left, 0).fix_nodes(&left, 1);
+            let nq = 9;
+            // Two layers 5 and 4 MPa; hinge tiles 50× stiffer than the hinge.
+            let laws: Vec<Law> = mesh
+                .tags
+                .iter()
+                .flat_map(|&t| {
+                    let g = match t {
+                        0 => 5e6,
+                        1 => 4e6,
+                        _ => 2.5e8,
+                    };
+                    std::iter::repeat_n(Law::neo_hookean(g), nq)
+                })
+                .collect();
+            let mut solid = Solid::new(mesh, b.build(), 1e-3, laws).unwrap();
+            // Bent into an arc with a tip rotation of 1 rad (geometric stiffness included).
+            let r = l;
+            let mut u = vec![0.0; solid.u.len()];
+            for (a, x) in solid.mesh.nodes.iter().enumerate() {
+                let (th, yc) = (x[0] / r, x[1] - h / 2.0);
+                u[2 * a] = (r - yc) * th.sin() - x[0];
+                u[2 * a + 1] = h / 2.0 + r - (r - yc) * th.cos() - x[1];
+            }
+            solid.assemble(&u, true).unwrap();
+            let p = solid.pattern.clone();
+            let values = solid.k_values.clone();
+            let n = p.n;
+            let rcm = reverse_cuthill_mckee(n, &p.col_ptr, &p.row_idx);
+            let identity: Vec<usize> = (0..n).collect();
+            let rhs: Vec<f64> = (0..n).map(|i| ((i as f64) * 0.61).sin()).collect();
+            type Make<'a> = Box<dyn Fn() -> Cand + 'a>;
+            let mut names: Vec<(&str, Make)> = vec![
+                ("simplicial LDLᵀ, AMD (today)", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, None, false, false))))),
+                ("supernodal LDLᵀ, AMD", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, None, true, false))))),
+                ("supernodal LLᵀ, AMD", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, None, true, true))))),
+                (
+                    "simplicial LDLᵀ, mesh numbering",
+                    Box::new(|| Cand::Faer(Box::new(Faer::new(&p, Some(&identity), false, false)))),
+                ),
+                ("simplicial LDLᵀ, RCM", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, Some(&rcm), false, false))))),
+                ("supernodal LDLᵀ, RCM", Box::new(|| Cand::Faer(Box::new(Faer::new(&p, Some(&rcm), true, false))))),
+                ("envelope LDLᵀ, RCM", Box::new(|| Cand::Env(EnvelopeLdlt::new(&p)))),
+            ];
+            let reps = if n > 4000 { 25 } else { 40 };
+            let chosen = SymmetricSolver::new(&p).unwrap();
+            println!("| {label} | {n} | SymmetricSolver chooses: {} | | | | | | | | | | |", chosen.factorization());
+            for (name, make) in names.drain(..) {
+                // The mesh numbering (rows of nodes along the beam) is 20–400× slower:
+                // a few repeats tell that.
+                let reps = if name.contains("mesh numbering") { 3 } else { reps };
+                let t0 = Instant::now();
+                let mut c = make();
+                let sym_s = t0.elapsed().as_secs_f64();
+                let mut fs = Vec::new();
+                let mut failed = None;
+                for _ in 0..reps {
+                    let t = Instant::now();
+                    if let Err(e) = c.factor(&values) {
+                        failed = Some(e);
+                        break;
+                    }
+                    fs.push(t.elapsed().as_secs_f64());
+                }
+                if let Some(e) = failed {
+                    println!(
+                        "| {label} | {n} | {name} | {} | | {:.2} | failed: {e} | | | | | | |",
+                        c.len_val(),
+                        sym_s * 1e3
+                    );
+                    continue;
+                }
+                let mut ss = Vec::new();
+                let mut x = rhs.clone();
+                for _ in 0..reps {
+                    x.copy_from_slice(&rhs);
+                    let t = Instant::now();
+                    c.solve(&mut x).unwrap();
+                    ss.push(t.elapsed().as_secs_f64());
+                }
+                let mut w = vec![0.0; n];
+                let first = relative_residual(&p, &values, &x, &rhs, &mut w);
+                // The refinement before REFINE_TARGET: to 1e-13, three steps at most.
+                let old_refine = |c: &mut Cand, xr: &mut [f64], w: &mut [f64], corr: &mut [f64]| {
+                    let mut count = 1;
+                    xr.copy_from_slice(&rhs);
+                    c.solve(xr).unwrap();
+                    let mut rel = relative_residual(&p, &values, xr, &rhs, w);
+                    for _ in 0..3 {
+                        if rel <= 1e-13 {
+                            break;
+                        }
+                        for i in 0..n {
+                            corr[i] = rhs[i] - w[i];
+                        }
+                        c.solve(corr).unwrap();
+                        count += 1;
+                        for i in 0..n {
+                            xr[i] += corr[i];
+                        }
+                        rel = relative_residual(&p, &values, xr, &rhs, w);
+                    }
+                    (rel, count)
+                };
+                let new_refine = |c: &mut Cand, xr: &mut [f64], w: &mut [f64], corr: &mut [f64]| {
+                    let mut count = 0;
+                    let rel = refine(
+                        &mut |v| {
+                            count += 1;
+                            c.solve(v)
+                        },
+                        &p,
+                        &values,
+                        &rhs,
+                        xr,
+                        w,
+                        corr,
+                    )
+                    .unwrap();
+                    (rel, count)
+                };
+                let (mut xr, mut corr) = (vec![0.0; n], vec![0.0; n]);
+                let (old_rel, old_count) = old_refine(&mut c, &mut xr, &mut w, &mut corr);
+                let (refined, count) = new_refine(&mut c, &mut xr, &mut w, &mut corr);
+                // A Newton iteration's linear algebra: factorization and refined solve.
+                let (mut it_old, mut it_new) = (Vec::new(), Vec::new());
+                for _ in 0..reps {
+                    let t = Instant::now();
+                    c.factor(&values).unwrap();
+                    old_refine(&mut c, &mut xr, &mut w, &mut corr);
+                    it_old.push(t.elapsed().as_secs_f64());
+                    let t = Instant::now();
+                    c.factor(&values).unwrap();
+                    new_refine(&mut c, &mut xr, &mut w, &mut corr);
+                    it_new.push(t.elapsed().as_secs_f64());
+                }
+                println!(
+                    "| {label} | {n} | {name} | {} | {:.3e} | {:.2} | {:.3} | {:.3} | {first:.1e} | {old_rel:.1e} ({old_count}) | {refined:.1e} ({count}) | {:.3} | {:.3} |",
+                    c.len_val(),
+                    c.flops(),
+                    sym_s * 1e3,
+                    median(fs) * 1e3,
+                    median(ss) * 1e3,
+                    median(it_old) * 1e3,
+                    median(it_new) * 1e3
+                );
+            }
+        }
     }
 }
