@@ -92,9 +92,10 @@ REFERENCE_MESHES = [(32, 2), (64, 4), (128, 8)]  # Q3, each twice as fine
 class FenicsxSample:
     """One mesh and degree: forms and solver built once; `ramp()` is a timed sample."""
 
-    def __init__(self, mp, degree, cells_x, cells_y):
+    def __init__(self, mp, degree, cells_x, cells_y, predictor="secant"):
         t0 = time.perf_counter()
         self.mp = mp
+        self.predictor = predictor
         L, h = mp["L"], mp["h"]
         h1 = h * mp["m"] / (1.0 + mp["m"])
         n1, n2 = base.layer_cells(mp, cells_y)
@@ -138,12 +139,17 @@ class FenicsxSample:
         t0 = time.perf_counter()
         self.u.x.array[:] = 0.0
         n = int(round(abs(mp["t_end"] - mp["t_start"]) / STEP_K))
-        prev, path, its = None, [], 0
+        # Converged states, newest last; equal steps, so the extrapolation weights are
+        # fixed: secant 2, -1; cubic (morphgen's predictor) 4, -6, 4, -1, lower degrees
+        # while the history is short.
+        weights = {1: [2.0, -1.0], 2: [3.0, -3.0, 1.0], 3: [4.0, -6.0, 4.0, -1.0]}
+        degree = 1 if self.predictor == "secant" else 3
+        hist, path, its = [], [], 0
         for k in range(1, n + 1):
-            cur = self.u.x.array.copy()
-            if prev is not None:
-                self.u.x.array[:] = 2.0 * cur - prev
-            prev = cur
+            hist = (hist + [self.u.x.array.copy()])[-(degree + 1):]
+            if len(hist) >= 2:
+                w = weights[len(hist) - 1]
+                self.u.x.array[:] = sum(wi * hi for wi, hi in zip(w, reversed(hist)))
             self.T.value = mp["t_start"] + (mp["t_end"] - mp["t_start"]) * k / n
             i, ok = self.solver.solve(self.u)
             if not ok:
@@ -185,6 +191,8 @@ def main():
     ap.add_argument("--out", type=Path, default=ROOT / "out/bench/equal_accuracy.json")
     ap.add_argument("--morphgen", type=Path, default=ROOT / "target/release/morphgen")
     ap.add_argument("--config", type=Path, default=base.CONFIG)
+    ap.add_argument("--fenicsx-predictor", choices=["secant", "cubic"], default="secant",
+                    help="FEniCSx's first guess per step: the secant (default) or morphgen's cubic extrapolation")
     args = ap.parse_args()
     tmp_bin = Path(tempfile.mkdtemp(prefix="morphgen_bin_")) / "morphgen"
     shutil.copy2(args.morphgen, tmp_bin)
@@ -207,7 +215,7 @@ def main():
     ref_unc = error(u3, ref, L)
 
     def fenicsx(p, nx, ny):
-        s = FenicsxSample(mp, p, nx, ny)
+        s = FenicsxSample(mp, p, nx, ny, args.fenicsx_predictor)
         path, its, _ = s.ramp()  # first ramp: warms caches, not timed
         times = [s.ramp()[2] for _ in range(args.repeats)]
         return {"code": "FEniCSx", "setting": f"Q{p} {nx}x({ny}+{ny})", "dofs": s.n_dofs,
@@ -278,6 +286,7 @@ def main():
         "reference": {"meshes_q3": REFERENCE_MESHES, "observed_order": order, "uncertainty_L": ref_unc,
                       "path_m": ref.tolist()},
         "load_average_1min": load, "cpus": os.cpu_count(), "repeats": args.repeats,
+        "fenicsx_predictor": args.fenicsx_predictor,
         "versions": {"dolfinx": dolfinx.__version__, "petsc": ".".join(map(str, PETSc.Sys.getVersion())),
                      "morphgen": summary["morphgen_version"]},
         "levels": table, "rows": rows}) + "\n")

@@ -162,14 +162,21 @@ pub fn solve(
         let mut accepted = None;
         let mut best: Option<(f64, f64)> = None;
         let mut last_err = None;
-        for _ in 0..=settings.max_backtracks {
+        // The full step is accepted in most iterations: its trial assembles the tangent
+        // too, which the next iteration then reuses instead of assembling the same state
+        // again (about a third less assembly per iteration; bit-identical results).
+        let mut full_step_norms = None;
+        for trial_no in 0..=settings.max_backtracks {
             solid.u.copy_from_slice(&u0);
             solid.dofs.scatter_add(&du, &mut solid.u, alpha);
             std::mem::swap(&mut solid.u, &mut trial);
-            let res = solid.assemble(&trial, false);
+            let res = solid.assemble(&trial, trial_no == 0);
             std::mem::swap(&mut solid.u, &mut trial);
             match res {
                 Ok(nr) => {
+                    if trial_no == 0 {
+                        full_step_norms = Some(nr);
+                    }
                     let g: f64 = du.iter().zip(&solid.r).map(|(d, r)| d * r).sum();
                     if debug {
                         eprintln!("  alpha {alpha:.4}: residual {:.3e}, slope {g:.3e} (g0 {g0:.3e})", nr.residual);
@@ -207,7 +214,11 @@ pub fn solve(
         solid.u.copy_from_slice(&u0);
         solid.dofs.scatter_add(&du, &mut solid.u, alpha);
         u0.copy_from_slice(&solid.u);
-        norms = solid.assemble(&u0, true)?;
+        norms = match (accepted, full_step_norms) {
+            // The last assembly was the accepted full step's, tangent included.
+            (Some(a), Some(nr)) if a == 1.0 && alpha == 1.0 => nr,
+            _ => solid.assemble(&u0, true)?,
+        };
     }
     Err(StepFailure::Diverged { residual: stats.residual, tolerance: stats.tolerance })
 }
