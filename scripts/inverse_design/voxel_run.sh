@@ -90,21 +90,6 @@ t=$(now); echo "== invert + verify"
   --threads "$threads" "${invert_args[@]}"
 wall[invert]=$(since "$t")
 
-if [ "$quick" = 0 ]; then
-  if [ -z "$inks_dataset" ]; then
-    inks_dataset="$out/inks/dataset"
-    stage_generate "$root/configs/voxel_beam_inks.toml" "$inks_dataset" inks_generate
-  else
-    echo "== using inks dataset $inks_dataset as it is"
-    wall[inks_generate]=0
-  fi
-  t=$(now); echo "== inks: train + invert the two-temperature target"
-  "$py" "$here/voxel_train.py" --dataset "$inks_dataset" --out "$out/inks/model" --models conv "${train_args[@]}"
-  "$py" "$here/voxel_invert.py" --dataset "$inks_dataset" --model "$out/inks/model" --bin "$bin" \
-    --out "$out/inks/invert" --threads "$threads" "${invert_args[@]}" --targets two,reachable --reachable 1
-  wall[inks]=$(since "$t")
-fi
-
 # The surrogate pipeline's cost for the direct comparison: its FE samples (dataset rows +
 # verified designs) and wall time (generation as measured here; for a given dataset, the
 # sum of its rows' wall times over the threads, an estimate of generating it here).
@@ -128,6 +113,22 @@ t=$(now); echo "== active learning"
 "$py" "$here/voxel_active.py" --dataset "$dataset" --bin "$bin" --out "$out/active" --threads "$threads" \
   "${active_args[@]}"
 wall[active]=$(since "$t")
+
+# The two-ink part last: the longest generation, and independent of the stages above.
+if [ "$quick" = 0 ]; then
+  if [ -z "$inks_dataset" ]; then
+    inks_dataset="$out/inks/dataset"
+    stage_generate "$root/configs/voxel_beam_inks.toml" "$inks_dataset" inks_generate
+  else
+    echo "== using inks dataset $inks_dataset as it is"
+    wall[inks_generate]=0
+  fi
+  t=$(now); echo "== inks: train + invert the two-temperature target"
+  "$py" "$here/voxel_train.py" --dataset "$inks_dataset" --out "$out/inks/model" --models conv "${train_args[@]}"
+  "$py" "$here/voxel_invert.py" --dataset "$inks_dataset" --model "$out/inks/model" --bin "$bin" \
+    --out "$out/inks/invert" --threads "$threads" "${invert_args[@]}" --targets two,reachable --reachable 1
+  wall[inks]=$(since "$t")
+fi
 
 walls="{"
 for k in "${!wall[@]}"; do walls+="\"$k\": ${wall[$k]}, "; done
