@@ -18,7 +18,8 @@ Accuracy
 FEniCSx, tuned
     dolfinx 0.5.2 (Debian) with PETSc's own sparse LU (not MUMPS: at these sizes MUMPS's
     setup costs more than the factorization), a secant predictor (u_k = 2 u_{k-1} - u_{k-2}
-    before each Newton solve; the steps are equal), the same absolute Newton tolerance as
+    before each Newton solve; the steps are equal; --fenicsx-predictor cubic gives it
+    morphgen's cubic extrapolation instead), the same absolute Newton tolerance as
     morphgen (||R|| <= rel_tol * G_max * depth * h_min, morphgen's rule for this unloaded
     cantilever, no relative criterion), Lagrange Q1, Q2 or Q3 with (p+1)^2 Gauss points,
     15 equal 5 K steps. Warm in one process: the forms of each mesh are compiled and built
@@ -37,7 +38,8 @@ setting of the grid that meets the level, among the FE settings and, for morphge
 at its beam level.
 
     /usr/bin/python3 scripts/bench/crosslink_beam_equal_accuracy.py \
-        --morphgen target/release/morphgen [--repeats 3] [--out out/bench/equal_accuracy.json]
+        --morphgen target/release/morphgen [--repeats 3] [--fenicsx-predictor secant|cubic]
+        [--out out/bench/equal_accuracy.json]
 
 Prints the Markdown tables and writes every figure as JSON to --out.
 """
