@@ -8,7 +8,7 @@
 #
 #   full:    configs/voxel_beam.toml (16 × 4 voxels {x, y, p}, 10 000 designs) for the
 #            held-out, arc, S, hook, hand-drawn and unreachable targets, the direct search
-#            and active learning; configs/voxel_beam_inks.toml (LTNI/HTNI inks, 600 designs)
+#            and active learning; configs/voxel_beam_inks.toml (LTNI/HTNI inks, 3 000 designs)
 #            for the two-temperature target
 #   --quick: configs/voxel_inverse_quick.toml (8 × 2 voxels with inks, 320 designs, draft)
 #            for everything, small searches (CI: tests/voxel_inverse_design.rs)
