@@ -55,7 +55,6 @@ import json  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -63,6 +62,7 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import crosslink_beam_fenicsx as base  # noqa: E402
+from morphgen_runs import morphgen_run  # noqa: E402
 import fenicsx_common as common  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -162,22 +162,14 @@ class FenicsxSample:
         return np.array(path), its, time.perf_counter() - t0
 
 
-def morphgen_run(binary, config, t_start, order, nx, ny):
-    out = Path(tempfile.mkdtemp(prefix="morphgen_eqacc_"))
-    cmd = [str(binary), "run", str(config), "--out", str(out)]
+def morphgen_tip_path(binary, config, t_start, order, nx, ny):
     if order == "reissner":  # the beam level: no 2D mesh
-        cmd += ["--set", 'model.beam="reissner"']
+        sets = ['model.beam="reissner"']
     else:
-        cmd += ["--set", f'mesh.order="{order}"', "--set", f"mesh.cells_x={nx}", "--set", f"mesh.cells_y={ny}"]
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)}: {p.stderr}")
-        s = json.loads((out / "summary.json").read_text())
+        sets = [f'mesh.order="{order}"', f"mesh.cells_x={nx}", f"mesh.cells_y={ny}"]
+    with morphgen_run(binary, config, sets, prefix="morphgen_eqacc_") as (out, s, _):
         with open(out / "tip_path.csv") as f:
             rows = [r for r in csv.DictReader(f) if float(r["T_B"]) > t_start + 1e-9]
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
     path = np.array([(float(r["x_P"]), float(r["y_P"])) for r in rows])
     temps = [float(r["T_B"]) for r in rows]
     return path, temps, s
@@ -225,7 +217,8 @@ def main():
                 "rebuild_s": s.build_s, "atol_N": s.atol, "error_L": error(path, ref, L)}
 
     def morphgen(order_name, nx, ny):
-        runs = [morphgen_run(tmp_bin, args.config, mp["t_start"], order_name, nx, ny) for _ in range(args.repeats)]
+        runs = [morphgen_tip_path(tmp_bin, args.config, mp["t_start"], order_name, nx, ny)
+                for _ in range(args.repeats)]
         path, temps, s = runs[0]
         if len(path) != len(ref):
             raise SystemExit(f"morphgen tip path has {len(path)} temperatures, the reference {len(ref)}: {temps}")

@@ -60,7 +60,6 @@ import logging  # noqa: E402
 import platform  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -80,6 +79,7 @@ from dolfinx import mesh as dmesh  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fenicsx_common as common  # noqa: E402
+from morphgen_runs import morphgen_run  # noqa: E402
 
 # Keep the JIT compiler's INFO chatter (cffi/setuptools build lines) off stderr.
 logging.disable(logging.INFO)
@@ -98,19 +98,9 @@ NEWTON_ATOL = 1e-13  # N; far below rtol * (first residual), only guards round-o
 
 def run_morphgen(binary, config, cells_x=None, cells_y=None):
     """Runs `morphgen run` once; returns (summary dict, subprocess wall time in s)."""
-    out = Path(tempfile.mkdtemp(prefix="morphgen_bench_"))
-    cmd = [str(binary), "run", str(config), "--out", str(out)]
-    if cells_x is not None:
-        cmd += ["--set", f"mesh.cells_x={cells_x}", "--set", f"mesh.cells_y={cells_y}"]
-    try:
-        t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        if proc.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}{proc.stdout}")
-        summary = json.loads((out / "summary.json").read_text())
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
+    sets = [] if cells_x is None else [f"mesh.cells_x={cells_x}", f"mesh.cells_y={cells_y}"]
+    with morphgen_run(binary, config, sets) as (_, summary, wall):
+        pass
     if summary["solve"]["status"] != "ok":
         raise RuntimeError(f"morphgen solve failed: {summary['solve']}")
     return summary, wall

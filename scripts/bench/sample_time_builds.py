@@ -16,12 +16,12 @@ Standard library only.
 """
 
 import argparse
-import json
-import shutil
 import statistics
-import subprocess
-import tempfile
+import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from morphgen_runs import morphgen_run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,17 +40,8 @@ SETTINGS = [
 
 
 def run(binary, config, sets):
-    out = Path(tempfile.mkdtemp(prefix="morphgen_two_builds_"))
-    cmd = [str(binary), "run", str(ROOT / config), "--out", str(out)]
-    for s in sets:
-        cmd += ["--set", s]
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)}: {p.stderr}")
-        return json.loads((out / "summary.json").read_text())
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
+    with morphgen_run(binary, ROOT / config, sets) as (_, summary, _):
+        return summary
 
 
 def main():

@@ -87,9 +87,7 @@ import logging  # noqa: E402
 import math  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -105,6 +103,7 @@ from petsc4py import PETSc  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fenicsx_common as common  # noqa: E402
+from morphgen_runs import morphgen_run  # noqa: E402
 
 # Keep the JIT compiler's INFO chatter (cffi/setuptools build lines) off stderr.
 logging.disable(logging.INFO)
@@ -288,25 +287,15 @@ class FenicsxVoxel:
 
 # ----------------------------------------------------------------------------- morphgen
 
-def morphgen_run(binary, config, sets):
+def morphgen_shapes(binary, config, sets):
     """`morphgen run` with --set pairs; returns (tip path, midline shapes, summary)."""
-    out = Path(tempfile.mkdtemp(prefix="morphgen_voxel_"))
-    cmd = [str(binary), "run", str(config), "--out", str(out), "--set", "output.fields=false"]
-    for kv in sets:
-        cmd += ["--set", kv]
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}): {p.stderr}")
-        s = json.loads((out / "summary.json").read_text())
+    with morphgen_run(binary, config, ["output.fields=false", *sets], prefix="morphgen_voxel_") as (out, s, _):
         t_start = common.param(s, "heating.t_start")
         with open(out / "tip_path.csv") as f:
             path = np.array([(float(r["x_P"]), float(r["y_P"])) for r in csv.DictReader(f)
                              if float(r["T_B"]) > t_start + 1e-9])
         with open(out / "midline.csv") as f:
             rows = list(csv.reader(f))
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
     if s["solve"]["status"] != "ok":
         raise RuntimeError(f"morphgen solve failed: {s['solve']}")
     vals = np.array(rows[1:], float)[:, 1:]  # columns x@T1, y@T1, x@T2, ...
@@ -321,7 +310,7 @@ def mesh_sets(order_name, cx, cy):
 def has_cubic(binary, config):
     """Whether this morphgen binary accepts mesh.order = "cubic" (tried once, on one cell per voxel)."""
     try:
-        morphgen_run(binary, config, mesh_sets("cubic", 1, 1))
+        morphgen_shapes(binary, config, mesh_sets("cubic", 1, 1))
         return True
     except RuntimeError as e:
         if "mesh.order" in str(e):
@@ -350,7 +339,7 @@ def agreement(mp, binary, config, cubic):
     res = {}
     for p, a, b in cases:
         fx_path, fx_shapes, fx_its, _ = FenicsxVoxel(mp, p, a, b).ramp()
-        mg_path, mg_shapes, s = morphgen_run(binary, config, mesh_sets(ORDER_NAMES[p], a, b))
+        mg_path, mg_shapes, s = morphgen_shapes(binary, config, mesh_sets(ORDER_NAMES[p], a, b))
         if mg_path.shape != fx_path.shape or mg_shapes.shape != fx_shapes.shape:
             raise SystemExit(f"output shapes differ: morphgen {mg_path.shape}/{mg_shapes.shape}, "
                              f"FEniCSx {fx_path.shape}/{fx_shapes.shape}")
@@ -403,7 +392,7 @@ def main():
 
 
 def bench(args, binary, bin_info):
-    _, _, summary = morphgen_run(binary, args.config, [])
+    _, _, summary = morphgen_shapes(binary, args.config, [])
     mp = voxel_model(summary)
     L = mp["L"]
     cubic = has_cubic(binary, args.config)
@@ -457,7 +446,7 @@ def bench(args, binary, bin_info):
 
     def morphgen(order_name, cx, cy):
         sets = ['model.beam="reissner"'] if order_name == "reissner" else mesh_sets(order_name, cx, cy)
-        runs = [morphgen_run(binary, args.config, sets) for _ in range(args.repeats)]
+        runs = [morphgen_shapes(binary, args.config, sets) for _ in range(args.repeats)]
         path, shapes, s = runs[0]
         times = [r[2]["wall_time_s"] for r in runs]
         p = {"linear": 1, "quadratic": 2, "cubic": 3}.get(order_name)

@@ -18,7 +18,7 @@ import subprocess
 import sys
 import time
 import tomllib
-from typing import Dict, List, Sequence
+from typing import List, Sequence
 
 import numpy as np
 

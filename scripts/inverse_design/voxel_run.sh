@@ -67,21 +67,23 @@ now() { date +%s.%N; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }'; }
 declare -A wall
 
-stage_generate() {  # campaign dir name
+# The dataset in variable $1: as given, or campaign $2 generated (or resumed) into $3;
+# the stage's wall time goes to wall[$4].
+use_or_generate() {  # variable campaign default-dir name
   local t
+  if [ -n "${!1}" ]; then
+    echo "== using dataset ${!1} as it is"
+    wall[$4]=0
+    return
+  fi
+  printf -v "$1" '%s' "$3"
   t=$(now)
-  echo "== generate $(basename "$1") -> $2"
-  "$bin" generate "$1" --out "$2" --quiet --resume --threads "$threads"
-  wall[$3]=$(since "$t")
+  echo "== generate $(basename "$2") -> $3"
+  "$bin" generate "$2" --out "$3" --quiet --resume --threads "$threads"
+  wall[$4]=$(since "$t")
 }
 
-if [ -z "$dataset" ]; then
-  dataset="$out/dataset"
-  stage_generate "$campaign" "$dataset" generate
-else
-  echo "== using dataset $dataset as it is"
-  wall[generate]=0
-fi
+use_or_generate dataset "$campaign" "$out/dataset" generate
 t=$(now); echo "== train (conv, mlp)"
 "$py" "$here/voxel_train.py" --dataset "$dataset" --out "$out/model" "${train_args[@]}"
 wall[train]=$(since "$t")
@@ -116,13 +118,7 @@ wall[active]=$(since "$t")
 
 # The two-ink part last: the longest generation, and independent of the stages above.
 if [ "$quick" = 0 ]; then
-  if [ -z "$inks_dataset" ]; then
-    inks_dataset="$out/inks/dataset"
-    stage_generate "$root/configs/voxel_beam_inks.toml" "$inks_dataset" inks_generate
-  else
-    echo "== using inks dataset $inks_dataset as it is"
-    wall[inks_generate]=0
-  fi
+  use_or_generate inks_dataset "$root/configs/voxel_beam_inks.toml" "$out/inks/dataset" inks_generate
   t=$(now); echo "== inks: train + invert the two-temperature target"
   "$py" "$here/voxel_train.py" --dataset "$inks_dataset" --out "$out/inks/model" --models conv "${train_args[@]}"
   "$py" "$here/voxel_invert.py" --dataset "$inks_dataset" --model "$out/inks/model" --bin "$bin" \

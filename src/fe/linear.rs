@@ -753,6 +753,19 @@ mod tests {
         x.iter().copied().collect()
     }
 
+    /// Factors and solves through `SymmetricSolver` (which must pick `factorization`) and
+    /// returns (refined relative residual, max relative difference from the dense LU).
+    fn against_dense(p: &SparsePattern, v: &[f64], b: &[f64], factorization: &str) -> (f64, f64) {
+        let reference = dense_solve(p, v, b);
+        let mut s = SymmetricSolver::new(p).unwrap();
+        assert_eq!(s.factorization(), factorization);
+        s.factor(p, v).unwrap();
+        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
+        let rel = s.solve_refined(p, v, b, &mut x, &mut w, &mut c).unwrap();
+        assert_eq!(s.fallbacks(), 0);
+        (rel, max_rel_diff(&x, &reference))
+    }
+
     fn max_rel_diff(x: &[f64], y: &[f64]) -> f64 {
         let scale = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         x.iter().zip(y).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale
@@ -844,15 +857,8 @@ mod tests {
             let (p, v) = shuffled_band(400, 4, spd, seed);
             let mut rng = Lcg(100 + seed);
             let b: Vec<f64> = (0..p.n).map(|_| rng.next()).collect();
-            let reference = dense_solve(&p, &v, &b);
-            let mut s = SymmetricSolver::new(&p).unwrap();
-            assert_eq!(s.factorization(), "envelope LDLT");
-            s.factor(&p, &v).unwrap();
-            let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
-            let rel = s.solve_refined(&p, &v, &b, &mut x, &mut w, &mut c).unwrap();
-            let err = max_rel_diff(&x, &reference);
+            let (rel, err) = against_dense(&p, &v, &b, "envelope LDLT");
             assert!(rel < 1e-12 && err < 1e-10, "spd {spd}: residual {rel:e}, error {err:e}");
-            assert_eq!(s.fallbacks(), 0);
             if !spd {
                 let neg = dense(&p, &v).symmetric_eigenvalues().iter().filter(|&&e| e < 0.0).count();
                 assert!(neg > 100, "indefinite: {neg} negative eigenvalues");
@@ -889,14 +895,7 @@ mod tests {
         }
         solid.assemble(&u, true).unwrap();
         let (p, v) = (solid.pattern.clone(), solid.k_values.clone());
-        let rhs = solid.r.clone();
-        let reference = dense_solve(&p, &v, &rhs);
-        let mut s = SymmetricSolver::new(&p).unwrap();
-        assert_eq!(s.factorization(), "envelope LDLT");
-        s.factor(&p, &v).unwrap();
-        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
-        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
-        let err = max_rel_diff(&x, &reference);
+        let (rel, err) = against_dense(&p, &v, &solid.r, "envelope LDLT");
         assert!(rel <= REFINE_TARGET && err < 1e-8, "residual {rel:e}, error {err:e}");
     }
 
@@ -921,13 +920,7 @@ mod tests {
             p.add_element(e, &ke, &mut v);
         }
         let rhs: Vec<f64> = (0..p.n).map(|i| ((i as f64) * 0.37).sin()).collect();
-        let reference = dense_solve(&p, &v, &rhs);
-        let mut s = SymmetricSolver::new(&p).unwrap();
-        assert_eq!(s.factorization(), "sparse LDLT");
-        s.factor(&p, &v).unwrap();
-        let (mut x, mut w, mut c) = (vec![0.0; p.n], vec![0.0; p.n], vec![0.0; p.n]);
-        let rel = s.solve_refined(&p, &v, &rhs, &mut x, &mut w, &mut c).unwrap();
-        let err = max_rel_diff(&x, &reference);
+        let (rel, err) = against_dense(&p, &v, &rhs, "sparse LDLT");
         assert!(rel <= REFINE_TARGET && err < 1e-9, "residual {rel:e}, error {err:e}");
     }
 
