@@ -81,7 +81,7 @@ impl History {
     /// rotates (a hinge's tile, a bending beam's cross-section) is then stretched by the
     /// chord error, O(Δs²), and Newton spends its first iterations undoing that. The
     /// quadratic and cubic predictors follow the arc to O(Δs³) and O(Δs⁴): measured over
-    /// the shipped LCE configs, 18–45 % fewer Newton iterations (docs/performance.md).
+    /// the shipped configs, 26–45 % fewer Newton iterations (docs/performance.md).
     pub fn extrapolate(&self, s: f64, out: &mut [f64]) {
         out.iter_mut().for_each(|v| *v = 0.0);
         for (j, (sj, uj)) in self.states.iter().enumerate() {
