@@ -19,24 +19,9 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-quick=0
-out=""
-bin="${MORPHGEN:-$root/target/release/morphgen}"
 threads=""
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --quick) quick=1 ;;
-    --out) out="$2"; shift ;;
-    --bin) bin="$2"; shift ;;
-    --threads) threads="$2"; shift ;;
-    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
-    *) echo "unknown argument: $1" >&2; exit 2 ;;
-  esac
-  shift
-done
-py="${MORPHGEN_PYTHON:-python3}"
-export PYTHONDONTWRITEBYTECODE=1
-[ -x "$bin" ] || { echo "morphgen binary not found: $bin (build with cargo build --release, or --bin)" >&2; exit 2; }
+. "$here/run_args.sh"
+parse_run_args 2,19 "$@"
 # The campaign $1 written to $out/$2.toml with $3 samples (same seed, box and fixed parameters).
 resized() {
   sed -e "s/^samples = .*/samples = $3/" -e "s/^name = .*/name = \"$2\"/" \

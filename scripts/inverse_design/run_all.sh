@@ -18,23 +18,9 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-quick=0
-out=""
-bin="${MORPHGEN:-$root/target/release/morphgen}"
 threads=""
-while [ $# -gt 0 ]; do
-  case "$1" in
-    --quick) quick=1 ;;
-    --out) out="$2"; shift ;;
-    --bin) bin="$2"; shift ;;
-    --threads) threads="$2"; shift ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
-    *) echo "unknown argument: $1" >&2; exit 2 ;;
-  esac
-  shift
-done
-py="${MORPHGEN_PYTHON:-python3}"
-export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
+. "$here/run_args.sh"
+parse_run_args 2,16 "$@"
 if [ "$quick" = 1 ]; then
   campaign="$root/configs/inverse_hinge_quick.toml"
   out="${out:-$root/out/inverse_design_quick}"
@@ -49,7 +35,6 @@ else
     --spec "45 deg at 45 degC, 100 deg at 60 degC, 160 deg at 90 degC=45:45,60:100,90:160"
     --spec "late and steep (outside the box)=45:5,75:90,110:150")
 fi
-[ -x "$bin" ] || { echo "morphgen binary not found: $bin (build with cargo build --release, or --bin)" >&2; exit 2; }
 mkdir -p "$out"
 gen_args=(generate "$campaign" --out "$out/dataset" --quiet --resume)
 [ -n "$threads" ] && gen_args+=(--threads "$threads")

@@ -23,28 +23,19 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-quick=0
-out=""
-bin="${MORPHGEN:-$root/target/release/morphgen}"
 threads=2
 dataset=""
 inks_dataset=""
-while [ $# -gt 0 ]; do
+own_option() {
   case "$1" in
-    --quick) quick=1 ;;
-    --out) out="$2"; shift ;;
-    --bin) bin="$2"; shift ;;
-    --threads) threads="$2"; shift ;;
-    --dataset) dataset="$2"; shift ;;
-    --inks-dataset) inks_dataset="$2"; shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
-    *) echo "unknown argument: $1" >&2; exit 2 ;;
+    --dataset) dataset="$2" ;;
+    --inks-dataset) inks_dataset="$2" ;;
+    *) return 1 ;;
   esac
-  shift
-done
-py="${MORPHGEN_PYTHON:-python3}"
-export PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1
-[ -x "$bin" ] || { echo "morphgen binary not found: $bin (build with cargo build --release, or --bin)" >&2; exit 2; }
+}
+. "$here/run_args.sh"
+parse_run_args 2,24 "$@"
+export PYTHONUNBUFFERED=1
 if [ "$quick" = 1 ]; then
   out="${out:-$root/out/voxel_inverse_quick}"
   campaign="$root/configs/voxel_inverse_quick.toml"
