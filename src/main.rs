@@ -1,4 +1,4 @@
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use morphgen::error::Error;
 use morphgen::output::folder;
 use morphgen::params;
@@ -20,7 +20,7 @@ static ALLOC: morphgen::alloc::Counting = morphgen::alloc::Counting;
 
 /// Forward simulations of programmable polymers, written as data.
 #[derive(Parser)]
-#[command(name = "morphgen", version, about)]
+#[command(name = "morphgen", about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -48,10 +48,13 @@ enum Command {
     Validate(ValidateArgs),
     /// Fit the order law to the measured ink data and compare blocked stress.
     ValidateInks(ValidateInksArgs),
+    /// Print a shell completion script (e.g. `morphgen completions bash > ~/.local/share/bash-completion/completions/morphgen`).
+    Completions(CompletionsArgs),
 }
 
 #[derive(clap::Args)]
 struct RunArgs {
+    /// Scene config (TOML with `scene = "…"` and its sections; a campaign file goes to `generate`).
     config: PathBuf,
     /// Result folder (default out/<config name>).
     #[arg(long)]
@@ -72,6 +75,7 @@ struct RunArgs {
 
 #[derive(clap::Args)]
 struct BenchArgs {
+    /// Folder of the report (bench.md, bench.json); made new or replaced.
     #[arg(long, default_value = "out/bench")]
     out: PathBuf,
     /// Repeats per measurement (the median is reported).
@@ -98,6 +102,7 @@ struct BenchArgs {
 struct FidelityArgs {
     /// A campaign (samples drawn from its design) or a scene config (one sample).
     config: PathBuf,
+    /// Folder of the study (fidelity.md, fidelity.json); made new or replaced.
     #[arg(long)]
     out: PathBuf,
     /// Number of design points of a campaign.
@@ -112,11 +117,17 @@ struct FidelityArgs {
 struct ScenesArgs {
     /// Only this scene.
     name: Option<String>,
+    /// One JSON document (parameters with unit, default and range; presets; the outputs a
+    /// campaign can store) instead of the text listing.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
 struct GenerateArgs {
+    /// Campaign file (TOML with a [campaign] section).
     campaign: PathBuf,
+    /// Dataset folder: new or empty, or the folder to resume, replace (--force) or grow (--extend-to).
     #[arg(long)]
     out: PathBuf,
     /// Worker threads (default: all cores).
@@ -152,9 +163,12 @@ struct MergeArgs {
 
 #[derive(clap::Args)]
 struct SpotCheckArgs {
+    /// Dataset folder (written by `generate` or `merge`).
     dataset: PathBuf,
+    /// Re-run the row with this `index`.
     #[arg(long, conflicts_with_all = ["seed", "random"], required_unless_present_any = ["seed", "random"])]
     index: Option<u64>,
+    /// Re-run the row with this `seed`.
     #[arg(long, conflicts_with = "random")]
     seed: Option<u64>,
     /// Re-run K rows spread over the dataset (the same K rows every time) and report the
@@ -167,30 +181,38 @@ struct SpotCheckArgs {
     /// Worker threads of --random (default: all cores).
     #[arg(long, requires = "random")]
     threads: Option<usize>,
-    /// Where the sample's results go (default DATASET/spot-check-<index>).
+    /// Where the sample's results go (default out/spot-check/<dataset folder name>-index-<index>,
+    /// outside the dataset, which spot-check only reads).
     #[arg(long)]
     out: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
 struct InspectArgs {
+    /// Dataset folder (written by `generate` or `merge`).
     dataset: PathBuf,
     /// Also redraw the dataset's pictures (DATASET/plots/) from its shards.
     #[arg(long)]
     plots: bool,
     /// Only the runs that wrote the folder (DATASET/history.jsonl), one a line, and their
-    /// failure rate and throughput against the run date (DATASET/history.png).
+    /// failure rate and throughput against the run date (history.png in --out).
     #[arg(long, conflicts_with = "plots")]
     history: bool,
+    /// Folder of `--history`'s picture (default out/history/<dataset folder name>, outside
+    /// the dataset, which inspect only reads).
+    #[arg(long, requires = "history")]
+    out: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
 struct ValidateArgs {
+    /// Dataset folder (written by `generate` or `merge`).
     dataset: PathBuf,
 }
 
 #[derive(clap::Args)]
 struct ValidateInksArgs {
+    /// Folder of the report (fit, curves, pictures).
     #[arg(long, default_value = "out/validate-inks")]
     out: PathBuf,
     /// Folder with the ink CSV files (default: MORPHGEN_INK_DATA, else the copy of
@@ -199,8 +221,28 @@ struct ValidateInksArgs {
     data: Option<PathBuf>,
 }
 
+#[derive(clap::Args)]
+struct CompletionsArgs {
+    /// The shell to complete for.
+    shell: clap_complete::Shell,
+}
+
+/// `morphgen -V`: the version with the commit, compiler and target it was built from, so a
+/// dataset's provenance can be matched to a binary.
+fn version_line() -> &'static str {
+    // clap keeps the text for the process's life; built once at start.
+    Box::leak(morphgen::build_info::Build::this().label().into_boxed_str())
+}
+
+fn cli_command() -> clap::Command {
+    Cli::command().version(version_line())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::from_arg_matches(&cli_command().get_matches()) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -246,6 +288,10 @@ fn execute(cmd: Command) -> Result<(), Error> {
         Command::Inspect(a) => cmd_inspect(a),
         Command::Validate(a) => cmd_validate(a),
         Command::ValidateInks(a) => cmd_validate_inks(a),
+        Command::Completions(a) => {
+            clap_complete::generate(a.shell, &mut cli_command(), "morphgen", &mut std::io::stdout());
+            Ok(())
+        }
     }
 }
 
@@ -266,6 +312,15 @@ fn cmd_run(args: RunArgs) -> Result<(), Error> {
     }
     let limits = budget::Limits { max_steps, max_seconds, ..budget::Limits::new("--max-steps", "--max-seconds") };
     let text = folder::read_config(&config)?;
+    if let Ok(t) = text.parse::<toml::Table>()
+        && t.contains_key("campaign")
+    {
+        return Err(Error::Input(format!(
+            "{}: a campaign file (it has a [campaign] section); run it with `morphgen generate {} --out DIR`",
+            config.display(),
+            config.display()
+        )));
+    }
     let level = fidelity
         .map(|f| scene::Fidelity::parse("--fidelity", &toml::Value::String(f)))
         .transpose()
@@ -319,12 +374,38 @@ fn cmd_run(args: RunArgs) -> Result<(), Error> {
     if result.report.ok() { Ok(()) } else { Err(Error::Failure(format!("simulation failed: {status}"))) }
 }
 
+/// The default folder of what a read-only command writes for dataset `dataset`:
+/// out/KIND/<dataset folder name>[-label], never inside the dataset itself.
+fn outside_default(dataset: &std::path::Path, kind: &str, label: &str) -> PathBuf {
+    let name = dataset
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "dataset".into());
+    let leaf = if label.is_empty() { name } else { format!("{name}-{label}") };
+    PathBuf::from("out").join(kind).join(leaf)
+}
+
 fn cmd_scenes(args: ScenesArgs) -> Result<(), Error> {
-    let ScenesArgs { name } = args;
+    let ScenesArgs { name, json } = args;
     let all = scene::registry();
+    let chosen: Vec<&Box<dyn scene::Scene>> =
+        all.iter().filter(|s| name.as_deref().is_none_or(|n| n == s.name())).collect();
+    if json && !chosen.is_empty() {
+        let doc: Vec<serde_json::Value> = chosen.iter().map(|s| scene::describe_json(s.as_ref())).collect();
+        say!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        return Ok(());
+    }
     let mut shown = 0;
-    for s in all.iter().filter(|s| name.as_deref().is_none_or(|n| n == s.name())) {
-        say!("{}: {}\n{}{}", s.name(), s.about(), params::describe(&s.specs()), describe_presets(s.as_ref()));
+    for s in &chosen {
+        say!(
+            "{}: {}\n{}{}{}",
+            s.name(),
+            s.about(),
+            params::describe(&s.specs()),
+            describe_presets(s.as_ref()),
+            describe_outputs(s.as_ref())
+        );
         shown += 1;
     }
     if shown == 0 {
@@ -471,7 +552,7 @@ fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
         Selector::Index(i) => format!("index-{i}"),
         Selector::Seed(s) => format!("seed-{s}"),
     };
-    let out = out.unwrap_or_else(|| dataset.join(format!("spot-check-{label}")));
+    let out = out.unwrap_or_else(|| outside_default(&dataset, "spot-check", &label));
     let r = query::spot_check(&dataset, &sel, &out).map_err(Error::Input)?;
     if r.identical {
         say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display());
@@ -519,7 +600,7 @@ fn drift_check(dataset: &std::path::Path, k: usize, tolerance: f64, threads: Opt
 }
 
 fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
-    let InspectArgs { dataset, plots, history } = args;
+    let InspectArgs { dataset, plots, history, out } = args;
     if history {
         use morphgen::dataset::history;
         morphgen::dataset::query::load_campaign(&dataset).map_err(Error::Input)?;
@@ -531,8 +612,11 @@ fn cmd_inspect(args: InspectArgs) -> Result<(), Error> {
             say!("{}: no {} (written by runs of morphgen newer than this folder)", dataset.display(), history::FILE);
         } else {
             say!("{}", history::table(&entries));
-            if let Some(p) = history::draw(&dataset, &entries).map_err(Error::Failure)? {
-                say!("{}: {}", dataset.join(&p.file).display(), p.caption);
+            let out = out.unwrap_or_else(|| outside_default(&dataset, "history", ""));
+            std::fs::create_dir_all(&out)
+                .map_err(|e| Error::Input(format!("--out {}: cannot create the folder: {e}", out.display())))?;
+            if let Some(p) = history::draw(&out, &entries).map_err(Error::Failure)? {
+                say!("{}: {}", out.join(&p.file).display(), p.caption);
             }
         }
         return Ok(());
@@ -584,6 +668,25 @@ fn cmd_validate_inks(args: ValidateInksArgs) -> Result<(), Error> {
     Ok(())
 }
 
+/// The outputs a campaign of the scene can store (`[outputs]`), for `morphgen scenes`.
+fn describe_outputs(s: &dyn scene::Scene) -> String {
+    let d = s.outputs();
+    if d.scalars.is_empty() && d.curves.is_empty() {
+        return "  outputs             none (the scene cannot be used in a campaign)\n".into();
+    }
+    let unit = |n: &str| morphgen::scene::units::of(n).map_or(String::new(), |u| format!(" [{u}]"));
+    let scalars: Vec<String> = d.scalars.iter().map(|n| format!("{n}{}", unit(n))).collect();
+    let mut out = format!("  outputs.scalars     {}\n", scalars.join(", "));
+    for (c, cols) in &d.curves {
+        let cols: Vec<String> = cols.iter().map(|n| format!("{n}{}", unit(n))).collect();
+        out.push_str(&format!("  outputs.curves      {c}: {}\n", cols.join(", ")));
+    }
+    for a in s.arrays() {
+        out.push_str(&format!("  outputs.arrays      {} [{}] over ({}): {}\n", a.name, a.unit, a.axes, a.doc));
+    }
+    out
+}
+
 /// The knobs each preset sets and the headline output, for `morphgen scenes`.
 fn describe_presets(s: &dyn scene::Scene) -> String {
     let mut out = String::new();
@@ -598,4 +701,26 @@ fn describe_presets(s: &dyn scene::Scene) -> String {
     };
     out.push_str(&format!("  headline output     {headline}\n"));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every command and every argument says what it is for in `--help`.
+    #[test]
+    fn every_argument_has_help() {
+        let cmd = super::cli_command();
+        let mut missing = Vec::new();
+        for sub in cmd.get_subcommands() {
+            if sub.get_about().is_none() {
+                missing.push(sub.get_name().to_string());
+            }
+            for a in sub.get_arguments() {
+                let id = a.get_id().as_str();
+                if id != "help" && id != "version" && a.get_help().is_none() {
+                    missing.push(format!("{} {id}", sub.get_name()));
+                }
+            }
+        }
+        assert!(missing.is_empty(), "without help: {missing:?}");
+    }
 }

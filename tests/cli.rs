@@ -112,6 +112,72 @@ fn scenes_lists_parameters_with_units_and_ranges() {
     assert!(s.contains("geometry.hinge_width") && s.contains("0.001 m") && s.contains("(assumed)"));
     let out = bin().args(["scenes", "nope"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
+    // The outputs a campaign can store, with units.
+    let out = bin().args(["scenes", "lce_voxel_beam"]).output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("outputs.arrays") && s.contains("outputs.scalars"), "{s}");
+}
+
+/// `scenes --json`: one document a program can read, every scene with its parameters
+/// (unit, default, range), presets and storable outputs with units.
+#[test]
+fn scenes_json_lists_every_scene_and_its_outputs() {
+    let text = bin().arg("scenes").output().unwrap().stdout;
+    let names: Vec<String> = String::from_utf8_lossy(&text)
+        .lines()
+        .filter(|l| !l.starts_with(' ') && l.contains(": "))
+        .map(|l| l.split(':').next().unwrap().to_string())
+        .collect();
+    let out = bin().args(["scenes", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let listed: Vec<&str> = v.as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(listed, names);
+    let hinge = v.as_array().unwrap().iter().find(|s| s["name"] == "lce_hinge").unwrap();
+    let w = hinge["params"].as_array().unwrap().iter().find(|p| p["key"] == "geometry.hinge_width").unwrap();
+    assert_eq!((w["unit"].as_str(), w["default"].as_f64()), (Some("m"), Some(0.001)), "{w}");
+    assert!(hinge["outputs"]["scalars"].as_array().unwrap().iter().any(|o| o["unit"] == "deg"), "{hinge}");
+    let voxel = v.as_array().unwrap().iter().find(|s| s["name"] == "lce_voxel_beam").unwrap();
+    assert!(!voxel["outputs"]["arrays"].as_array().unwrap().is_empty(), "{voxel}");
+    assert!(voxel["presets"]["reference"].as_object().is_some_and(|m| !m.is_empty()), "{voxel}");
+}
+
+/// `-V` names the commit, compiler and target of the build (what a shard's provenance
+/// records), not only the version.
+#[test]
+fn version_names_the_build() {
+    let out = bin().arg("-V").output().unwrap();
+    assert!(out.status.success());
+    let v = String::from_utf8_lossy(&out.stdout);
+    let b = morphgen::build_info::Build::this();
+    assert!(v.contains(&b.label()), "{v}");
+    assert!(v.contains("rustc ") && v.contains(env!("CARGO_PKG_VERSION")), "{v}");
+}
+
+/// Shell completions for the common shells, naming every command.
+#[test]
+fn completions_are_printed_for_each_shell() {
+    for shell in ["bash", "zsh", "fish", "elvish", "powershell"] {
+        let out = bin().args(["completions", shell]).output().unwrap();
+        assert!(out.status.success(), "{shell}");
+        let s = String::from_utf8_lossy(&out.stdout);
+        for cmd in ["generate", "spot-check", "validate", "completions"] {
+            assert!(s.contains(cmd), "{shell}: {cmd} missing");
+        }
+    }
+    let out = bin().args(["completions", "tcsh"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+/// A campaign file given to `run` is refused with a pointer to `generate`.
+#[test]
+fn run_given_a_campaign_points_to_generate() {
+    let d = scratch("run-campaign");
+    let (code, err) = run_config(&d, "[campaign]\nscene = \"lce_strip\"\nsamples = 4\n");
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("a campaign file") && err.contains("morphgen generate"), "{err}");
+    assert!(!d.join("out").exists());
+    let _ = std::fs::remove_dir_all(&d);
 }
 
 #[test]

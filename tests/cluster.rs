@@ -514,10 +514,11 @@ fn cluster_tasks_extend_their_folders_and_merge_into_the_single_process_extensio
     assert_eq!(runs[4], ("merge", "-", 21), "{runs:?}");
     let started: Vec<&str> = lines.iter().map(|l| l["started"].as_str().unwrap()).collect();
     assert!(started.windows(2).all(|w| w[0] <= w[1]), "{started:?}");
-    let o = bin().args(["inspect", "--history"]).arg(&night2).output().unwrap();
+    let pics = d.join("history-pictures");
+    let o = bin().args(["inspect", "--history"]).arg(&night2).arg("--out").arg(&pics).output().unwrap();
     ok(&o);
     let t = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(t.contains("history.png: Run history") && night2.join("history.png").is_file(), "{t}");
+    assert!(t.contains("history.png: Run history") && pics.join("history.png").is_file(), "{t}");
     assert_eq!(t.lines().filter(|l| l.contains(" 0/2 ") || l.contains(" 1/2 ")).count(), 4, "{t}");
     let _ = std::fs::remove_dir_all(&d);
 }

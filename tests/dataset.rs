@@ -269,6 +269,15 @@ fn spot_check_validate_inspect_and_python_consumers() {
         .unwrap();
     assert!(o.status.success(), "seed {big}: {}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("bit-identically"));
+    // Without --out the results go outside the dataset (spot-check only reads it), to
+    // out/spot-check/<folder name>-index-K of the working directory.
+    let before: Vec<_> = std::fs::read_dir(&ds).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let o = bin().current_dir(&d).arg("spot-check").arg(&ds).args(["--index", "13"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let name = ds.file_name().unwrap().to_string_lossy();
+    assert!(d.join(format!("out/spot-check/{name}-index-13/summary.json")).is_file());
+    let after: Vec<_> = std::fs::read_dir(&ds).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(before, after, "spot-check wrote into the dataset folder");
     // Each shard records the preset and its knobs in its file metadata.
     let shard = std::fs::read_dir(ds.join("shards")).unwrap().map(|e| e.unwrap().path()).next().unwrap();
     let meta = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&shard).unwrap()).unwrap();

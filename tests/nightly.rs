@@ -226,7 +226,7 @@ fn extend_to_equals_a_run_of_the_larger_campaign() {
     // Grown once more, from the campaign file as it was (it differs only in `samples`).
     ok(&generate(&small, &ds, &["--extend-to", "22"]));
     validate(&ds);
-    let o = bin().args(["inspect", "--history"]).arg(&ds).output().unwrap();
+    let o = bin().args(["inspect", "--history"]).arg(&ds).arg("--out").arg(d.join("history")).output().unwrap();
     ok(&o);
     let t = text(&o);
     let runs: Vec<(&str, &str, &str)> = t

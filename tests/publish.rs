@@ -214,11 +214,14 @@ fn inspect_history_draws_failure_rate_and_throughput() {
     let cfg = write(&d, "c.toml", &strip().replace("samples = 40", "samples = 8"));
     generate(&cfg, &ds);
     ok(&bin().arg("generate").arg(&cfg).arg("--out").arg(&ds).args(["--quiet", "--extend-to", "12"]).output().unwrap());
-    let o = bin().args(["inspect", "--history"]).arg(&ds).output().unwrap();
+    let pics = d.join("pictures");
+    let o = bin().args(["inspect", "--history"]).arg(&ds).arg("--out").arg(&pics).output().unwrap();
     ok(&o);
     let t = text(&o);
     assert!(t.contains("history.png: Run history from history.jsonl"), "{t}");
-    let png = std::fs::read(ds.join("history.png")).unwrap();
+    // inspect only reads the dataset: the picture goes to --out.
+    assert!(!ds.join("history.png").exists());
+    let png = std::fs::read(pics.join("history.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // IHDR: width and height, big-endian: 900 wide, two panels of 320 plus the title.
     let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
@@ -238,9 +241,8 @@ fn inspect_history_draws_failure_rate_and_throughput() {
     }
     assert_eq!(pts[0].0, 0.0);
     assert!(pts[1].0 >= 0.0 && pts[1].0 < 1.0, "{pts:?}");
-    // Replacing the dataset removes the picture of its old history with that history.
+    // Replacing the dataset removes its old history.
     ok(&bin().arg("generate").arg(&cfg).arg("--out").arg(&ds).args(["--quiet", "--force"]).output().unwrap());
-    assert!(!ds.join("history.png").exists());
     assert_eq!(std::fs::read_to_string(ds.join("history.jsonl")).unwrap().lines().count(), 1);
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -54,5 +54,5 @@ step "validate $out"
 step "drift guard: re-run $k rows of $out, relative tolerance $tol"
 "$bin" spot-check "$out" --random "$k" --tolerance "$tol" "${threads[@]}"
 step "history of $out"
-"$bin" inspect "$out" --history
+"$bin" inspect "$out" --history --out "$out"
 step "done: card $out/README.md, Croissant $out/croissant.json, history $out/history.png"

@@ -376,3 +376,46 @@ pub fn parse_config_full(text: &str, level: Option<Fidelity>) -> Result<Config, 
     let params = Params::from_table_over(base, &table, &specs, &["scene", "fidelity"])?;
     Ok(Config { scene, params, level: fidelity, keys: crate::params::table_keys(&table) })
 }
+
+/// A scene as `morphgen scenes --json` lists it: parameters (key, unit, default, allowed
+/// range, doc), the knobs of each preset, the headline output and the outputs a campaign
+/// can store, each with its unit.
+pub fn describe_json(s: &dyn Scene) -> serde_json::Value {
+    use crate::params::Value;
+    use serde_json::json;
+    let params: Vec<serde_json::Value> = s
+        .specs()
+        .iter()
+        .map(|p| {
+            let default = match &p.default {
+                Value::Real(v) => json!(v),
+                Value::Integer(i) => json!(i),
+                Value::Text(t) => json!(t),
+                Value::Bool(b) => json!(b),
+                Value::RealList(v) => json!(v),
+                Value::TextList(v) => json!(v),
+            };
+            json!({"key": p.key, "unit": p.unit().si(), "default": default, "range": p.range(), "doc": p.doc, "assumed": p.assumed})
+        })
+        .collect();
+    let presets: serde_json::Map<String, serde_json::Value> = Fidelity::ALL
+        .iter()
+        .map(|l| {
+            let knobs: serde_json::Map<String, serde_json::Value> =
+                s.preset(*l).into_iter().map(|(k, v)| (k.to_string(), json!(v.to_string()))).collect();
+            (l.name().to_string(), serde_json::Value::Object(knobs))
+        })
+        .collect();
+    let headline = match s.headline() {
+        Headline::Scalar(n) => json!({"scalar": n}),
+        Headline::Curve(c) => json!({"curve": c}),
+    };
+    let d = s.outputs();
+    let named = |n: &str| json!({"name": n, "unit": units::of(n)});
+    let outputs = json!({
+        "scalars": d.scalars.iter().map(|n| named(n)).collect::<Vec<_>>(),
+        "curves": d.curves.iter().map(|(c, cols)| json!({"name": c, "columns": cols.iter().map(|n| named(n)).collect::<Vec<_>>()})).collect::<Vec<_>>(),
+        "arrays": s.arrays().iter().map(|a| json!({"name": a.name, "unit": a.unit, "axes": a.axes, "doc": a.doc, "shape_keys": a.shape_keys})).collect::<Vec<_>>(),
+    });
+    json!({"name": s.name(), "about": s.about(), "params": params, "presets": presets, "headline": headline, "outputs": outputs})
+}
