@@ -1,6 +1,7 @@
 // The build's identity for dataset provenance (manifest.json, Parquet metadata, card):
 // the git commit through the `git` command line (vergen-gitcl: no libgit2 or gix build),
-// the rustc version and the target triple.
+// the rustc version and the target triple, and whether the sources built differ from that
+// commit (MORPHGEN_GIT_DIRTY: "true", "false", or unset outside a git checkout).
 use std::process::Command;
 use vergen_gitcl::{Cargo, Emitter, Gitcl, Rustc};
 
@@ -25,6 +26,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 println!("cargo:rerun-if-changed={path}");
             }
         }
+    }
+    // Only what goes into the binary counts: an edited doc or test does not change a row.
+    // Cargo reruns this script when any of these changes, so the flag follows the edits.
+    const SOURCES: [&str; 4] = ["src", "build.rs", "Cargo.toml", "Cargo.lock"];
+    for p in SOURCES {
+        println!("cargo:rerun-if-changed={p}");
+    }
+    let mut status = vec!["status", "--porcelain", "--untracked-files=normal", "--"];
+    status.extend(SOURCES);
+    if let Some(changes) = git_out(&status) {
+        println!("cargo:rustc-env=MORPHGEN_GIT_DIRTY={}", !changes.is_empty());
     }
     Ok(())
 }

@@ -28,6 +28,7 @@ pub fn temp_sibling(path: &Path, extension: &str) -> io::Result<PathBuf> {
 /// error the temporary file is removed and the error returned (a full disk says so).
 pub fn replace(path: &Path, tmp: &Path, durable: bool, write: impl FnOnce(&Path) -> io::Result<()>) -> io::Result<()> {
     let result = (|| {
+        reserve(tmp)?;
         write(tmp)?;
         if durable {
             fault_point()?;
@@ -47,6 +48,45 @@ pub fn replace(path: &Path, tmp: &Path, durable: bool, write: impl FnOnce(&Path)
     } else {
         Ok(())
     }
+}
+
+/// Makes `tmp` a new empty regular file of this process: a leftover there (a killed
+/// write's file, or a symbolic link) is removed first, the entry itself and never what a
+/// link points to, and the file is then created exclusively (O_EXCL never follows a link),
+/// so the write that follows cannot land outside the target's folder.
+fn reserve(tmp: &Path) -> io::Result<()> {
+    match std::fs::symlink_metadata(tmp) {
+        Ok(md) if md.is_dir() => {
+            return Err(io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!("{} is a folder where a temporary file goes", tmp.display()),
+            ));
+        }
+        Ok(_) => std::fs::remove_file(tmp)?,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e),
+    }
+    std::fs::OpenOptions::new().write(true).create_new(true).open(tmp).map(drop)
+}
+
+/// Opens `path` with `opts`, refusing a symbolic link at its last component (O_NOFOLLOW),
+/// for the files a dataset folder appends to or probes in place.
+pub fn open_nofollow(opts: &mut std::fs::OpenOptions, path: &Path) -> io::Result<std::fs::File> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        opts.custom_flags(libc::O_NOFOLLOW);
+    }
+    opts.open(path).map_err(|e| {
+        #[cfg(unix)]
+        if e.raw_os_error() == Some(libc::ELOOP) {
+            return io::Error::new(
+                e.kind(),
+                format!("{} is a symbolic link, which is never followed ({e})", path.display()),
+            );
+        }
+        e
+    })
 }
 
 /// ENOSPC as "disk full: …" (an encoder wraps the OS error, so its text is checked too).
@@ -87,4 +127,33 @@ fn fault_point() -> io::Result<()> {
 pub fn sync_dir(dir: &Path) -> io::Result<()> {
     let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
     std::fs::File::open(dir)?.sync_all()
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+
+    /// A link put where the temporary file goes (a fixed name such as `manifest.tmp`) is
+    /// removed, never written through; the file it points to keeps its bytes.
+    #[test]
+    fn a_linked_temporary_file_is_replaced_not_written_through() {
+        let d = std::env::temp_dir().join(format!("morphgen-atomic-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let victim = d.join("victim");
+        std::fs::write(&victim, b"precious").unwrap();
+        let (path, tmp) = (d.join("out.json"), d.join("out.tmp"));
+        std::os::unix::fs::symlink(&victim, &tmp).unwrap();
+        replace(&path, &tmp, false, |t| std::fs::write(t, b"new")).unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+        assert_eq!(std::fs::read(&path).unwrap(), b"new");
+        assert!(std::fs::symlink_metadata(&tmp).is_err());
+        // A link opened with no-follow is refused, never truncated.
+        let link = d.join("probe");
+        std::os::unix::fs::symlink(&victim, &link).unwrap();
+        let e = open_nofollow(std::fs::OpenOptions::new().write(true).create(true).truncate(true), &link).unwrap_err();
+        assert!(e.to_string().contains("is a symbolic link"), "{e}");
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

@@ -10,6 +10,11 @@ pub struct Build {
     pub morphgen_version: String,
     /// Full SHA of the commit it was built from; "unknown" when built outside a git checkout.
     pub git_commit: String,
+    /// Whether the sources built (src/, build.rs, Cargo.toml, Cargo.lock) differed from that
+    /// commit, so its rows may come from code no commit holds; absent when built outside a
+    /// git checkout and in the records of older builds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub git_dirty: Option<bool>,
     pub rustc: String,
     pub target: String,
 }
@@ -22,15 +27,18 @@ impl Build {
         Build {
             morphgen_version: env!("CARGO_PKG_VERSION").into(),
             git_commit: known(option_env!("VERGEN_GIT_SHA")),
+            git_dirty: option_env!("MORPHGEN_GIT_DIRTY").and_then(|v| v.parse().ok()),
             rustc: known(option_env!("VERGEN_RUSTC_SEMVER")),
             target: known(option_env!("VERGEN_CARGO_TARGET_TRIPLE")),
         }
     }
 
-    /// "0.1.0 (e96631b16b7f, rustc 1.95.0, x86_64-unknown-linux-gnu)".
+    /// "0.1.0 (e96631b16b7f, rustc 1.95.0, x86_64-unknown-linux-gnu)", the commit followed by
+    /// "-dirty" when the sources differed from it.
     pub fn label(&self) -> String {
         let short: String = self.git_commit.chars().take(12).collect();
-        format!("{} ({short}, rustc {}, {})", self.morphgen_version, self.rustc, self.target)
+        let dirty = if self.git_dirty == Some(true) { "-dirty" } else { "" };
+        format!("{} ({short}{dirty}, rustc {}, {})", self.morphgen_version, self.rustc, self.target)
     }
 }
 
@@ -54,6 +62,7 @@ impl Provenance {
         [
             ("morphgen_version", b.morphgen_version.clone()),
             ("git_commit", b.git_commit.clone()),
+            ("git_dirty", b.git_dirty.map_or_else(String::new, |d| d.to_string())),
             ("rustc", b.rustc.clone()),
             ("target", b.target.clone()),
             ("threads", self.threads.to_string()),
@@ -62,6 +71,8 @@ impl Provenance {
             ("finished", self.finished.clone()),
         ]
         .into_iter()
+        // An unknown git_dirty is left out, as older builds wrote no such key.
+        .filter(|(k, v)| *k != "git_dirty" || !v.is_empty())
         .map(|(k, v)| (format!("{PREFIX}{k}"), v))
         .collect()
     }
@@ -126,6 +137,11 @@ mod tests {
         // Built from a git checkout with rustc: the build script must have found both.
         assert!(b.git_commit.len() == 40 && b.git_commit.chars().all(|c| c.is_ascii_hexdigit()), "{b:?}");
         assert!(b.rustc.chars().next().is_some_and(|c| c.is_ascii_digit()), "{b:?}");
+        // …and asked git whether the sources differ from that commit.
+        assert!(b.git_dirty.is_some(), "{b:?}");
+        let mut dirty = b.clone();
+        dirty.git_dirty = Some(true);
+        assert!(dirty.label().contains(&format!("{}-dirty,", &b.git_commit[..12])), "{}", dirty.label());
         assert!(b.target.contains('-'), "{b:?}");
     }
 }

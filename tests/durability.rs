@@ -297,6 +297,8 @@ fn a_killed_merges_folder_is_removed_by_the_next_merge() {
     // No process has this pid (above the kernel's pid_max).
     let dead = d.join(".merged.merge-4194305");
     std::fs::create_dir_all(dead.join("shards")).unwrap();
+    // The marker a merge writes into its assembly folder first.
+    std::fs::write(dead.join(".morphgen-merge"), "{\"pid\": 4194305}").unwrap();
     let o = bin().arg("merge").args(&parts).arg("--out").arg(d.join("merged")).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!dead.exists(), "the dead merge's folder is still there");

@@ -244,6 +244,45 @@ pub fn shard_facts(path: &Path) -> Result<(u64, u64, u64, u64), String> {
     Ok((rows, if rows == 0 { 0 } else { lo }, hi, failed))
 }
 
+/// Checks that the provenance a manifest entry records is the one in the shard file's own
+/// metadata (`morphgen.provenance.*`), key by key, so an entry edited to credit another
+/// build, host or time is found. An entry without provenance (older builds) is not checked.
+pub fn check_provenance(path: &Path, e: &ShardEntry) -> Result<(), String> {
+    let Some(p) = &e.provenance else { return Ok(()) };
+    let f = std::fs::File::open(path).map_err(|err| format!("cannot read it ({err})"))?;
+    let reader = parquet::file::reader::SerializedFileReader::new(f).map_err(|err| format!("unreadable Parquet: {err}"))?;
+    let stored: BTreeMap<String, String> = parquet::file::reader::FileReader::metadata(&reader)
+        .file_metadata()
+        .key_value_metadata()
+        .into_iter()
+        .flatten()
+        .filter(|kv| kv.key.starts_with(build_info::PREFIX))
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    let recorded: BTreeMap<String, String> = p.key_values().into_iter().collect();
+    let differing: Vec<String> = recorded
+        .keys()
+        .chain(stored.keys())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .filter(|k| recorded.get(*k) != stored.get(*k))
+        .map(|k| {
+            let show = |v: Option<&String>| v.map_or("(absent)".to_string(), |v| format!("\"{v}\""));
+            format!(
+                "{} {} in the manifest, {} in the file",
+                k.trim_start_matches(build_info::PREFIX),
+                show(recorded.get(k)),
+                show(stored.get(k))
+            )
+        })
+        .collect();
+    if differing.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("provenance differs between the manifest and the file's metadata: {}", differing.join("; ")))
+    }
+}
+
 /// Writes a file atomically (temp name, fsync, rename, fsync folder).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     crate::atomic::replace(path, &path.with_extension("tmp"), true, |tmp| std::fs::write(tmp, bytes))
@@ -395,7 +434,8 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
     std::fs::create_dir_all(dir.join("shards"))
         .map_err(|e| input(format!("--out {}: the folder is not writable: {e}", dir.display())))?;
     let probe = dir.join(".write-probe");
-    std::fs::write(&probe, b"")
+    // Never through a link: opening one would truncate the file it points to.
+    crate::atomic::open_nofollow(std::fs::OpenOptions::new().write(true).create(true).truncate(true), &probe)
         .map_err(|e| input(format!("--out {}: the folder is not writable: {e}", dir.display())))?;
     let _ = std::fs::remove_file(&probe);
     // Leftovers of a killed run or a full disk: the temporary names of write_atomic and
@@ -460,6 +500,40 @@ pub fn draw_pictures(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Vec<picture
             eprintln!("warning: dataset pictures not drawn: {e}");
             Vec::new()
         }
+    }
+}
+
+/// Who computed the rows of the reused shards `reused` that no history line accounts for:
+/// the shards that started after the last line's run ended (`after`), by their provenance;
+/// `now` and this build when none says.
+fn unlogged_by(
+    entries: &BTreeMap<u64, ShardEntry>,
+    reused: &[u64],
+    after: Option<&str>,
+    now: &str,
+) -> super::history::Computed {
+    let provs: Vec<&Provenance> = reused
+        .iter()
+        .filter_map(|k| entries.get(k)?.provenance.as_ref())
+        .filter(|p| after.is_none_or(|a| p.started.as_str() > a))
+        .collect();
+    let started = provs.iter().map(|p| p.started.as_str()).min().unwrap_or(now).to_string();
+    let finished = provs.iter().map(|p| p.finished.as_str()).max().unwrap_or(now).to_string();
+    match provs.first() {
+        Some(p) => super::history::Computed {
+            started,
+            finished,
+            threads: p.threads,
+            host: p.host.clone(),
+            build: p.build.clone(),
+        },
+        None => super::history::Computed {
+            started,
+            finished,
+            threads: 0,
+            host: "unknown".into(),
+            build: build_info::Build::this(),
+        },
     }
 }
 
@@ -582,10 +656,22 @@ struct Plan {
     extension: Option<Extension>,
 }
 
-/// The folder's campaign.toml, checked against its manifest.
-fn stored_campaign(dir: &Path, m: &Manifest) -> Result<String, Error> {
+/// The folder's campaign.toml, checked against its manifest. An extension killed between
+/// its first manifest and its campaign.toml left the campaign as it was before the
+/// extension: the grown campaign is then that text, or the one given (`given`), at the
+/// manifest's sample count, when its checksum is the manifest's.
+fn stored_campaign(dir: &Path, m: &Manifest, given: &str) -> Result<String, Error> {
     let p = dir.join("campaign.toml");
     let text = std::fs::read_to_string(&p).map_err(|e| Error::Input(format!("cannot read {}: {e}", p.display())))?;
+    if sha256_hex(text.as_bytes()) != m.campaign_sha256 && m.extension.is_some() {
+        for before in [text.as_str(), given] {
+            if let Ok(grown) = with_samples(before, m.samples)
+                && sha256_hex(grown.as_bytes()) == m.campaign_sha256
+            {
+                return Ok(grown);
+            }
+        }
+    }
     if sha256_hex(text.as_bytes()) != m.campaign_sha256 {
         return Err(Error::Input(format!(
             "{}: does not match the manifest's campaign_sha256 (edited); nothing was changed",
@@ -640,7 +726,7 @@ fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
         // campaign.toml in `samples` only. (A kill between the writes of campaign.toml and
         // of the manifest leaves campaign.toml ahead of the manifest; the first test covers it.)
         let same = m.campaign_sha256 == sha256_hex(c.text.as_bytes())
-            || identity(&stored_campaign(dir, &m)?)? == identity(&c.text)?;
+            || identity(&stored_campaign(dir, &m, &c.text)?)? == identity(&c.text)?;
         if !same {
             return Err(input(format!(
                 "--extend-to: {} holds a dataset of a different campaign (more than `samples` differs); use another --out",
@@ -671,7 +757,7 @@ fn plan(c: &Campaign, dir: &Path, opts: &Options) -> Result<Plan, Error> {
         // A grown folder (or one growing, killed), resumed with the campaign file as it was
         // before: the folder's campaign.toml, the same campaign at its new sample count, is
         // what is finished.
-        let stored = stored_campaign(dir, &m)?;
+        let stored = stored_campaign(dir, &m, &c.text)?;
         if identity(&stored)? == identity(&c.text)? {
             if c.samples > m.samples {
                 return Err(input(format!(
@@ -744,6 +830,7 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         }
         e
     };
+    super::links::refuse_links(dir).map_err(|e| refused(Error::Input(format!("--out {e}"))))?;
     let Plan { campaign: grown, disk_sha, extension } = plan(c_given, dir, opts).map_err(refused)?;
     let c = grown.as_ref().unwrap_or(c_given);
     let campaign_sha = sha256_hex(c.text.as_bytes());
@@ -757,7 +844,6 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         done.retain(|e| e.index_lo != k.index_lo || e.index_hi > k.index_hi);
     }
     name_writer(dir)?;
-    write_atomic(&dir.join("campaign.toml"), c.text.as_bytes()).map_err(Error::Failure)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
@@ -769,6 +855,7 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
     }
     let total_rows: u64 = mine.iter().map(|k| (c.samples - k * c.shard_rows).min(c.shard_rows)).sum();
     let reused_rows: u64 = entries.values().map(|e| e.rows).sum();
+    let reused: Vec<u64> = entries.keys().copied().collect();
     let pb = if opts.progress { ProgressBar::new(total_rows) } else { ProgressBar::hidden() };
     pb.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} samples  {per_sec}  eta {eta}  {msg}")
@@ -800,6 +887,11 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         write_atomic(&dir.join("manifest.json"), text.as_bytes()).map_err(Error::Failure)
     };
     write_manifest(&entries, false)?;
+    // After the manifest: until it names this campaign the folder stays the dataset it was
+    // (a killed extension leaves no campaign.toml ahead of a complete manifest); a kill
+    // between the two is finished by --resume, which derives campaign.toml from the
+    // manifest (see `stored_campaign`).
+    write_atomic(&dir.join("campaign.toml"), c.text.as_bytes()).map_err(Error::Failure)?;
     let host = build_info::host_name();
     let mut run_failures: BTreeMap<String, u64> = BTreeMap::new();
     for &k in &mine {
@@ -891,12 +983,24 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
     } else {
         "generate"
     };
+    let rows_now: u64 = entries.values().map(|e| e.rows).sum();
+    let (logged, _) = super::history::read(dir).unwrap_or_default();
+    let who = unlogged_by(&entries, &reused, logged.last().map(|e| e.finished.as_str()), &run_started);
+    let lost = super::history::unlogged(
+        &logged,
+        rows_now,
+        &st.failures_by_class,
+        written,
+        &run_failures,
+        who,
+        opts.shard_label(),
+    );
     let line = super::history::Entry {
         command: command.into(),
         started: run_started,
         finished: build_info::now_rfc3339(),
         rows_added: written,
-        rows_total: entries.values().map(|e| e.rows).sum(),
+        rows_total: rows_now,
         failures_by_class: run_failures,
         wall_s,
         rows_per_s: written as f64 / wall_s.max(1e-9),
@@ -905,10 +1009,12 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         build: build_info::Build::this(),
         cluster_shard: opts.shard_label(),
     };
-    // The rows are complete and valid by now; a history that cannot be written is a warning.
-    // A run that added no rows (a finished task run again) leaves the folder as it was.
-    if written > 0
-        && let Err(e) = super::history::append(dir, &line)
+    // The rows are complete and valid by now; a history that cannot be written is a warning
+    // (the next run accounts for these rows). A run that added no rows (a finished task run
+    // again) leaves the folder as it was.
+    let lines: Vec<_> = lost.into_iter().chain((written > 0).then_some(line)).collect();
+    if !lines.is_empty()
+        && let Err(e) = super::history::append_all(dir, &lines)
     {
         eprintln!("warning: {e}");
     }

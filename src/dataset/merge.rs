@@ -62,6 +62,8 @@ fn read_folder(dir: &Path, campaigns: &mut Campaigns) -> Result<ShardFolder, Vec
         let what = if dir.exists() { "is not a folder" } else { "does not exist" };
         return Err(vec![format!("{d}: {what}")]);
     }
+    // A linked shard would be hard-linked as the link itself into the merged dataset.
+    super::links::refuse_links(dir).map_err(|e| vec![e])?;
     let manifest = match generate::read_manifest(dir) {
         Ok(Some(m)) => m,
         Ok(None) => return Err(vec![format!("{d}: no manifest.json (not a folder written by morphgen generate)")]),
@@ -296,8 +298,25 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<(Vec<ShardFolder>, Campaign), Stri
     }
 }
 
+/// The file inside an assembly folder that marks it as a merge's own, naming its pid.
+const MARKER: &str = ".morphgen-merge";
+
+/// Whether `dir` is an assembly folder a merge of process `pid` made: a folder itself (not
+/// a link) holding the marker file (not a link) that names that pid. Anything else of
+/// that name is someone else's and is never removed.
+fn own_assembly(dir: &Path, pid: u32) -> bool {
+    let marker = dir.join(MARKER);
+    std::fs::symlink_metadata(dir).is_ok_and(|m| m.is_dir())
+        && super::links::is_plain_file(&marker)
+        && std::fs::read_to_string(&marker)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| v["pid"].as_u64() == Some(u64::from(pid)))
+}
+
 /// Removes the assembly folders `.NAME.merge-PID` of merges into NAME that were killed
-/// (no process PID any more); a merge still running keeps its own.
+/// (no process PID any more); a merge still running keeps its own, and a folder of that
+/// name that a merge did not make stays.
 fn remove_dead_merges(parent: &Path, name: &str) {
     let prefix = format!(".{name}.merge-");
     let Ok(rd) = std::fs::read_dir(parent) else { return };
@@ -305,7 +324,7 @@ fn remove_dead_merges(parent: &Path, name: &str) {
         let file = e.file_name().to_string_lossy().to_string();
         let Some(pid) = file.strip_prefix(&prefix).and_then(|p| p.parse::<u32>().ok()) else { continue };
         let gone = Path::new("/proc/self").exists() && !Path::new(&format!("/proc/{pid}")).exists();
-        if pid != std::process::id() && gone {
+        if pid != std::process::id() && gone && own_assembly(&e.path(), pid) {
             let _ = std::fs::remove_dir_all(e.path());
         }
     }
@@ -356,6 +375,53 @@ fn link_or_copy(src: &Path, dst: &Path) -> Result<(String, bool), Transfer> {
     Ok((h.finalize().iter().map(|b| format!("{b:02x}")).collect(), false))
 }
 
+/// Checks that the shard file holds exactly the rows its entry names, from its own
+/// `index` column (indices index_lo, index_lo + 1, …, index_hi − 1 in order) and its
+/// `status` column (the failed count): a checksum vouches for the bytes, not for them
+/// being this shard's rows.
+fn own_rows(path: &Path, e: &ShardEntry) -> Result<(), String> {
+    use arrow_array::Array;
+    use arrow_array::cast::AsArray;
+    use arrow_array::types::UInt64Type;
+    let f = std::fs::File::open(path).map_err(|err| format!("cannot read it: {err}"))?;
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .and_then(|b| b.build())
+        .map_err(|err| format!("unreadable Parquet: {err}"))?;
+    let (mut next, mut failed) = (e.index_lo, 0u64);
+    for batch in reader {
+        let batch = batch.map_err(|err| format!("unreadable Parquet: {err}"))?;
+        let idx = batch
+            .column_by_name("index")
+            .and_then(|a| a.as_primitive_opt::<UInt64Type>())
+            .ok_or("its `index` column is missing or not uint64")?;
+        for k in 0..idx.len() {
+            let i = idx.is_valid(k).then(|| idx.value(k));
+            if i != Some(next) || next >= e.index_hi {
+                let found = i.map_or("null".to_string(), |i| i.to_string());
+                return Err(format!(
+                    "its row {} has index {found}, the manifest names rows {}..{}",
+                    next - e.index_lo,
+                    e.index_lo,
+                    e.index_hi
+                ));
+            }
+            next += 1;
+        }
+        let status = batch
+            .column_by_name("status")
+            .and_then(|a| a.as_string_opt::<i32>())
+            .ok_or("its `status` column is missing or not text")?;
+        failed += status.iter().filter(|s| *s != Some("ok")).count() as u64;
+    }
+    if next != e.index_hi {
+        return Err(format!("it holds rows {}..{next}, the manifest names rows {}..{}", e.index_lo, e.index_lo, e.index_hi));
+    }
+    if failed != e.failed {
+        return Err(format!("it holds {failed} failed rows, the manifest says {}", e.failed));
+    }
+    Ok(())
+}
+
 /// Merges the cluster shard folders `inputs` into one dataset at `out`.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     let input = Error::Input;
@@ -377,9 +443,26 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     std::fs::create_dir_all(&parent)
         .map_err(|e| input(format!("--out {}: cannot create the parent folder: {e}", out.display())))?;
     remove_dead_merges(&parent, &name);
-    let tmp = TempDir { path: parent.join(format!(".{name}.merge-{}", std::process::id())), keep: false };
-    let _ = std::fs::remove_dir_all(&tmp.path);
-    std::fs::create_dir_all(tmp.path.join("shards"))
+    let pid = std::process::id();
+    let tmp_path = parent.join(format!(".{name}.merge-{pid}"));
+    if std::fs::symlink_metadata(&tmp_path).is_ok() {
+        // Left by a merge of an earlier process with this pid, or someone else's.
+        if !own_assembly(&tmp_path, pid) {
+            return Err(input(format!(
+                "--out {}: {} exists and is not a merge's assembly folder; remove or rename it",
+                out.display(),
+                tmp_path.display()
+            )));
+        }
+        let _ = std::fs::remove_dir_all(&tmp_path);
+    }
+    // create_dir (not _all) fails on anything that appeared meanwhile, a link included.
+    std::fs::create_dir(&tmp_path)
+        .map_err(|e| input(format!("--out {}: the parent folder is not writable: {e}", out.display())))?;
+    let tmp = TempDir { path: tmp_path, keep: false };
+    let marker = serde_json::json!({ "pid": pid, "host": crate::build_info::host_name() }).to_string();
+    std::fs::write(tmp.path.join(MARKER), marker)
+        .and_then(|_| std::fs::create_dir(tmp.path.join("shards")))
         .map_err(|e| input(format!("--out {}: the parent folder is not writable: {e}", out.display())))?;
 
     let mut entries: Vec<ShardEntry> = Vec::new();
@@ -397,6 +480,17 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
                         linked += 1;
                     } else {
                         copied += 1;
+                    }
+                    if h == e.sha256
+                        && let Err(why) = own_rows(&dst, e)
+                    {
+                        problems.push(format!(
+                            "{}: {}: {why} (a file swapped in with its checksum fixed; `morphgen generate CAMPAIGN --out {} --shard {} --resume` recomputes it)",
+                            f.dir.display(),
+                            e.file,
+                            f.dir.display(),
+                            label_text(f.label)
+                        ));
                     }
                     if h != e.sha256 {
                         problems.push(format!(
@@ -484,6 +578,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     runs.sort_by(|a, b| a.started.cmp(&b.started));
     runs.push(line);
     super::history::append_all(&tmp.path, &runs).map_err(fail)?;
+    // Not part of the dataset. Killed from here to the rename, the folder stays (unmarked,
+    // so never removed by another merge): the safe side.
+    std::fs::remove_file(tmp.path.join(MARKER)).map_err(|e| fail(format!("cannot remove the merge marker: {e}")))?;
     synced(&tmp.path)?;
 
     // Publish. rename(2) replaces an empty folder atomically; a folder that gained files

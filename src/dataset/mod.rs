@@ -6,6 +6,7 @@ pub mod design;
 pub mod generate;
 pub mod history;
 pub mod levels;
+pub mod links;
 pub mod merge;
 pub mod pictures;
 pub mod publish;

@@ -33,6 +33,7 @@ fn scan(dir: &Path) -> Result<LazyFrame, String> {
 }
 
 pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
+    super::links::refuse_links(dir)?;
     let m = generate::read_manifest(dir)?
         .ok_or_else(|| format!("{}: no manifest.json (not a morphgen dataset)", dir.display()))?;
     let text = std::fs::read_to_string(dir.join("campaign.toml"))
@@ -286,6 +287,9 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
                 problems.push(format!("{}: SHA-256 {h} differs from the manifest's {}", e.file, e.sha256))
             }
             Ok(_) => {}
+        }
+        if let Err(why) = generate::check_provenance(&path, e) {
+            problems.push(format!("{}: {why}", e.file));
         }
         let opened = std::fs::File::open(&path)
             .map_err(|err| err.to_string())
