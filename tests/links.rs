@@ -406,13 +406,13 @@ fn validate_finds_provenance_edited_in_the_manifest() {
     ok(&generate(&cfg, &ds, &[], None));
     let mp = ds.join("manifest.json");
     let mut m = json(&mp);
-    assert!(m["shards"][0]["provenance"]["git_dirty"].is_boolean(), "{m}");
     m["shards"][1]["provenance"]["host"] = "another-host".into();
     std::fs::write(&mp, serde_json::to_string_pretty(&m).unwrap()).unwrap();
     let o = validate(&ds);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let t = text(&o);
     assert!(t.contains("part-00001.parquet: provenance differs") && t.contains("host \"another-host\""), "{t}");
+    assert!(m["shards"][0]["provenance"]["git_dirty"].is_boolean(), "{m}");
     let _ = std::fs::remove_dir_all(&d);
 }
 
