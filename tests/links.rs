@@ -250,7 +250,10 @@ fn history_sums(dir: &Path) -> (u64, u64, Vec<String>) {
 fn manifest_sums(dir: &Path) -> (u64, u64) {
     let m = json(&dir.join("manifest.json"));
     let shards = m["shards"].as_array().unwrap();
-    (shards.iter().map(|s| s["rows"].as_u64().unwrap()).sum(), shards.iter().map(|s| s["failed"].as_u64().unwrap()).sum())
+    (
+        shards.iter().map(|s| s["rows"].as_u64().unwrap()).sum(),
+        shards.iter().map(|s| s["failed"].as_u64().unwrap()).sum(),
+    )
 }
 
 /// A run killed at any durable step writes no line; the resume's "unlogged" line accounts

@@ -250,7 +250,8 @@ pub fn shard_facts(path: &Path) -> Result<(u64, u64, u64, u64), String> {
 pub fn check_provenance(path: &Path, e: &ShardEntry) -> Result<(), String> {
     let Some(p) = &e.provenance else { return Ok(()) };
     let f = std::fs::File::open(path).map_err(|err| format!("cannot read it ({err})"))?;
-    let reader = parquet::file::reader::SerializedFileReader::new(f).map_err(|err| format!("unreadable Parquet: {err}"))?;
+    let reader =
+        parquet::file::reader::SerializedFileReader::new(f).map_err(|err| format!("unreadable Parquet: {err}"))?;
     let stored: BTreeMap<String, String> = parquet::file::reader::FileReader::metadata(&reader)
         .file_metadata()
         .key_value_metadata()
@@ -310,7 +311,12 @@ pub fn lock_out(dir: &Path) -> Result<OutLock, Error> {
     match f.try_lock() {
         Ok(()) => Ok(OutLock { _dir: f }),
         Err(std::fs::TryLockError::WouldBlock) => {
-            let who = std::fs::read_to_string(dir.join(WRITER_FILE))
+            // Never through a link: what it points to is not ours to read out.
+            let who = crate::atomic::open_nofollow(std::fs::OpenOptions::new().read(true), &dir.join(WRITER_FILE))
+                .and_then(|mut f| {
+                    let mut t = String::new();
+                    f.read_to_string(&mut t).map(|_| t)
+                })
                 .ok()
                 .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
                 .map(|v| format!("pid {} on host {}", v["pid"], v["host"].as_str().unwrap_or("?")))

@@ -414,7 +414,10 @@ fn own_rows(path: &Path, e: &ShardEntry) -> Result<(), String> {
         failed += status.iter().filter(|s| *s != Some("ok")).count() as u64;
     }
     if next != e.index_hi {
-        return Err(format!("it holds rows {}..{next}, the manifest names rows {}..{}", e.index_lo, e.index_lo, e.index_hi));
+        return Err(format!(
+            "it holds rows {}..{next}, the manifest names rows {}..{}",
+            e.index_lo, e.index_lo, e.index_hi
+        ));
     }
     if failed != e.failed {
         return Err(format!("it holds {failed} failed rows, the manifest says {}", e.failed));
