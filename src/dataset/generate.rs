@@ -990,17 +990,19 @@ pub fn generate(c_given: &Campaign, dir: &Path, opts: &Options) -> Result<Summar
         "generate"
     };
     let rows_now: u64 = entries.values().map(|e| e.rows).sum();
-    let (logged, _) = super::history::read(dir).unwrap_or_default();
-    let who = unlogged_by(&entries, &reused, logged.last().map(|e| e.finished.as_str()), &run_started);
-    let lost = super::history::unlogged(
-        &logged,
-        rows_now,
-        &st.failures_by_class,
-        written,
-        &run_failures,
-        who,
-        opts.shard_label(),
-    );
+    // A history that cannot be read is not guessed at: its lines may account for every row.
+    let lost = super::history::read(dir).ok().and_then(|(logged, _)| {
+        let who = unlogged_by(&entries, &reused, logged.last().map(|e| e.finished.as_str()), &run_started);
+        super::history::unlogged(
+            &logged,
+            rows_now,
+            &st.failures_by_class,
+            written,
+            &run_failures,
+            who,
+            opts.shard_label(),
+        )
+    });
     let line = super::history::Entry {
         command: command.into(),
         started: run_started,

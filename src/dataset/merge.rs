@@ -384,9 +384,19 @@ fn own_rows(path: &Path, e: &ShardEntry) -> Result<(), String> {
     use arrow_array::cast::AsArray;
     use arrow_array::types::UInt64Type;
     let f = std::fs::File::open(path).map_err(|err| format!("cannot read it: {err}"))?;
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
-        .and_then(|b| b.build())
+    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
         .map_err(|err| format!("unreadable Parquet: {err}"))?;
+    // The two columns only: a merge otherwise just links files.
+    let roots: Vec<usize> = b
+        .schema()
+        .fields()
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| matches!(x.name().as_str(), "index" | "status"))
+        .map(|(i, _)| i)
+        .collect();
+    let mask = parquet::arrow::ProjectionMask::roots(b.parquet_schema(), roots);
+    let reader = b.with_projection(mask).build().map_err(|err| format!("unreadable Parquet: {err}"))?;
     let (mut next, mut failed) = (e.index_lo, 0u64);
     for batch in reader {
         let batch = batch.map_err(|err| format!("unreadable Parquet: {err}"))?;
