@@ -355,6 +355,7 @@ fn the_nightly_settings_are_checked_before_the_dataset_is_grown() {
         ("100000001", &[], "PER_NIGHT"),
         ("6", &[("MORPHGEN_NIGHTLY_TOLERANCE", "abc")], "MORPHGEN_NIGHTLY_TOLERANCE"),
         ("6", &[("MORPHGEN_NIGHTLY_TOLERANCE", "-1")], "MORPHGEN_NIGHTLY_TOLERANCE"),
+        ("6", &[("MORPHGEN_NIGHTLY_TOLERANCE", "1e999")], "MORPHGEN_NIGHTLY_TOLERANCE"),
         ("6", &[("MORPHGEN_NIGHTLY_CHECK_ROWS", "0")], "MORPHGEN_NIGHTLY_CHECK_ROWS"),
         ("6", &[("MORPHGEN_NIGHTLY_CHECK_ROWS", "x")], "MORPHGEN_NIGHTLY_CHECK_ROWS"),
     ] {

@@ -46,7 +46,8 @@ whole_in_range PER_NIGHT "$per_night" "$max_samples"
 per_night=$((10#$per_night))
 whole_in_range MORPHGEN_NIGHTLY_CHECK_ROWS "$k" "$max_samples"
 k=$((10#$k))
-if [[ ! "$tol" =~ ^([0-9]+([.][0-9]*)?|[.][0-9]+)([eE][-+]?[0-9]+)?$ ]]; then
+# Digits bounded, so the number is finite as morphgen reads it (1e999 would be infinite).
+if [[ ! "$tol" =~ ^([0-9]{1,30}([.][0-9]{0,30})?|[.][0-9]{1,30})([eE][-+]?[0-9]{1,2})?$ ]]; then
   echo "nightly: MORPHGEN_NIGHTLY_TOLERANCE \"$tol\" is out of range; allowed a number in [0, ∞) (relative, e.g. 0 or 1e-9)" >&2
   exit 2
 fi
