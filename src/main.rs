@@ -501,6 +501,17 @@ fn drift_check(dataset: &std::path::Path, k: usize, tolerance: f64, threads: Opt
     say!("{}", r.table());
     let bad = r.exceeding();
     if bad.is_empty() {
+        // A check that compared no output would pass whatever this build computes.
+        if r.ok_rows == 0 {
+            let why = if r.indices.is_empty() {
+                "the manifest lists no shards".to_string()
+            } else {
+                format!("the {} rows re-run are all failed rows in the dataset", r.indices.len())
+            };
+            return Err(Error::Failure(format!(
+                "drift check checked nothing: no stored output was compared ({why}); generate the dataset first, or re-run more rows with a larger --random"
+            )));
+        }
         let what =
             if tolerance == 0.0 { "bit-identical".to_string() } else { format!("within relative {tolerance:e}") };
         say!("drift check passed: every column {what} (wall_time_s excluded)");

@@ -70,8 +70,17 @@ pub struct Campaign {
     pub split: [f64; 3],
     /// The rows of a table design.
     pub table: Option<super::table::DesignTable>,
-    /// The campaign file as given, stored in every shard's metadata.
+    /// The campaign file as given (a design table's rows included), the dataset's
+    /// campaign.toml.
     pub text: String,
+    /// What every shard's metadata records of it (`morphgen.campaign`): `text`, or for a
+    /// table design the text without its `[table]` rows (kept once, in campaign.toml), so a
+    /// shard does not grow with the table.
+    pub shard_text: String,
+    /// SHA-256 of `text` (the manifest's `campaign_sha256`).
+    pub sha256: String,
+    /// `generate::campaign_identity` of `text`: the same while a dataset grows.
+    pub identity: String,
     /// The preset asked for and the knobs `[fixed]`/`[sample]` pinned (file metadata).
     pub fidelity: scene::FidelityUse,
     /// Steps and wall time each sample may take (`campaign.max_steps`,
@@ -245,11 +254,7 @@ impl Campaign {
                 let dir = dir.ok_or_else(|| {
                     format!("key `campaign.table`: the rows of \"{path}\" are not in the campaign text and there is no folder to read it from")
                 })?;
-                let file = dir.join(path);
-                let bytes = std::fs::read(&file)
-                    .map_err(|e| format!("key `campaign.table`: cannot read {}: {e}", file.display()))?;
-                let (header, cells) = super::table::read_file(&file, &specs, &base)?;
-                let sha = super::generate::sha256_hex(&bytes);
+                let (header, cells, sha) = super::table::read_file(dir, path, &specs, &base)?;
                 let full = format!("{text}{}", super::table::inline_section(path, &sha, &header, &cells));
                 return Self::parse_at(&full, None);
             };
@@ -495,6 +500,9 @@ impl Campaign {
             fields,
             arrays,
             split,
+            shard_text: shard_text(text, &root)?,
+            sha256: super::generate::sha256_hex(text.as_bytes()),
+            identity: super::generate::campaign_identity(text)?,
             table,
             text: text.to_string(),
             budget,
@@ -646,6 +654,21 @@ pub fn field_values(out: &crate::scene::SceneOutput, name: &str, snap: i64) -> R
             .collect();
         format!("no field \"{name}\"; available: {}", names.join(", "))
     })
+}
+
+/// The campaign text a shard records: the text itself, or without its `[table]` section
+/// (re-written from the parsed TOML, comments dropped) and with a line naming the
+/// section's SHA-256; the whole text stays in the folder's campaign.toml.
+fn shard_text(text: &str, root: &toml::Table) -> Result<String, String> {
+    let Some(table) = root.get("table") else { return Ok(text.to_string()) };
+    let rows = table.get("rows").and_then(|r| r.as_array()).map_or(0, |r| r.len());
+    let sha = super::generate::sha256_hex(toml::to_string(table).map_err(|e| e.to_string())?.as_bytes());
+    let mut rest = root.clone();
+    rest.remove("table");
+    Ok(format!(
+        "# The [table] section ({rows} rows, SHA-256 {sha} of the section) is in the dataset's campaign.toml.\n{}",
+        toml::to_string(&rest).map_err(|e| e.to_string())?
+    ))
 }
 
 fn fixed_keys_of(fixed: &toml::Table) -> Vec<String> {

@@ -334,12 +334,13 @@ fn prepare(c: &Campaign, dir: &Path, opts: &Options, campaign_sha: &str) -> Resu
             }
             for s in &m.shards {
                 let p = dir.join(&s.file);
-                // Reused only when the bytes match the checksum and the file's own rows,
-                // index range and failures match the entry; otherwise recomputed, said so.
+                // Reused only when the bytes match the checksum, the file's columns and
+                // campaign metadata are this campaign's, and its own rows, index range and
+                // failures match the entry; otherwise recomputed, said so.
                 let verdict = match file_sha256(&p) {
                     Err(e) => Err(format!("cannot read it ({e})")),
                     Ok(h) if h != s.sha256 => Err("its bytes do not match the manifest's SHA-256".to_string()),
-                    Ok(_) => match shard_facts(&p) {
+                    Ok(_) => match writer::check_reusable(c, &p).and_then(|()| shard_facts(&p)) {
                         Err(e) => Err(e),
                         Ok(f) if f != (s.rows, s.index_lo, s.index_hi, s.failed) => Err(format!(
                             "it holds rows {} indices {}..{} failed {}, the manifest says {} {}..{} {}",

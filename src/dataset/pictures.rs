@@ -105,7 +105,7 @@ fn read(c: &Campaign, files: &[PathBuf]) -> Result<Data, String> {
     wanted.extend(scalars.iter().map(String::as_str));
     wanted.extend(curves.iter().map(String::as_str));
     for f in files {
-        for batch in columns_of(f, &wanted)? {
+        for batch in columns_of(c, f, &wanted)? {
             let batch = batch.map_err(|e| format!("cannot read {}: {e}", f.display()))?;
             take(&mut d, &batch, &inputs, &scalars, &curves).map_err(|e| format!("{}: {e}", f.display()))?;
         }
@@ -113,10 +113,22 @@ fn read(c: &Campaign, files: &[PathBuf]) -> Result<Data, String> {
     Ok(d)
 }
 
-/// The batches of shard `f` holding only the `wanted` columns.
-fn columns_of(f: &Path, wanted: &[&str]) -> Result<parquet::arrow::arrow_reader::ParquetRecordBatchReader, String> {
+/// The batches of shard `f` holding only the `wanted` columns; a shard whose columns are
+/// not the ones this build writes for `c` (a shorter or float32 curve list, …) is refused
+/// before any value is indexed.
+fn columns_of(
+    c: &Campaign,
+    f: &Path,
+    wanted: &[&str],
+) -> Result<parquet::arrow::arrow_reader::ParquetRecordBatchReader, String> {
     let file = std::fs::File::open(f).map_err(|e| format!("cannot open {}: {e}", f.display()))?;
     let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+    if let Some(why) = writer::schema_difference(c, b.schema()) {
+        return Err(format!(
+            "{}: schema differs from the campaign's: {why}; `morphgen validate` lists every damaged shard, `generate --resume` recomputes them",
+            f.display()
+        ));
+    }
     let roots: Vec<usize> = b
         .schema()
         .fields()
@@ -198,7 +210,7 @@ fn mosaic(c: &Campaign, files: &[PathBuf], out: &Path) -> Result<Option<Picture>
     let shape_col = writer::array_column("shape");
     let mut items = Vec::new();
     for f in files {
-        for batch in columns_of(f, &["index", "status", spec.key, shape_col.as_str()])? {
+        for batch in columns_of(c, f, &["index", "status", spec.key, shape_col.as_str()])? {
             let batch = batch.map_err(|e| format!("cannot read {}: {e}", f.display()))?;
             let col =
                 |name: &str| batch.column_by_name(name).ok_or_else(|| format!("{}: no column {name}", f.display()));

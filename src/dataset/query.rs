@@ -15,9 +15,16 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 
+/// A polars error as a sentence saying what was being read and what to do next.
 #[cfg(feature = "query")]
-fn polars_error(e: PolarsError) -> String {
-    format!("polars: {e}")
+fn polars_error(dir: &Path, what: &str) -> impl Fn(PolarsError) -> String {
+    let dir = dir.display().to_string();
+    let what = what.to_string();
+    move |e| {
+        format!(
+            "inspect {dir}: reading the shards (shards/*.parquet) for {what} failed: {e}; run `morphgen validate {dir}` to find a damaged or stray shard"
+        )
+    }
 }
 
 pub enum Selector {
@@ -29,7 +36,7 @@ pub enum Selector {
 fn scan(dir: &Path) -> Result<LazyFrame, String> {
     let glob = dir.join("shards").join("*.parquet");
     LazyFrame::scan_parquet(PlRefPath::new(glob.to_string_lossy().to_string()), ScanArgsParquet::default())
-        .map_err(polars_error)
+        .map_err(polars_error(dir, "the report"))
 }
 
 pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
@@ -41,7 +48,7 @@ pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
 }
 
 /// The stored row(s) matching the selector, one single-row batch each, in file order.
-pub fn find(dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>, String> {
+pub fn find(c: &Campaign, dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>, String> {
     let (name, v) = match sel {
         Selector::Index(k) => ("index", *k),
         Selector::Seed(s) => ("seed", *s),
@@ -56,7 +63,7 @@ pub fn find(dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>,
     files.sort();
     let mut rows = Vec::new();
     for path in &files {
-        for batch in shard_batches(path)? {
+        for batch in shard_batches(c, path)? {
             let batch = batch?;
             let col = batch
                 .column_by_name(name)
@@ -82,7 +89,7 @@ pub struct SpotCheck {
 /// (pictures, VTU) to `out`.
 pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, String> {
     let (c, _) = load_campaign(dir)?;
-    let found = find(dir, sel)?;
+    let found = find(&c, dir, sel)?;
     let [stored] = found.as_slice() else {
         return Err(format!("{} rows match the selector in {} (expected exactly one)", found.len(), dir.display()));
     };
@@ -125,6 +132,7 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
 #[cfg(feature = "query")]
 pub fn inspect(dir: &Path) -> Result<String, String> {
     let (c, m) = load_campaign(dir)?;
+    check_shard_schemas(dir, &c)?;
     let lf = scan(dir)?;
     let mut s = String::new();
     let counts = lf
@@ -133,7 +141,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         .agg([len().alias("rows")])
         .sort(["status"], Default::default())
         .collect()
-        .map_err(polars_error)?;
+        .map_err(polars_error(dir, "the rows by status"))?;
     s.push_str(&format!(
         "dataset {} — scene {}, {} samples planned, manifest complete: {}\n\n",
         dir.display(),
@@ -157,7 +165,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         .agg([len().alias("rows")])
         .sort(["rows"], SortMultipleOptions::default().with_order_descending(true))
         .collect()
-        .map_err(polars_error)?;
+        .map_err(polars_error(dir, "the failures by class"))?;
     s.push_str(&format!("failures by class\n{classes}\n\n"));
     let fails = lf
         .clone()
@@ -166,7 +174,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         .agg([len().alias("rows")])
         .sort(["rows"], SortMultipleOptions::default().with_order_descending(true))
         .collect()
-        .map_err(polars_error)?;
+        .map_err(polars_error(dir, "the failures by reason"))?;
     s.push_str(&format!("failures by reason\n{fails}\n\n"));
     let mut cov = Vec::new();
     for p in &c.sampled {
@@ -176,9 +184,9 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         }
     }
     if !cov.is_empty() {
-        let df = lf.clone().select(cov).collect().map_err(polars_error)?;
+        let df = lf.clone().select(cov).collect().map_err(polars_error(dir, "the coverage"))?;
         s.push_str("coverage of the sampled parameters (SI units)\n");
-        s.push_str(&one_row_listing(&df)?);
+        s.push_str(&one_row_listing(dir, &df)?);
     }
     let mut outs = Vec::new();
     for n in &c.scalars {
@@ -189,11 +197,34 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
         outs.push(col(name.as_str()).max().alias(format!("{name} max")));
     }
     if !outs.is_empty() {
-        let df = lf.filter(col("status").eq(lit("ok"))).select(outs).collect().map_err(polars_error)?;
+        let df = lf
+            .filter(col("status").eq(lit("ok")))
+            .select(outs)
+            .collect()
+            .map_err(polars_error(dir, "the output statistics"))?;
         s.push_str("scalar outputs over ok rows\n");
-        s.push_str(&one_row_listing(&df)?);
+        s.push_str(&one_row_listing(dir, &df)?);
     }
     Ok(s)
+}
+
+/// Every file polars would scan (shards/*.parquet) must have the columns this build
+/// writes for `c`, so a damaged or foreign shard is named instead of failing (or worse)
+/// inside a query.
+#[cfg(feature = "query")]
+fn check_shard_schemas(dir: &Path, c: &Campaign) -> Result<(), String> {
+    let shards = dir.join("shards");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&shards)
+        .map_err(|e| format!("cannot read {}: {e}", shards.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .collect();
+    files.sort();
+    for f in &files {
+        shard_batches(c, f)?;
+    }
+    Ok(())
 }
 
 /// Redraws the dataset's pictures (`plots/`) from the shards its manifest lists, holding
@@ -207,10 +238,10 @@ pub fn redraw_pictures(dir: &Path) -> Result<Vec<super::pictures::Picture>, Stri
 
 /// A one-row frame of aggregates as "name = value" lines (wide tables wrap unreadably).
 #[cfg(feature = "query")]
-fn one_row_listing(df: &DataFrame) -> Result<String, String> {
+fn one_row_listing(dir: &Path, df: &DataFrame) -> Result<String, String> {
     let mut s = String::new();
     for c in df.columns() {
-        let v = c.get(0).map_err(polars_error)?;
+        let v = c.get(0).map_err(polars_error(dir, "a summary"))?;
         s.push_str(&format!("  {:<40} {v}\n", c.name().as_str()));
     }
     s.push('\n');
@@ -227,7 +258,8 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
     if !m.complete {
         problems.push("the manifest is not marked complete (generation interrupted: rerun with --resume)".into());
     }
-    let expected_schema = writer::schema(&c);
+    // A shard that cannot be read as this campaign's leaves the summaries unrecomputable.
+    let mut damaged = false;
     if m.scene != c.scene.name() || m.samples != c.samples || m.shard_rows != c.shard_rows {
         problems.push(format!(
             "manifest.json: scene {} / samples {} / shard_rows {} differ from campaign.toml's {} / {} / {}",
@@ -294,18 +326,20 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             Ok(b) => b,
             Err(err) => {
                 problems.push(format!("{}: unreadable Parquet: {err}", e.file));
+                damaged = true;
                 continue;
             }
         };
-        let fields_match = b.schema().fields().len() == expected_schema.fields().len()
-            && b.schema()
-                .fields()
-                .iter()
-                .zip(expected_schema.fields())
-                .all(|(a, x)| a.name() == x.name() && a.data_type() == x.data_type());
-        if !fields_match {
-            problems.push(format!("{}: schema differs from the campaign's", e.file));
+        if let Some(why) = writer::schema_difference(&c, b.schema()) {
+            problems.push(format!(
+                "{}: schema differs from the campaign's: {why}; rerun generate with --resume to recompute it",
+                e.file
+            ));
+            damaged = true;
             continue;
+        }
+        if let Err(why) = writer::campaign_difference(&c, b.metadata().file_metadata().key_value_metadata()) {
+            problems.push(format!("{}: {why} (a shard of another dataset); rerun generate with --resume to recompute it", e.file));
         }
         let mut idx = Vec::new();
         let mut failed = 0u64;
@@ -334,6 +368,7 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
         }
         if let Some(err) = unreadable {
             problems.push(format!("{}: unreadable Parquet: {err}", e.file));
+            damaged = true;
             continue;
         }
         let want: Vec<u64> = (e.index_lo..e.index_hi).collect();
@@ -358,7 +393,7 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             ));
         }
     }
-    if m.complete {
+    if m.complete && !damaged {
         problems.extend(check_summaries(dir, &m));
     }
     Ok(problems)
@@ -435,6 +470,8 @@ pub struct ColumnDrift {
 #[derive(Debug, serde::Serialize)]
 pub struct DriftReport {
     pub indices: Vec<u64>,
+    /// Rows re-run whose stored status is ok: the ones whose outputs were compared.
+    pub ok_rows: u64,
     pub tolerance: f64,
     /// Every column but `wall_time_s`, in schema order.
     pub columns: Vec<ColumnDrift>,
@@ -539,7 +576,15 @@ fn column_difference(a: &dyn arrow_array::Array, b: &dyn arrow_array::Array) -> 
                 match (p, q) {
                     (None, None) => {}
                     (Some(p), Some(q)) if p.to_bits() == q.to_bits() => {}
+                    // NaN in both places (the outputs of a failed row) is no drift.
                     (Some(p), Some(q)) if p.is_nan() && q.is_nan() => {}
+                    // A NaN or an infinity against another value has no finite size, and a
+                    // max over it would drop the NaN: the difference is infinite.
+                    (Some(p), Some(q)) if !p.is_finite() || !q.is_finite() => {
+                        same = false;
+                        abs = f64::INFINITY;
+                        rel = f64::INFINITY;
+                    }
                     (Some(p), Some(q)) => {
                         same = false;
                         let d = (p - q).abs();
@@ -578,6 +623,7 @@ pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Resu
         .filter(|f| f.name() != "wall_time_s")
         .map(|f| ColumnDrift { column: f.name().clone(), max_abs: 0.0, max_rel: 0.0, rows_differing: 0 })
         .collect();
+    let mut ok_rows = 0;
     for (i, r) in chosen.iter().zip(&fresh) {
         let e = m.shards.iter().find(|e| (e.index_lo..e.index_hi).contains(i)).ok_or("index not in any shard")?;
         let path = dir.join(&e.file);
@@ -588,7 +634,10 @@ pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Resu
                 e.file, e.sha256
             ));
         }
-        let stored = stored_row(&path, *i)?;
+        let stored = stored_row(&c, &path, *i)?;
+        if stored.column_by_name("status").and_then(|a| a.as_string_opt::<i32>()).is_some_and(|a| a.value(0) == "ok") {
+            ok_rows += 1;
+        }
         let recomputed = writer::batch(&c, &schema, std::slice::from_ref(r))?;
         for cd in cols.iter_mut() {
             let a = stored.column_by_name(&cd.column).ok_or_else(|| format!("{}: no column {}", e.file, cd.column))?;
@@ -601,22 +650,36 @@ pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Resu
             }
         }
     }
-    Ok(DriftReport { indices: chosen, tolerance, columns: cols })
+    Ok(DriftReport { indices: chosen, ok_rows, tolerance, columns: cols })
 }
 
-/// The record batches of one shard file, each error naming the file.
-fn shard_batches(path: &Path) -> Result<impl Iterator<Item = Result<arrow_array::RecordBatch, String>> + '_, String> {
+/// The record batches of one shard file, each error naming the file; a shard whose
+/// columns are not the ones this build writes for `c` is refused before any is read.
+fn shard_batches<'a>(
+    c: &Campaign,
+    path: &'a Path,
+) -> Result<impl Iterator<Item = Result<arrow_array::RecordBatch, String>> + 'a, String> {
     let unreadable = move |e: &dyn std::fmt::Display| format!("{}: unreadable Parquet: {e}", path.display());
     let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(f).and_then(|b| b.build()).map_err(|e| unreadable(&e))?;
+    let b = ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| unreadable(&e))?;
+    if let Some(why) = writer::schema_difference(c, b.schema()) {
+        return Err(format!(
+            "{}: schema differs from the campaign's: {why}; `morphgen validate` lists every damaged shard, `generate --resume` recomputes them",
+            path.display()
+        ));
+    }
+    let reader = b.build().map_err(|e| unreadable(&e))?;
     Ok(reader.map(move |b| b.map_err(|e| unreadable(&e))))
 }
 
 /// The row of `index` in one shard file, as a one-row batch.
-fn stored_row(path: &Path, index: u64) -> Result<arrow_array::RecordBatch, String> {
-    for batch in shard_batches(path)? {
+fn stored_row(c: &Campaign, path: &Path, index: u64) -> Result<arrow_array::RecordBatch, String> {
+    for batch in shard_batches(c, path)? {
         let batch = batch?;
-        let idx = batch.column_by_name("index").ok_or("no index column")?.as_primitive::<UInt64Type>();
+        let idx = batch
+            .column_by_name("index")
+            .and_then(|a| a.as_primitive_opt::<UInt64Type>())
+            .ok_or_else(|| format!("{}: no u64 column index", path.display()))?;
         if let Some(pos) = idx.values().iter().position(|&v| v == index) {
             return Ok(batch.slice(pos, 1));
         }
@@ -649,6 +712,14 @@ mod drift_tests {
         assert_eq!(column_difference(&a, &a), (0.0, 0.0, true));
         let c = Float64Array::from(vec![Some(1.0), Some(2.0), Some(0.0)]);
         assert_eq!(column_difference(&a, &c), (f64::INFINITY, f64::INFINITY, false));
+        // NaN or an infinity against a number, or infinities of opposite sign, are a
+        // drift of infinite size; NaN against NaN in the same place is none.
+        let num = |v: f64| Float64Array::from(vec![Some(1.0), Some(v)]);
+        for (x, y) in [(f64::NAN, 2.0), (2.0, f64::NAN), (f64::INFINITY, 2.0), (f64::INFINITY, f64::NEG_INFINITY)] {
+            assert_eq!(column_difference(&num(x), &num(y)), (f64::INFINITY, f64::INFINITY, false), "{x} vs {y}");
+        }
+        assert_eq!(column_difference(&num(f64::NAN), &num(f64::NAN)), (0.0, 0.0, true));
+        assert_eq!(column_difference(&num(f64::INFINITY), &num(f64::INFINITY)), (0.0, 0.0, true));
         let s = arrow_array::StringArray::from(vec!["ok"]);
         let t = arrow_array::StringArray::from(vec!["failed"]);
         assert!(!column_difference(&s, &t).2 && column_difference(&s, &s).2);

@@ -175,6 +175,7 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
             row.scalars.iter_mut().for_each(|v| *v = None);
             row.curves.iter_mut().for_each(|v| *v = None);
             row.fields.iter_mut().for_each(|v| *v = None);
+            row.arrays.iter_mut().for_each(|v| *v = None);
         }
         (Some((class, why)), None) => (row.reason_class, row.reason) = (Some(class), Some(why)),
     }
@@ -185,6 +186,78 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
 #[cfg(test)]
 mod tests {
     use super::resample;
+    use crate::params::{Params, Spec};
+    use crate::scene::{ArrayDecl, Headline, OutputDecl, Scene, SceneOutput};
+
+    /// A scene that finishes with every output although its budget tripped on the way (as
+    /// a search that swallows the stop of one of its tries does).
+    struct SwallowsTheStop(Box<dyn Scene>);
+
+    impl Scene for SwallowsTheStop {
+        fn name(&self) -> &'static str {
+            self.0.name()
+        }
+        fn about(&self) -> &'static str {
+            self.0.about()
+        }
+        fn specs(&self) -> Vec<Spec> {
+            self.0.specs()
+        }
+        fn run(&self, params: &Params) -> Result<SceneOutput, String> {
+            let out = self.0.run(params)?;
+            let _ = crate::budget::step(u64::MAX / 2);
+            Ok(out)
+        }
+        fn outputs(&self) -> OutputDecl {
+            self.0.outputs()
+        }
+        fn arrays(&self) -> Vec<ArrayDecl> {
+            self.0.arrays()
+        }
+        fn headline(&self) -> Headline {
+            self.0.headline()
+        }
+    }
+
+    /// An overrun row is a failed row with no outputs at all: arrays are cleared like
+    /// scalars, curves and fields ("none on failure").
+    #[test]
+    fn an_overrun_row_keeps_no_outputs() {
+        let text = r#"
+[campaign]
+scene = "lce_voxel_beam"
+samples = 2
+seed = 1
+design = "iid"
+
+[fixed.design]
+nx = 8
+ny = 2
+
+[fixed.output]
+fields = false
+shape_points = 5
+shape_temperatures = ["150 degC"]
+
+[sample."design.voxels"]
+dist = "categorical_grid"
+probabilities = { x = 0.5, p = 0.5 }
+
+[outputs]
+scalars = ["tip_y_end"]
+arrays = ["shape", "curvature"]
+"#;
+        let mut c = super::Campaign::parse(text).unwrap();
+        let plain = super::compute(&c, 0);
+        assert_eq!(plain.status, "ok", "{:?}", plain.reason);
+        assert!(plain.arrays.iter().all(|a| a.is_some()));
+        c.scene = Box::new(SwallowsTheStop(c.scene));
+        let r = super::compute(&c, 0);
+        assert_eq!((r.status, r.reason_class), ("failed", Some(super::ReasonClass::BudgetExceeded)), "{:?}", r.reason);
+        assert!(r.scalars.iter().all(|v| v.is_none()) && r.curves.iter().all(|v| v.is_none()));
+        assert!(r.fields.iter().all(|v| v.is_none()));
+        assert!(r.arrays.iter().all(|v| v.is_none()), "a failed row keeps its arrays");
+    }
 
     #[test]
     fn resampling_keeps_ends_and_is_linear() {

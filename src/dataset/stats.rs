@@ -78,7 +78,7 @@ pub fn reason_class(r: &str) -> String {
     out
 }
 
-fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
+fn accumulate(st: &mut DatasetStats, b: &RecordBatch) -> Result<(), String> {
     let schema = b.schema();
     for (i, f) in schema.fields().iter().enumerate() {
         let col = b.column(i);
@@ -118,7 +118,13 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
         }
     }
     if let (Some(status), Some(reason)) = (b.column_by_name("status"), b.column_by_name("reason")) {
-        let (status, reason) = (status.as_string::<i32>(), reason.as_string::<i32>());
+        // A shard edited to hold another string layout is an error, never a panic.
+        let text = |a: &arrow_array::ArrayRef, name: &str| {
+            a.as_string_opt::<i32>()
+                .cloned()
+                .ok_or_else(|| format!("column `{name}` is {}, not the Utf8 this build writes", a.data_type()))
+        };
+        let (status, reason) = (text(status, "status")?, text(reason, "reason")?);
         let class = b.column_by_name("reason_class").and_then(|c| c.as_string_opt::<i32>());
         for r in 0..b.num_rows() {
             st.rows += 1;
@@ -133,6 +139,7 @@ fn accumulate(st: &mut DatasetStats, b: &RecordBatch) {
             }
         }
     }
+    Ok(())
 }
 
 /// Reads every shard once, streaming batch by batch.
@@ -145,7 +152,8 @@ pub fn compute(files: &[impl AsRef<Path>]) -> Result<DatasetStats, String> {
             .and_then(|b| b.build())
             .map_err(|e| format!("cannot read {}: {e}", f.display()))?;
         for b in reader {
-            accumulate(&mut st, &b.map_err(|e| format!("cannot read {}: {e}", f.display()))?);
+            accumulate(&mut st, &b.map_err(|e| format!("cannot read {}: {e}", f.display()))?)
+                .map_err(|e| format!("{}: {e}", f.display()))?;
         }
     }
     Ok(st)

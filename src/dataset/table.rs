@@ -3,7 +3,9 @@
 //!
 //! The file is read once, when the campaign is parsed next to it, and its rows are kept
 //! in the campaign text as a `[table]` section (cells as strings), so a dataset folder's
-//! campaign.toml needs no file beside it and a changed file is a different campaign.
+//! campaign.toml needs no file beside it and a changed file is a different campaign. The
+//! rows are stored once, there: a shard's metadata records the campaign without them and
+//! the section's SHA-256 (`Campaign::shard_text`), so shards do not grow with the table.
 //!
 //! Cells are written as in a dataset: reals as numbers in the key's SI unit (°C for
 //! temperatures) or as a quantity with a unit ("50 degC"); voxel maps as rows joined by
@@ -56,51 +58,100 @@ impl DesignTable {
     }
 }
 
-/// Reads `path` (`.csv` or `.parquet`) into column names and rows of cell strings; a
-/// Parquet list of codes becomes its map's letters, row length from `base`'s shape keys.
-pub fn read_file(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    match ext {
-        "csv" => read_csv(path),
-        "parquet" => read_parquet(path, specs, base),
-        _ => Err(format!(
-            "key `campaign.table`: value \"{}\" is neither .csv nor .parquet; allowed a CSV or Parquet file",
-            path.display()
-        )),
+/// The largest design table read, in bytes (a table of a million designs is far below).
+pub const MAX_TABLE_BYTES: u64 = 256 << 20;
+
+/// Reads the design table `path` of `[campaign] table`, relative to `dir` (the campaign
+/// file's folder), into column names, rows of cell strings and the SHA-256 of its bytes.
+/// Before a byte is read: the name must end in `.csv` or `.parquet`, the path must stay
+/// inside `dir` (no absolute path, no `..`, no link out of it) and name a regular file of
+/// at most [`MAX_TABLE_BYTES`], so neither a device nor a file elsewhere is read or
+/// echoed. A Parquet list of codes becomes its map's letters, row length from `base`'s
+/// shape keys.
+pub fn read_file(
+    dir: &Path,
+    path: &str,
+    specs: &[Spec],
+    base: &Params,
+) -> Result<(Vec<String>, Vec<Vec<String>>, String), String> {
+    use std::io::Read;
+    let key = format!("key `campaign.table`: value \"{path}\"");
+    let inside = "allowed: a .csv or .parquet file inside the campaign file's folder, named relative to it";
+    let rel = Path::new(path);
+    let ext = rel.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if !matches!(ext, "csv" | "parquet") {
+        return Err(format!("{key} is neither .csv nor .parquet; {inside}"));
     }
+    if rel.is_absolute() || rel.has_root() {
+        return Err(format!("{key} is an absolute path; {inside} (copy the table there)"));
+    }
+    if rel.components().any(|c| !matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir)) {
+        return Err(format!("{key} leads out of the campaign file's folder (`..`); {inside} (copy the table there)"));
+    }
+    let folder = dir.canonicalize().map_err(|e| format!("{key}: cannot read the folder {}: {e}", dir.display()))?;
+    let file = folder.join(rel);
+    let real = file.canonicalize().map_err(|e| format!("{key}: cannot read {}: {e}", file.display()))?;
+    if !real.starts_with(&folder) {
+        return Err(format!("{key} is a link to a file outside the campaign file's folder; {inside}"));
+    }
+    let meta = std::fs::metadata(&real).map_err(|e| format!("{key}: cannot read {}: {e}", file.display()))?;
+    if !meta.is_file() {
+        return Err(format!("{key} is not a regular file (a device, a pipe or a folder); {inside}"));
+    }
+    let too_big = |n: u64| {
+        format!("{key} holds {n} bytes; allowed at most {MAX_TABLE_BYTES} bytes ({} MiB)", MAX_TABLE_BYTES >> 20)
+    };
+    if meta.len() > MAX_TABLE_BYTES {
+        return Err(too_big(meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(&real)
+        .and_then(|f| f.take(MAX_TABLE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| format!("{key}: cannot read {}: {e}", file.display()))?;
+    // A file that grew after its size was read.
+    if bytes.len() as u64 > MAX_TABLE_BYTES {
+        return Err(too_big(bytes.len() as u64));
+    }
+    let sha = super::generate::sha256_hex(&bytes);
+    let (header, cells) = match ext {
+        "csv" => read_csv(&bytes, path)?,
+        _ => read_parquet(bytes, path, specs, base)?,
+    };
+    Ok((header, cells, sha))
 }
 
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
-    let mut r = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| format!("key `campaign.table`: cannot read {}: {e}", path.display()))?;
-    let header: Vec<String> = r
-        .headers()
-        .map_err(|e| format!("key `campaign.table`: {}: {e}", path.display()))?
-        .iter()
-        .map(String::from)
-        .collect();
+fn read_csv(bytes: &[u8], path: &str) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
+    let what = |e: &dyn std::fmt::Display| {
+        format!("key `campaign.table`: value \"{path}\" is not a CSV table ({e}); allowed: a header line of parameter keys, then one line of cells per design")
+    };
+    let mut r = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(bytes);
+    let header: Vec<String> = r.headers().map_err(|e| what(&e))?.iter().map(String::from).collect();
     let mut rows = Vec::new();
     for rec in r.records() {
-        let rec = rec.map_err(|e| format!("key `campaign.table`: {}: {e}", path.display()))?;
+        let rec = rec.map_err(|e| what(&e))?;
         rows.push(rec.iter().map(String::from).collect());
     }
     Ok((header, rows))
 }
 
-fn read_parquet(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
-    let ctx = |e: &dyn std::fmt::Display| format!("key `campaign.table`: {}: {e}", path.display());
-    let file = std::fs::File::open(path).map_err(|e| ctx(&e))?;
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| ctx(&e))?
+fn read_parquet(
+    bytes: Vec<u8>,
+    path: &str,
+    specs: &[Spec],
+    base: &Params,
+) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
+    let ctx = |e: &dyn std::fmt::Display| format!("key `campaign.table`: value \"{path}\": {e}");
+    let unreadable = |e: &dyn std::fmt::Display| {
+        ctx(&format!("not a readable Parquet file ({e}); allowed: a Parquet file (uncompressed, snappy or zstd) or a CSV table"))
+    };
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(bytes::Bytes::from(bytes))
+        .map_err(|e| unreadable(&e))?
         .build()
-        .map_err(|e| ctx(&e))?;
+        .map_err(|e| unreadable(&e))?;
     let mut header: Vec<String> = Vec::new();
     let mut rows: Vec<Vec<String>> = Vec::new();
     for batch in reader {
-        let batch = batch.map_err(|e| ctx(&e))?;
+        let batch = batch.map_err(|e| unreadable(&e))?;
         if header.is_empty() {
             header = batch.schema().fields().iter().map(|f| f.name().clone()).collect();
         }
@@ -122,7 +173,7 @@ fn read_parquet(path: &Path, specs: &[Spec], base: &Params) -> Result<(Vec<Strin
                 row.push(if is_dataset_column(name) {
                     String::new()
                 } else {
-                    cell_of(col, i, spec, base).map_err(|e| ctx(&format!("column `{name}`: {e}")))?
+                    cell_of(col, i, spec, base).map_err(|e| ctx(&format!("row {}, column `{name}`: {e}", n0 + i)))?
                 });
             }
         }
@@ -152,6 +203,12 @@ fn cell_of(col: &ArrayRef, i: usize, spec: Option<&Spec>, base: &Params) -> Resu
 /// A list value: codes of a voxel map become its letters (rows joined by `/`), numbers
 /// are joined by spaces, strings by `/`.
 fn list_cell(v: &ArrayRef, spec: Option<&Spec>, base: &Params) -> Result<String, String> {
+    // A null item has a placeholder value underneath (code 0, 0.0) that must not be read.
+    if let Some(k) = (0..v.len()).find(|&k| v.is_null(k)) {
+        return Err(format!(
+            "item {k} of the list is null; allowed: a value at every position (a code for every voxel of a map)"
+        ));
+    }
     let ints: Option<Vec<i64>> = match v.data_type() {
         DataType::Int8 => Some(v.as_primitive::<Int8Type>().values().iter().map(|x| *x as i64).collect()),
         DataType::Int16 => Some(v.as_primitive::<Int16Type>().values().iter().map(|x| *x as i64).collect()),
@@ -239,6 +296,14 @@ pub fn parse_rows(
     only: Option<&[String]>,
     scene: &str,
 ) -> Result<DesignTable, String> {
+    // Two columns of one name would leave it to the column order which one a key takes.
+    for (i, h) in header.iter().enumerate() {
+        if header[..i].contains(h) {
+            return Err(format!(
+                "key `campaign.table`: column `{h}` appears more than once in the table; allowed: each column once"
+            ));
+        }
+    }
     let mut picked = Vec::new();
     match only {
         Some(keys) => {

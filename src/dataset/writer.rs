@@ -152,6 +152,39 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
     Arc::new(Schema::new(fields))
 }
 
+/// Whether two column types hold the same values: list lengths and item types are
+/// compared, the names, nullability and metadata of list items are not (other writers
+/// name and flag them differently).
+fn same_layout(a: &DataType, b: &DataType) -> bool {
+    match (a, b) {
+        (DataType::FixedSizeList(x, n), DataType::FixedSizeList(y, m)) => n == m && same_layout(x.data_type(), y.data_type()),
+        (DataType::List(x), DataType::List(y)) => same_layout(x.data_type(), y.data_type()),
+        _ => a == b,
+    }
+}
+
+/// How a shard's columns differ from the ones this build writes for campaign `c` (name,
+/// order and type of each column); `None` when they match. Readers check it before any
+/// cast or index, so a shard whose columns were rewritten (another string layout, a
+/// dictionary, a shorter or float32 list, a signed index) is reported, never a panic.
+pub fn schema_difference(c: &Campaign, have: &Schema) -> Option<String> {
+    let want = schema(c);
+    for (i, w) in want.fields().iter().enumerate() {
+        let Some(h) = have.fields().get(i) else {
+            return Some(format!("column `{}` is missing (the shard has {} columns, this campaign writes {})", w.name(), have.fields().len(), want.fields().len()));
+        };
+        if h.name() != w.name() {
+            return Some(format!("column {i} is `{}`, this campaign writes `{}` there", h.name(), w.name()));
+        }
+        if !same_layout(h.data_type(), w.data_type()) {
+            return Some(format!("column `{}` is {}, this campaign writes {}", w.name(), h.data_type(), w.data_type()));
+        }
+    }
+    have.fields().get(want.fields().len()).map(|h| {
+        format!("column `{}` is not one this campaign writes (the shard has {} columns, this campaign {})", h.name(), have.fields().len(), want.fields().len())
+    })
+}
+
 pub fn batch(c: &Campaign, schema: &Arc<Schema>, rows: &[Row]) -> Result<RecordBatch, String> {
     let mut cols: Vec<ArrayRef> = Vec::new();
     let mut u = UInt64Builder::new();
@@ -330,6 +363,51 @@ fn fixed_list<'a>(values: impl Iterator<Item = Option<&'a [f64]>>, len: usize) -
     Arc::new(b.finish())
 }
 
+/// File metadata keys: the SHA-256 of the campaign text and its identity (the same while
+/// the dataset grows).
+const CAMPAIGN_SHA256: &str = "morphgen.campaign_sha256";
+const CAMPAIGN_IDENTITY: &str = "morphgen.campaign_identity";
+
+/// Whether the shard file at `path` can be reused as rows of campaign `c`: its columns are
+/// the ones this build writes for `c`, and its own metadata names `c` — the same campaign
+/// text, or the same identity where the rows do not depend on the sample count (a grown
+/// `iid` or `sobol` dataset). A shard copied from another campaign is refused even when a
+/// manifest vouches for its bytes.
+pub fn check_reusable(c: &Campaign, path: &Path) -> Result<(), String> {
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read it ({e})"))?;
+    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+        .map_err(|e| format!("unreadable Parquet: {e}"))?;
+    if let Some(why) = schema_difference(c, b.schema()) {
+        return Err(format!("its columns are not this campaign's: {why}"));
+    }
+    campaign_difference(c, b.metadata().file_metadata().key_value_metadata())
+}
+
+/// Whether a shard's file metadata `kv` names campaign `c` (see [`check_reusable`]).
+pub fn campaign_difference(c: &Campaign, kv: Option<&Vec<KeyValue>>) -> Result<(), String> {
+    let get = |k: &str| kv.and_then(|kv| kv.iter().find(|e| e.key == k)).and_then(|e| e.value.as_deref());
+    // Shards of older builds record only the campaign text (all of it).
+    let text = get("morphgen.campaign");
+    let sha = get(CAMPAIGN_SHA256).map(String::from).or_else(|| text.map(|t| super::generate::sha256_hex(t.as_bytes())));
+    let Some(sha) = sha else {
+        return Err("its metadata records no campaign".into());
+    };
+    if sha == c.sha256 {
+        return Ok(());
+    }
+    use super::design::Design;
+    if matches!(c.design, Design::Iid | Design::Sobol) {
+        let identity = match get(CAMPAIGN_IDENTITY) {
+            Some(i) => Some(i.to_string()),
+            None => text.and_then(|t| super::generate::campaign_identity(t).ok()),
+        };
+        if identity.as_deref() == Some(c.identity.as_str()) {
+            return Ok(());
+        }
+    }
+    Err(format!("its metadata records another campaign (sha256 {}…), not this one ({}…)", &sha[..sha.len().min(12)], &c.sha256[..12]))
+}
+
 pub fn properties(
     c: &Campaign,
     schema: &Schema,
@@ -339,7 +417,10 @@ pub fn properties(
         KeyValue::new("morphgen.version".into(), env!("CARGO_PKG_VERSION").to_string()),
         KeyValue::new("morphgen.schema_version".into(), SCHEMA_VERSION.to_string()),
         KeyValue::new("morphgen.scene".into(), c.scene.name().to_string()),
-        KeyValue::new("morphgen.campaign".into(), c.text.clone()),
+        KeyValue::new("morphgen.campaign".into(), c.shard_text.clone()),
+        // Which campaign the rows are of, checked before `--resume` reuses the file.
+        KeyValue::new(CAMPAIGN_SHA256.into(), c.sha256.clone()),
+        KeyValue::new(CAMPAIGN_IDENTITY.into(), c.identity.clone()),
         KeyValue::new("morphgen.fidelity".into(), serde_json::to_string(&c.fidelity).map_err(|e| e.to_string())?),
     ];
     kv.extend(prov.into_iter().flat_map(|p| p.key_values()).map(|(k, v)| KeyValue::new(k, v)));
