@@ -222,7 +222,7 @@ fn check_shard_schemas(dir: &Path, c: &Campaign) -> Result<(), String> {
         .collect();
     files.sort();
     for f in &files {
-        shard_batches(c, f)?;
+        shard_batches(c, f).map(drop)?;
     }
     Ok(())
 }
