@@ -266,7 +266,10 @@ fn nan_and_inf_are_drift_and_a_check_of_nothing_fails() {
         let o = bin().arg("spot-check").arg(&ds).args(["--random", "10", "--tolerance", "0.5"]).output().unwrap();
         assert_eq!(o.status.code(), Some(1), "{name}: {}", text(&o));
         let t = text(&o);
-        assert!(t.contains("drift check failed: 1 column(s)") && t.contains("out.lambda_par_end (max abs inf"), "{name}: {t}");
+        assert!(
+            t.contains("drift check failed: 1 column(s)") && t.contains("out.lambda_par_end (max abs inf"),
+            "{name}: {t}"
+        );
         let _ = std::fs::remove_dir_all(&ds);
     }
     // Every row fails (its wall-time budget is spent at once), stored and recomputed alike.
@@ -433,7 +436,9 @@ fn table_cells_are_checked_and_errors_say_what_was_read() {
 import sys
 import pyarrow as pa, pyarrow.parquet as pq
 codes = [[0] * 16 + [3] * 16, [0] * 16 + [3] * 15 + [None]]
-pq.write_table(pa.table({"design.voxels": pa.array(codes, pa.list_(pa.int8()))}), sys.argv[1] + "/v.parquet")
+# Uncompressed: the null is what is checked here, not the codec.
+t = pa.table({"design.voxels": pa.array(codes, pa.list_(pa.int8()))})
+pq.write_table(t, sys.argv[1] + "/v.parquet", compression="none")
 "#;
     let o = python().args(["-c", script]).arg(&d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));

@@ -71,20 +71,21 @@ fn first_rows(batches: &[RecordBatch], n: usize) -> Vec<RecordBatch> {
 }
 
 /// Rewrites shard 0 with `out.lambda_par_end` of every row scaled by 1 + `rel` and records
-/// the new checksum, as if another build had written those rows.
+/// the new checksum, as if another build had written those rows (its file metadata, which
+/// names the campaign, as any build writes it).
 fn tamper(dir: &Path, rel: f64) {
     use arrow_array::{Array, Float64Array};
     let p = dir.join("shards/part-00000.parquet");
-    let batches: Vec<RecordBatch> =
-        parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&p).unwrap())
-            .unwrap()
-            .build()
-            .unwrap()
-            .map(|b| b.unwrap())
-            .collect();
+    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&p).unwrap())
+        .unwrap();
+    let kv: Vec<_> = b.metadata().file_metadata().key_value_metadata().unwrap().clone();
+    let kv = kv.into_iter().filter(|e| e.key != "ARROW:schema").collect();
+    let batches: Vec<RecordBatch> = b.build().unwrap().map(|b| b.unwrap()).collect();
     let schema = batches[0].schema();
     let i = schema.index_of("out.lambda_par_end").unwrap();
-    let mut w = parquet::arrow::ArrowWriter::try_new(std::fs::File::create(&p).unwrap(), schema.clone(), None).unwrap();
+    let props = parquet::file::properties::WriterProperties::builder().set_key_value_metadata(Some(kv)).build();
+    let mut w =
+        parquet::arrow::ArrowWriter::try_new(std::fs::File::create(&p).unwrap(), schema.clone(), Some(props)).unwrap();
     for b in &batches {
         let old = b.column(i).as_any().downcast_ref::<Float64Array>().unwrap();
         let new: Float64Array = (0..old.len()).map(|k| old.is_valid(k).then(|| old.value(k) * (1.0 + rel))).collect();

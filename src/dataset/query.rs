@@ -338,8 +338,11 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             damaged = true;
             continue;
         }
-        if let Err(why) = writer::campaign_difference(&c, b.metadata().file_metadata().key_value_metadata()) {
-            problems.push(format!("{}: {why} (a shard of another dataset); rerun generate with --resume to recompute it", e.file));
+        if let Err(why) = writer::campaign_difference(&c, b.schema().metadata()) {
+            problems.push(format!(
+                "{}: {why} (a shard of another dataset); rerun generate with --resume to recompute it",
+                e.file
+            ));
         }
         let mut idx = Vec::new();
         let mut failed = 0u64;

@@ -122,7 +122,9 @@ pub fn read_file(
 
 fn read_csv(bytes: &[u8], path: &str) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
     let what = |e: &dyn std::fmt::Display| {
-        format!("key `campaign.table`: value \"{path}\" is not a CSV table ({e}); allowed: a header line of parameter keys, then one line of cells per design")
+        format!(
+            "key `campaign.table`: value \"{path}\" is not a CSV table ({e}); allowed: a header line of parameter keys, then one line of cells per design"
+        )
     };
     let mut r = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(bytes);
     let header: Vec<String> = r.headers().map_err(|e| what(&e))?.iter().map(String::from).collect();
@@ -142,7 +144,9 @@ fn read_parquet(
 ) -> Result<(Vec<String>, Vec<Vec<String>>), String> {
     let ctx = |e: &dyn std::fmt::Display| format!("key `campaign.table`: value \"{path}\": {e}");
     let unreadable = |e: &dyn std::fmt::Display| {
-        ctx(&format!("not a readable Parquet file ({e}); allowed: a Parquet file (uncompressed, snappy or zstd) or a CSV table"))
+        ctx(&format!(
+            "not a readable Parquet file ({e}); allowed: a Parquet file (uncompressed, snappy or zstd) or a CSV table"
+        ))
     };
     let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(bytes::Bytes::from(bytes))
         .map_err(|e| unreadable(&e))?

@@ -157,7 +157,9 @@ pub fn schema(c: &Campaign) -> Arc<Schema> {
 /// name and flag them differently).
 fn same_layout(a: &DataType, b: &DataType) -> bool {
     match (a, b) {
-        (DataType::FixedSizeList(x, n), DataType::FixedSizeList(y, m)) => n == m && same_layout(x.data_type(), y.data_type()),
+        (DataType::FixedSizeList(x, n), DataType::FixedSizeList(y, m)) => {
+            n == m && same_layout(x.data_type(), y.data_type())
+        }
         (DataType::List(x), DataType::List(y)) => same_layout(x.data_type(), y.data_type()),
         _ => a == b,
     }
@@ -171,7 +173,12 @@ pub fn schema_difference(c: &Campaign, have: &Schema) -> Option<String> {
     let want = schema(c);
     for (i, w) in want.fields().iter().enumerate() {
         let Some(h) = have.fields().get(i) else {
-            return Some(format!("column `{}` is missing (the shard has {} columns, this campaign writes {})", w.name(), have.fields().len(), want.fields().len()));
+            return Some(format!(
+                "column `{}` is missing (the shard has {} columns, this campaign writes {})",
+                w.name(),
+                have.fields().len(),
+                want.fields().len()
+            ));
         };
         if h.name() != w.name() {
             return Some(format!("column {i} is `{}`, this campaign writes `{}` there", h.name(), w.name()));
@@ -181,7 +188,12 @@ pub fn schema_difference(c: &Campaign, have: &Schema) -> Option<String> {
         }
     }
     have.fields().get(want.fields().len()).map(|h| {
-        format!("column `{}` is not one this campaign writes (the shard has {} columns, this campaign {})", h.name(), have.fields().len(), want.fields().len())
+        format!(
+            "column `{}` is not one this campaign writes (the shard has {} columns, this campaign {})",
+            h.name(),
+            have.fields().len(),
+            want.fields().len()
+        )
     })
 }
 
@@ -380,15 +392,18 @@ pub fn check_reusable(c: &Campaign, path: &Path) -> Result<(), String> {
     if let Some(why) = schema_difference(c, b.schema()) {
         return Err(format!("its columns are not this campaign's: {why}"));
     }
-    campaign_difference(c, b.metadata().file_metadata().key_value_metadata())
+    campaign_difference(c, b.schema().metadata())
 }
 
-/// Whether a shard's file metadata `kv` names campaign `c` (see [`check_reusable`]).
-pub fn campaign_difference(c: &Campaign, kv: Option<&Vec<KeyValue>>) -> Result<(), String> {
-    let get = |k: &str| kv.and_then(|kv| kv.iter().find(|e| e.key == k)).and_then(|e| e.value.as_deref());
+/// Whether a shard's metadata `kv` (the file's key-value metadata, as the arrow reader
+/// gives it with the schema: a file rewritten by an arrow writer keeps it that way) names
+/// campaign `c` (see [`check_reusable`]).
+pub fn campaign_difference(c: &Campaign, kv: &arrow_schema::Metadata) -> Result<(), String> {
+    let get = |k: &str| kv.get(k).map(String::as_str);
     // Shards of older builds record only the campaign text (all of it).
     let text = get("morphgen.campaign");
-    let sha = get(CAMPAIGN_SHA256).map(String::from).or_else(|| text.map(|t| super::generate::sha256_hex(t.as_bytes())));
+    let sha =
+        get(CAMPAIGN_SHA256).map(String::from).or_else(|| text.map(|t| super::generate::sha256_hex(t.as_bytes())));
     let Some(sha) = sha else {
         return Err("its metadata records no campaign".into());
     };
@@ -405,7 +420,11 @@ pub fn campaign_difference(c: &Campaign, kv: Option<&Vec<KeyValue>>) -> Result<(
             return Ok(());
         }
     }
-    Err(format!("its metadata records another campaign (sha256 {}…), not this one ({}…)", &sha[..sha.len().min(12)], &c.sha256[..12]))
+    Err(format!(
+        "its metadata records another campaign (sha256 {}…), not this one ({}…)",
+        &sha[..sha.len().min(12)],
+        &c.sha256[..12]
+    ))
 }
 
 pub fn properties(
