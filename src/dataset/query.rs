@@ -315,7 +315,11 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
                 continue;
             }
             Ok(h) if h != e.sha256 => {
-                problems.push(format!("{}: SHA-256 {h} differs from the manifest's {}", e.file, e.sha256))
+                problems.push(format!("{}: SHA-256 {h} differs from the manifest's {}", e.file, e.sha256));
+                // Bytes nobody vouches for are not parsed: a damaged footer can make the
+                // Parquet reader itself fail in ways no check before it sees.
+                damaged = true;
+                continue;
             }
             Ok(_) => {}
         }
