@@ -306,7 +306,7 @@ fn strip_row(i: usize) -> String {
     let t_ni = 60.0 + (i * 37 % 400) as f64 / 10.0;
     let c = 2.0 + (i * 53 % 180) as f64 / 10.0;
     let q0 = 0.1 + (i * 29 % 60) as f64 / 100.0;
-    format!("{t_ni},{c},{q0},{}\n", if i % 2 == 0 { "x" } else { "y" })
+    format!("{t_ni},{c},{q0},{}\n", if i.is_multiple_of(2) { "x" } else { "y" })
 }
 
 fn strip_csv(rows: usize) -> String {

@@ -58,6 +58,9 @@ impl DesignTable {
     }
 }
 
+/// Rows of cell strings, as read from a table file.
+pub type Cells = Vec<Vec<String>>;
+
 /// The largest design table read, in bytes (a table of a million designs is far below).
 pub const MAX_TABLE_BYTES: u64 = 256 << 20;
 
@@ -73,7 +76,7 @@ pub fn read_file(
     path: &str,
     specs: &[Spec],
     base: &Params,
-) -> Result<(Vec<String>, Vec<Vec<String>>, String), String> {
+) -> Result<(Vec<String>, Cells, String), String> {
     use std::io::Read;
     let key = format!("key `campaign.table`: value \"{path}\"");
     let inside = "allowed: a .csv or .parquet file inside the campaign file's folder, named relative to it";
