@@ -4,7 +4,8 @@
 //! in the field metadata), status, reason and its class, the scalar outputs, each stored curve
 //! column as FixedSizeList<Float64, points> (the shape is in the type), solver statistics
 //! and wall time. zstd, byte-stream-split and no dictionary on floating-point columns,
-//! small row groups for random access, campaign TOML and versions in the file metadata.
+//! small row groups for random access, campaign TOML (without a design table's rows), its
+//! checksum and versions in the file metadata.
 
 use super::campaign::Campaign;
 use super::row::Row;
