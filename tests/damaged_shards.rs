@@ -219,6 +219,30 @@ fn resume_recomputes_a_foreign_campaigns_shard() {
     let _ = std::fs::remove_dir_all(&d);
 }
 
+/// A cluster task's shard replaced by the same shard of another campaign's task, its
+/// manifest checksum fixed: merge checks the campaign the file names (as `--resume` does)
+/// and refuses the folder, writing nothing.
+#[test]
+fn merge_refuses_a_foreign_campaigns_shard() {
+    let d = common::scratch("damaged", "merge-foreign");
+    let a = write(&d, "a.toml", &sobol(10));
+    let b = write(&d, "b.toml", &sobol(10).replace("seed = 7", "seed = 8"));
+    let task = |cfg: &Path, name: &str, i: u32| {
+        let out = d.join(format!("{name}{i}"));
+        ok(&generate(cfg, &out, &["--shard", &format!("{i}/2")]));
+        out
+    };
+    let parts = [task(&a, "a", 0), task(&a, "a", 1)];
+    let other = task(&b, "b", 0);
+    std::fs::copy(other.join("shards/part-00000.parquet"), parts[0].join("shards/part-00000.parquet")).unwrap();
+    fix_checksum(&parts[0], 0);
+    let o = bin().arg("merge").args(&parts).arg("--out").arg(d.join("merged")).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("part-00000.parquet: its metadata records another campaign"), "{}", text(&o));
+    assert!(!d.join("merged").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
 /// Rewrites shard 0 with `column` set to `value` in row `row` (checksum fixed), as a build
 /// that turns outputs into NaN or infinities would have written it.
 fn set_value(dir: &Path, column: &str, row: usize, value: f64) {

@@ -375,11 +375,13 @@ fn link_or_copy(src: &Path, dst: &Path) -> Result<(String, bool), Transfer> {
     Ok((h.finalize().iter().map(|b| format!("{b:02x}")).collect(), false))
 }
 
-/// Checks that the shard file holds exactly the rows its entry names, from its own
-/// `index` column (indices index_lo, index_lo + 1, …, index_hi − 1 in order) and its
-/// `status` column (the failed count): a checksum vouches for the bytes, not for them
-/// being this shard's rows.
-fn own_rows(path: &Path, e: &ShardEntry) -> Result<(), String> {
+/// Checks that the shard file holds exactly the rows its entry names: its columns and the
+/// campaign its metadata names are this campaign's (as `--resume` requires of a shard it
+/// reuses), then its own `index` column (indices index_lo, index_lo + 1, …, index_hi − 1
+/// in order) and its `status` column (the failed count): a checksum vouches for the bytes,
+/// not for them being this shard's rows.
+fn own_rows(c: &Campaign, path: &Path, e: &ShardEntry) -> Result<(), String> {
+    super::writer::check_reusable(c, path)?;
     use arrow_array::Array;
     use arrow_array::cast::AsArray;
     use arrow_array::types::UInt64Type;
@@ -495,7 +497,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
                         copied += 1;
                     }
                     if h == e.sha256
-                        && let Err(why) = own_rows(&dst, e)
+                        && let Err(why) = own_rows(&c, &dst, e)
                     {
                         problems.push(format!(
                             "{}: {}: {why} (a file swapped in with its checksum fixed; `morphgen generate CAMPAIGN --out {} --shard {} --resume` recomputes it)",
