@@ -384,22 +384,36 @@ def read_points_csv(path: str) -> np.ndarray:
 # ------------------------------------------------------------------- FE verification
 
 
-def table_campaign(space: Space, name: str, table_file: str) -> str:
-    """A `design = "table"` campaign with the dataset campaign's fixed sections and fidelity."""
+def campaign_fidelity(space: Space) -> str:
+    """The preset the dataset was generated at (`standard` when the campaign names none)."""
+    return str(space.meta["campaign"]["campaign"].get("fidelity", "standard"))
+
+
+def table_campaign(space: Space, name: str, table_file: str, fidelity: Optional[str] = None,
+                   mesh: Optional[Dict[str, int]] = None) -> str:
+    """A `design = "table"` campaign with the dataset campaign's fixed sections and, unless
+    `fidelity` names another preset, its fidelity; `mesh` keys (e.g. cells_x, cells_y per
+    voxel) override the preset's."""
     c = space.meta["campaign"]
     camp = c["campaign"]
     lines = ["[campaign]", f"name = {toml_value(name)}", f"scene = {toml_value(camp['scene'])}", "seed = 1",
              'design = "table"', f"table = {toml_value(table_file)}", "shard_rows = 64", "row_group_rows = 64"]
-    if "fidelity" in camp:
-        lines.append(f"fidelity = {toml_value(camp['fidelity'])}")
-    for sec, tab in c.get("fixed", {}).items():
+    fid = fidelity or camp.get("fidelity")
+    if fid:
+        lines.append(f"fidelity = {toml_value(fid)}")
+    fixed = {sec: dict(tab) for sec, tab in c.get("fixed", {}).items()}
+    if mesh:
+        fixed.setdefault("mesh", {}).update(mesh)
+    for sec, tab in fixed.items():
         lines += ["", f"[fixed.{sec}]"] + [f"{k} = {toml_value(v)}" for k, v in tab.items()]
     lines += ["", "[outputs]", 'arrays = ["shape"]', ""]
     return "\n".join(lines)
 
 
-def simulate(space: Space, designs, out_dir: str, binary: str, threads: Optional[int] = None, name: str = "verify"):
-    """FE shapes of designs (M, F, ny, nx) through one `table` campaign; failed rows NaN.
+def simulate(space: Space, designs, out_dir: str, binary: str, threads: Optional[int] = None, name: str = "verify",
+             fidelity: Optional[str] = None, mesh: Optional[Dict[str, int]] = None):
+    """FE shapes of designs (M, F, ny, nx) through one `table` campaign (at the dataset's
+    fidelity unless `fidelity` / `mesh` say otherwise); failed rows NaN.
     Returns (shapes (M, K, N, 2) / L, status list, wall seconds)."""
     import time
 
@@ -411,7 +425,7 @@ def simulate(space: Space, designs, out_dir: str, binary: str, threads: Optional
             r = space.rows(d)
             fh.write(",".join("/".join(r[k]) for k in keys) + "\n")
     with open(os.path.join(out_dir, "campaign.toml"), "w") as fh:
-        fh.write(table_campaign(space, name, "designs.csv"))
+        fh.write(table_campaign(space, name, "designs.csv", fidelity, mesh))
     data = os.path.join(out_dir, "dataset")
     args = [binary, "generate", os.path.join(out_dir, "campaign.toml"), "--out", data, "--quiet", "--resume"]
     if threads:

@@ -11,8 +11,9 @@ voxel_invert.py's, the fitness is the exact FE error of the target (Hausdorff di
 dataset is used: the direct search needs none). It stops when its wall time reaches
 `--budget-s` (the surrogate pipeline's: dataset + training + search + verification, from
 the run script), when it has spent `--max-evals` simulations, or when it matches the
-surrogate pipeline's verified error for the target. The report has its error against
-FE evaluations and wall time and the ratios to the surrogate pipeline.
+surrogate pipeline's error for the target at the same (the dataset's) fidelity. The
+report has its error against FE evaluations and wall time and the ratios to the surrogate
+pipeline; its best design is re-run at the pipeline's verification fidelity too.
 """
 
 from __future__ import annotations
@@ -54,7 +55,9 @@ def main():
     goal = next((t for t in sur["targets"] if t["name"] == target["name"]), None)
     if goal is None or goal.get("verified_pct_L") is None:
         raise SystemExit(f"the surrogate report has no verified result for target {target['name']!r}")
-    goal_pct = goal["verified_pct_L"]
+    # Like for like: the direct search runs at the dataset's fidelity, so its goal is the
+    # pipeline's error at that fidelity; both winners are re-run at the converged one below.
+    goal_pct = goal.get("search_fidelity_pct_L", goal["verified_pct_L"])
     budget = args.budget_s or args.pipeline_seconds
     os.makedirs(args.out, exist_ok=True)
     rng = np.random.default_rng(args.seed)
@@ -104,12 +107,20 @@ def main():
         print(f"  direct gen {gen}: {evals} FE runs, best {100 * s.min():.2f} % L ({time.time() - t0:.0f} s)")
     wall = time.time() - t0
     best = hist[-1]
+    # The best design found, re-run at the fidelity the pipeline's designs are verified at.
+    best_design = p[int(np.argmin(s))]
+    vf = sur.get("verified_fidelity") or {"preset": "reference", "mesh": None}
+    sh, _, _ = vc.simulate(space, best_design[None], os.path.join(args.out, "verify_converged"), args.bin,
+                           args.threads or None, name="direct_converged", fidelity=vf["preset"], mesh=vf.get("mesh"))
+    e_conv = float(vi.fe_error(sh, target)[0])
+    best_converged = 100 * e_conv if np.isfinite(e_conv) else None
     report = {
         "target": target["name"], "pop": args.pop, "budget_seconds": budget, "max_evals": args.max_evals,
+        "search_fidelity": vc.campaign_fidelity(space), "verified_fidelity": vf,
         "direct": {"fe_evals": evals, "seconds": wall, "best_pct_L": best["best_pct_L"], "history": hist,
-                   "matched_surrogate": reached is not None},
-        "surrogate_pipeline": {"verified_pct_L": goal_pct, "seconds": args.pipeline_seconds,
-                               "fe_samples": args.pipeline_fe_samples},
+                   "matched_surrogate": reached is not None, "best_verified_pct_L": best_converged},
+        "surrogate_pipeline": {"search_fidelity_pct_L": goal_pct, "verified_pct_L": goal.get("verified_pct_L"),
+                               "seconds": args.pipeline_seconds, "fe_samples": args.pipeline_fe_samples},
         "ratios": {
             "error_direct_over_surrogate": best["best_pct_L"] / goal_pct if goal_pct > 0 else None,
             "seconds_direct_over_surrogate": wall / args.pipeline_seconds,
@@ -123,7 +134,10 @@ def main():
     r = report["ratios"]
     print(f"  direct FE search on {target['name']}: {best['best_pct_L']:.2f} % L after {evals} FE runs, {wall:.0f} s; "
           f"surrogate pipeline {goal_pct:.2f} % L with {args.pipeline_fe_samples} FE runs, {args.pipeline_seconds:.0f} s "
-          f"(error ratio {r['error_direct_over_surrogate']:.2f}, time ratio {r['seconds_direct_over_surrogate']:.2f})")
+          f"(error ratio {r['error_direct_over_surrogate']:.2f}, time ratio {r['seconds_direct_over_surrogate']:.2f}; "
+          f"errors at {vc.campaign_fidelity(space)}); at {vf['preset']}: direct "
+          f"{'—' if best_converged is None else f'{best_converged:.2f}'} % L, pipeline "
+          f"{'—' if goal.get('verified_pct_L') is None else format(goal['verified_pct_L'], '.2f')} % L")
 
 
 if __name__ == "__main__":

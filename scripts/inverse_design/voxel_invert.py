@@ -17,6 +17,18 @@ The loop is closed by forward simulation over `--rounds` rounds: after each veri
 FE shapes of the verified designs join the training data, the surrogate is fine-tuned on
 them (they lie where the search goes, where the dataset is thin) and both searches run
 again, seeded with the best verified designs. Every verified design counts as an FE sample.
+A held-out target's true design and FE shape never enter any training set: the script
+checks every one (the train split and each round's fine-tuning set) and stops if they do
+(`leak_check` in the report).
+
+The searches and their verification rounds run at the dataset's fidelity (the search
+fidelity), where the surrogate was trained; each target's design is chosen there. The
+reported error (`verified_pct_L`) is one more forward run of that design at
+`--verify-fidelity` (default `reference`; `--verify-cells` sets the cells per voxel), beside
+its error at the search fidelity and their difference, the model error the search
+exploited (`model_error_exploited_pct_L`). The closest training design and a held-out
+target's true design are re-run at that fidelity too, so every error is compared at one
+fidelity.
 
 Targets (drawn ones get the dataset's median midline length at their temperature, start at
 the clamp along +x): `reachable` held-out test designs' shapes at every temperature; `arc`
@@ -126,6 +138,32 @@ def closest_training(shapes, target):
     exact = fe_error(shapes[best], target)
     j = int(np.nanargmin(exact))
     return int(best[j]), float(exact[j]), best
+
+
+def training_leaks(train_x, train_y, targets, tol: float = 1e-9) -> dict:
+    """Rows of a training set that carry a held-out target: its true design, or its FE
+    shape at the target's temperatures (within `tol` of L at every point). Both must be
+    zero: a surrogate trained on the answer is no test of the inversion."""
+    designs = shapes = 0
+    x = np.asarray(train_x)
+    y = np.asarray(train_y)
+    for t in targets:
+        if "true_design" in t:
+            designs += int((x.reshape(len(x), -1) == np.asarray(t["true_design"]).reshape(1, -1)).all(1).sum())
+        if t["kind"] == "reachable" and len(y):
+            d = np.abs(y[:, t["temps"]] - np.asarray(t["curves"])[None])
+            shapes += int((np.nan_to_num(d, nan=np.inf).reshape(len(y), -1) <= tol).all(1).sum())
+    return {"rows": int(len(x)), "true_designs": designs, "target_shapes": shapes}
+
+
+def check_no_leak(stage: str, train_x, train_y, targets, log: list):
+    found = training_leaks(train_x, train_y, targets)
+    found["stage"] = stage
+    log.append(found)
+    if found["true_designs"] or found["target_shapes"]:
+        raise SystemExit(f"{stage}: the training set holds {found['true_designs']} true design(s) and "
+                         f"{found['target_shapes']} FE shape(s) of held-out targets; held-out targets must "
+                         f"never be trained on")
 
 
 # ------------------------------------------------------------------- searches
@@ -242,6 +280,13 @@ def main():
     ap.add_argument("--verify-top", type=int, default=2, help="distinct designs verified per method and target")
     ap.add_argument("--rounds", type=int, default=2, help="search-verify rounds; later ones fine-tune on the verified shapes")
     ap.add_argument("--refine-steps", type=int, default=500)
+    ap.add_argument("--verify-fidelity", default="reference",
+                    help="preset of the final forward run of every target's chosen design (the reported error)")
+    ap.add_argument("--verify-cells", default="",
+                    help="CX,CY cells per voxel for that run, overriding the preset's mesh (e.g. 8,8)")
+    ap.add_argument("--check-cells", default="2,2",
+                    help="CX,CY cells per voxel of a coarser run of the same designs at the same preset: the "
+                         "shape change to the verifying mesh bounds that mesh's own error ('' skips it)")
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--drawn", default=os.path.join(vc.HERE, "hand_drawn_curve.csv"))
@@ -262,6 +307,11 @@ def main():
         t["proposals"], t["search"] = [], []
     t_search = t_verify = 0.0
     seen_x, seen_y = [], []
+    verified_n = 0
+    leak_log = []
+    # The dataset's train split trained the surrogate (voxel_train.py; val only picks the
+    # checkpoint): no held-out target may sit in it.
+    check_no_leak("train split", x_tr, y_tr, targets, leak_log)
     for rnd in range(args.rounds):
         t0 = time.time()
         if rnd:
@@ -272,6 +322,7 @@ def main():
             rep = max(1, len(x_tr) // (4 * max(int(ok.sum()), 1)))
             xa = np.concatenate([x_tr] + [vx[ok]] * rep)
             ya = np.concatenate([y_tr] + [vy[ok]] * rep)
+            check_no_leak(f"fine-tuning set of round {rnd + 1}", xa, ya, targets, leak_log)
             model, _ = vc.train(model, space, xa, ya, args.refine_steps, min(128, len(xa)), 1e-3, args.seed + rnd)
         batch, owners = [], []
         for t in targets:
@@ -308,13 +359,20 @@ def main():
         shapes, status, wall = vc.simulate(space, np.stack(batch), os.path.join(args.out, f"verify_{rnd + 1}"),
                                            args.bin, args.threads or None)
         t_verify += wall
+        verified_n += len(batch)
         for (t, slot), d, sh, st in zip(owners, batch, shapes, status):
-            seen_x.append(d)
-            seen_y.append(sh)
             e = float(fe_error(sh[None], t)[0])
             if slot == "true":
+                # A check of the verification path only: the true design and its shape are the
+                # target's answer and never join the fine-tuning data.
                 t["true_design_resimulated_pct_L"] = 100 * e
                 continue
+            # A proposal that is some target's true design, or traces its shape exactly (the
+            # ink of a passive voxel does not act), is kept out too: it is that target.
+            found = training_leaks(d[None], sh[None], targets)
+            if not (found["true_designs"] or found["target_shapes"]):
+                seen_x.append(d)
+                seen_y.append(sh)
             pr = t["proposals"][slot]
             pr["fe_status"] = st
             pr["fe_error_pct_L"] = 100 * e if np.isfinite(e) else None
@@ -324,35 +382,115 @@ def main():
             best = sorted(ok, key=lambda p: p["fe_error_pct_L"])[:4]
             t["_seeds"] = np.concatenate([np.stack([p["_design"] for p in best]), t["_seeds"]])[:8] if best else t["_seeds"]
 
+    search_fid = vc.campaign_fidelity(space)
+
+    def cells(opt, value):
+        if not value:
+            return None
+        try:
+            cx, cy = (int(v) for v in value.split(","))
+        except ValueError:
+            raise SystemExit(f"{opt} {value!r}: expected CX,CY (cells per voxel, integers 1-64)")
+        if not (1 <= cx <= 64 and 1 <= cy <= 64):
+            raise SystemExit(f"{opt} {value!r}: cells per voxel must lie in 1-64")
+        return {"cells_x": cx, "cells_y": cy}
+
+    mesh = cells("--verify-cells", args.verify_cells)
+    check_mesh = cells("--check-cells", args.check_cells)
+    verify_fid = {"preset": args.verify_fidelity, "mesh": mesh, "check_mesh": check_mesh}
+    verify_label = args.verify_fidelity + (f" with {mesh['cells_x']} x {mesh['cells_y']} cells per voxel" if mesh else "")
     for t in targets:
         ok = [p for p in t["proposals"] if p.get("fe_error_pct_L") is not None]
-        t["verified_by_method_pct_L"] = {}
+        t["search_fidelity_by_method_pct_L"] = {}
         for method in ("genetic", "gradient"):
             m = [p for p in ok if p["method"] == method]
-            t["verified_by_method_pct_L"][method] = min(p["fe_error_pct_L"] for p in m) if m else None
-        t["verified_round_1_pct_L"] = min((p["fe_error_pct_L"] for p in ok if p["round"] == 0), default=None)
+            t["search_fidelity_by_method_pct_L"][method] = min(p["fe_error_pct_L"] for p in m) if m else None
+        t["search_fidelity_round_1_pct_L"] = min((p["fe_error_pct_L"] for p in ok if p["round"] == 0), default=None)
+        # The design is chosen at the search fidelity (the dataset's preset), before any
+        # converged run, so the converged run below is a test of the choice, not part of it.
         best = min(ok, key=lambda p: p["fe_error_pct_L"]) if ok else None
-        t["verified_pct_L"] = best["fe_error_pct_L"] if best else None
+        t["_best"] = best
+        t["search_fidelity_pct_L"] = best["fe_error_pct_L"] if best else None
         t["verified_method"] = best["method"] if best else None
-        if best:
+
+    # One forward run at the converged fidelity per target: the chosen design, the closest
+    # training design (the lookup baseline at the same fidelity) and, for held-out targets,
+    # the true design (the error a perfect inversion would have there).
+    batch, owners = [], []
+    for t in targets:
+        if t["_best"] is not None:
+            batch.append(t["_best"]["_design"])
+            owners.append((t, "best"))
+        batch.append(x_tr[t["closest_training"]["train_row"]])
+        owners.append((t, "closest"))
+        if "true_design" in t:
+            batch.append(t["true_design"])
+            owners.append((t, "true"))
+    shapes, status, wall = vc.simulate(space, np.stack(batch), os.path.join(args.out, "verify_converged"), args.bin,
+                                       args.threads or None, name="verify_converged",
+                                       fidelity=args.verify_fidelity, mesh=mesh)
+    t_converged = wall
+    conv = {}
+    for (t, slot), sh, st in zip(owners, shapes, status):
+        e = float(fe_error(sh[None], t)[0])
+        conv[(id(t), slot)] = (100 * e if np.isfinite(e) else None, sh, st)
+    print(f"  searched at {search_fid}, verified at {verify_label} ({len(batch)} runs, {wall:.0f} s)")
+    # The verifying mesh's own error: the same designs on a mesh half as fine at the same
+    # preset. With convergence of order p >= 1 the verifying mesh is off the converged
+    # shape by at most the distance between the two (by 1/(2^p - 1) of it).
+    check = {}
+    if check_mesh:
+        csh, _, cwall = vc.simulate(space, np.stack(batch), os.path.join(args.out, "verify_check"), args.bin,
+                                    args.threads or None, name="verify_check", fidelity=args.verify_fidelity,
+                                    mesh=check_mesh)
+        t_converged += cwall
+        for (t, slot), a, b in zip(owners, shapes, csh):
+            d = np.linalg.norm(a[t["temps"]] - b[t["temps"]], axis=-1).max()
+            check[(id(t), slot)] = 100 * float(d) if np.isfinite(d) else None
+    for t in targets:
+        best = t.pop("_best")
+        t["search_fidelity"] = search_fid
+        t["verified_fidelity"] = verify_fid
+        e_best, sh_best, st_best = conv.get((id(t), "best"), (None, None, "missing"))
+        t["verified_pct_L"] = e_best
+        t["verified_status"] = st_best
+        # Bound on the verifying fidelity's own error for this design (None: not measured).
+        t["verified_fidelity_error_pct_L"] = check.get((id(t), "best"))
+        t["model_error_exploited_pct_L"] = (e_best - t["search_fidelity_pct_L"]
+                                            if e_best is not None and t["search_fidelity_pct_L"] is not None else None)
+        e_near = conv[(id(t), "closest")][0]
+        t["closest_training"]["verified_pct_L"] = e_near
+        if "true_design" in t:
+            t["true_design_verified_pct_L"] = conv[(id(t), "true")][0]
+        if best and sh_best is not None and np.isfinite(sh_best[t["temps"]]).all():
+            best["verified_pct_L"] = e_best
             slug = t["name"].split(" (")[0].replace(" ", "_").replace("-", "_").lower()
             pic = os.path.join(args.out, f"{slug}.png")
-            d = np.stack([np.array([[space.letters[f].index(ch) for ch in row] for row in best["design"][key]])
-                          for f, key in enumerate(space.factors)])
-            vc.picture(pic, space, d, t["curves"], best["_shape"], t["temps"])
+            vc.picture(pic, space, best["_design"], t["curves"], sh_best, t["temps"])
             t["picture"] = os.path.basename(pic)
         for p in t["proposals"]:
             p.pop("_shape", None)
             p.pop("_design", None)
-        t["beats_closest_training"] = bool(t["verified_pct_L"] is not None
-                                           and t["verified_pct_L"] < t["closest_training"]["fe_error_pct_L"])
-        print(f"  {t['name']}: verified FE {t['verified_pct_L'] if t['verified_pct_L'] is None else round(t['verified_pct_L'], 2)} % L "
-              f"({t['verified_method']}), closest training design {t['closest_training']['fe_error_pct_L']:.2f} % L"
-              + (f", true design re-simulated {t['true_design_resimulated_pct_L']:.2g} % L" if "true_design_resimulated_pct_L" in t else ""))
+        t["beats_closest_training"] = bool(e_best is not None and e_near is not None and e_best < e_near)
+        t["beats_closest_training_at_search_fidelity"] = bool(
+            t["search_fidelity_pct_L"] is not None
+            and t["search_fidelity_pct_L"] < t["closest_training"]["fe_error_pct_L"])
+        f2 = lambda v: "—" if v is None else f"{v:.2f}"  # noqa: E731
+        print(f"  {t['name']}: verified FE {f2(e_best)} % L at {args.verify_fidelity} ({t['verified_method']}; "
+              f"that mesh's own error at most {f2(t['verified_fidelity_error_pct_L'])}); "
+              f"{f2(t['search_fidelity_pct_L'])} % L at {search_fid}, model error exploited "
+              f"{f2(t['model_error_exploited_pct_L'])}; closest training design {f2(e_near)} % L at "
+              f"{args.verify_fidelity}, {t['closest_training']['fe_error_pct_L']:.2f} at {search_fid}"
+              + (f"; true design {f2(t['true_design_verified_pct_L'])} at {args.verify_fidelity}, re-simulated at "
+                 f"{search_fid} {t['true_design_resimulated_pct_L']:.2g}" if "true_design_resimulated_pct_L" in t else ""))
 
     report = {
         "dataset": os.path.abspath(args.dataset), "surrogate": args.kind, "train_rows": len(x_tr),
-        "search_seconds": t_search, "verify_seconds": t_verify, "verified_designs": len(seen_x),
+        "search_seconds": t_search, "verify_seconds": t_verify, "verified_designs": verified_n,
+        "search_fidelity": search_fid, "verified_fidelity": verify_fid, "verify_converged_seconds": t_converged,
+        "verified_converged_designs": len(batch),
+        "leak_check": {"held_out_true_designs": sum("true_design" in t for t in targets), "training_sets": leak_log,
+                       "clean": all(not (r["true_designs"] or r["target_shapes"]) for r in leak_log)},
         "settings": {"pop": args.pop, "gens": args.gens, "starts": args.starts, "steps": args.steps,
                      "verify_top": args.verify_top, "rounds": args.rounds, "refine_steps": args.refine_steps},
         "targets": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in t.items()

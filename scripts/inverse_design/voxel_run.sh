@@ -127,26 +127,44 @@ rd = lambda p: json.load(open(os.path.join(out, p)))  # noqa: E731
 train, inv, direct, active = rd("model/report.json"), rd("invert/report.json"), rd("direct/report.json"), rd("active/report.json")
 for m in train["models"].values():
     m.pop("history", None)
-targets = [{k: t.get(k) for k in ("name", "kind", "about", "verified_pct_L", "verified_method", "verified_round_1_pct_L",
-                                   "verified_by_method_pct_L", "closest_training", "beats_closest_training",
-                                   "true_design_resimulated_pct_L", "picture")} for t in inv["targets"]]
+keys = ("name", "kind", "about", "verified_pct_L", "verified_fidelity", "search_fidelity", "search_fidelity_pct_L",
+        "model_error_exploited_pct_L", "verified_fidelity_error_pct_L", "verified_method", "search_fidelity_round_1_pct_L",
+        "search_fidelity_by_method_pct_L", "closest_training", "beats_closest_training",
+        "beats_closest_training_at_search_fidelity", "true_design_resimulated_pct_L", "true_design_verified_pct_L",
+        "picture")
+targets = [{k: t.get(k) for k in keys} for t in inv["targets"]]
 report = {"mode": "quick" if quick else "full", "rows": train["rows"], "surrogates": train["models"],
           "baseline_mean_shape": train["baseline_mean_shape"], "targets": targets,
+          "search_fidelity": inv["search_fidelity"], "verified_fidelity": inv["verified_fidelity"],
+          "leak_check": {"main": inv["leak_check"]},
           "direct": direct, "active": active, "wall_time_s": walls, "generation_seconds_used": gen_s}
 if os.path.exists(os.path.join(out, "inks/invert/report.json")):
     ink = rd("inks/invert/report.json")
     report["inks_surrogate"] = rd("inks/model/report.json")["models"]
     for m in report["inks_surrogate"].values():
         m.pop("history", None)
-    report["inks_targets"] = [{k: t.get(k) for k in ("name", "kind", "about", "verified_pct_L", "verified_method",
-                                                      "verified_round_1_pct_L", "verified_by_method_pct_L",
-                                                      "closest_training", "beats_closest_training", "picture")}
-                              for t in ink["targets"]]
+    report["inks_targets"] = [{k: t.get(k) for k in keys} for t in ink["targets"]]
+    report["leak_check"]["inks"] = ink["leak_check"]
 with open(os.path.join(out, "report.json"), "w") as fh:
     json.dump(report, fh, indent=2)
+f2 = lambda v: "—" if v is None else f"{v:.2f}"  # noqa: E731
+vf = inv["verified_fidelity"]
+vlabel = vf["preset"] + (f" ({vf['mesh']['cells_x']} x {vf['mesh']['cells_y']} cells per voxel)" if vf.get("mesh") else "")
 print(f"== done: {sum(walls.values()):.0f} s")
+print(f"   held-out surrogate error, mean / p95 (% L) at " + ", ".join(f"{e['temperature_C']:g} °C" for e in report["baseline_mean_shape"]))
+for name, m in list(train["models"].items()) + [("mean training shape", {"held_out": train["baseline_mean_shape"]})]:
+    print(f"   {name}: " + ", ".join(f"{e['mean_pct_L']:.2f} / {e['p95_pct_L']:.2f}" for e in m["held_out"]))
+print(f"   searched at {inv['search_fidelity']}, verified at {vlabel}; no held-out target in any training set: "
+      f"{all(c['clean'] for c in report['leak_check'].values())}")
 for t in targets + report.get("inks_targets", []):
-    print(f"   {t['name']}: verified FE {t['verified_pct_L']:.2f} % L ({t['verified_method']}), "
-          f"closest training design {t['closest_training']['fe_error_pct_L']:.2f} % L")
+    ct = t["closest_training"]
+    print(f"   {t['name']}: verified FE {f2(t['verified_pct_L'])} % L at {vf['preset']} ({t['verified_method']}; "
+          f"own error at most {f2(t['verified_fidelity_error_pct_L'])}), "
+          f"{f2(t['search_fidelity_pct_L'])} at {t['search_fidelity']} (model error exploited "
+          f"{f2(t['model_error_exploited_pct_L'])}); closest training design {f2(ct.get('verified_pct_L'))} at "
+          f"{vf['preset']}, {f2(ct['fe_error_pct_L'])} at {t['search_fidelity']}")
+d = direct["direct"]
+print(f"   direct FE search on {direct['target']}: {d['best_pct_L']:.2f} % L at {direct['search_fidelity']} after "
+      f"{d['fe_evals']} FE runs, {f2(d.get('best_verified_pct_L'))} at {vf['preset']}")
 print(f"-> {out}/report.json")
 EOF
