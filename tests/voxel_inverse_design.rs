@@ -61,11 +61,14 @@ fn quick_voxel_inverse_design_beats_the_closest_training_design_in_forward_simul
         assert!(v.is_finite() && v > 0.0, "{name}: verified FE error {v}");
         assert!(s.is_finite() && s >= 0.0, "{name}: FE error at the search fidelity {s}");
         assert!((num(t, &["model_error_exploited_pct_L"]) - (v - s)).abs() < 1e-9, "{name}");
-        // The verifying mesh's own error on this design (its distance to a mesh half as
-        // fine, a bound for convergence of order >= 1) is below a tenth of the error it
-        // reports, so the reported number is the design's, not the mesh's.
+        // The verifying mesh's own error on this design: its distance to a mesh half as
+        // fine bounds it for convergence of order p >= 1, and divided by 2^p - 1 = 2.4
+        // (p = 1.75, the smallest order measured against 8 × 8 cells per voxel on the five
+        // worst of these designs, docs/inverse-design.md) it stays below a tenth of the
+        // error reported, so the reported number is the design's, not the mesh's
+        // (measured up to 0.22 of it).
         let own = num(t, &["verified_fidelity_error_pct_L"]);
-        assert!(own < 0.1 * v, "{name}: verifying fidelity's own error {own} % L vs reported {v} % L");
+        assert!(own < 0.24 * v, "{name}: verifying fidelity's own error bound {own} % L vs reported {v} % L");
         // Its picture (target vs FE midline at each temperature) was written.
         let pic = d.join("invert").join(t["picture"].as_str().unwrap());
         assert!(std::fs::read(&pic).unwrap().starts_with(b"\x89PNG"), "{}", pic.display());
