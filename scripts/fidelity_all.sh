@@ -26,3 +26,8 @@ run photo_tension configs/fidelity/photo_tension.toml --samples 4 --sweep 'mesh.
   --sweep 'mesh.cells_y=5' --sweep 'kinetics.integrator="implicit"'
 
 run photo_optimize configs/photo_optimize.toml
+# The voxel-beam presets over the inverse-design campaigns' own designs (single and two
+# inks, docs/fidelity.md "lce_voxel_beam over the design campaigns").
+"${MORPHGEN_PYTHON:-python3}" scripts/fidelity_voxel_designs.py --bin "$B" --out "$O/voxel_designs" \
+  > "$O/voxel_designs.log" 2>&1
+echo "voxel_designs done"

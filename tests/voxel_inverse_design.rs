@@ -115,7 +115,7 @@ fn quick_voxel_inverse_design_beats_the_closest_training_design_in_forward_simul
 fn doc_quick_table_matches(report: &Value) {
     let doc = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/inverse-design.md"))
         .unwrap();
-    let start = doc.find("<!-- quick-table -->").expect("docs/inverse-design.md has no quick-table marker");
+    let start = doc.find("<!-- quick-table").expect("docs/inverse-design.md has no quick-table marker");
     let end = doc.find("<!-- /quick-table -->").expect("docs/inverse-design.md has no /quick-table marker");
     let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
     let mut rows = 0;
@@ -132,7 +132,8 @@ fn doc_quick_table_matches(report: &Value) {
             f(&t["closest_training"]["fe_error_pct_L"]),
         ];
         for (cell, w) in cells[1..].iter().zip(want) {
-            let got: f64 = cell.trim_matches('*').parse().unwrap_or_else(|_| panic!("{line}: {cell:?} is not a number"));
+            let got: f64 =
+                cell.trim_matches('*').parse().unwrap_or_else(|_| panic!("{line}: {cell:?} is not a number"));
             assert!(
                 (got - w).abs() <= (0.1 * w.abs()).max(0.05),
                 "docs/inverse-design.md quick table, {}: {got} in the doc, {w} in this run",
