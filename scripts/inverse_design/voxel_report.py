@@ -31,17 +31,25 @@ def main():
             f"{e['mean_pct_L']:.2f} / {e['p95_pct_L']:.2f}" for e in m["held_out"]) + " |")
     lines.append("| mean training shape | 0 | — | " + " | ".join(
         f"{e['mean_pct_L']:.2f} / {e['p95_pct_L']:.2f}" for e in r["baseline_mean_shape"]) + " |")
-    lines += ["", "| target | kind | verified FE error (% L) | by | round 1 | genetic | gradient | closest training design | picture |",
-              "|---|---|---|---|---|---|---|---|---|"]
+    vf = r.get("verified_fidelity") or {"preset": "—"}
+    sf = r.get("search_fidelity", "—")
+    lines += ["", f"Searched at {sf}, verified at {vf['preset']}; no held-out target in any training set: "
+              f"{all(c['clean'] for c in r.get('leak_check', {}).values())}.", "",
+              f"| target | kind | verified FE error at {vf['preset']} (% L) | at {sf} | exploited | own-error bound | by | "
+              f"round 1 at {sf} | genetic | gradient | closest training design at {vf['preset']} / {sf} | picture |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for t in r["targets"] + r.get("inks_targets", []):
-        bm = t.get("verified_by_method_pct_L") or {}
-        lines.append(f"| {t['name']} | {t['kind']} | **{fmt(t['verified_pct_L'])}** | {t['verified_method']} | "
-                     f"{fmt(t.get('verified_round_1_pct_L'))} | {fmt(bm.get('genetic'))} | {fmt(bm.get('gradient'))} | "
-                     f"{fmt(t['closest_training']['fe_error_pct_L'])} | {t.get('picture') or ''} |")
+        bm = t.get("search_fidelity_by_method_pct_L") or {}
+        ct = t["closest_training"]
+        lines.append(f"| {t['name']} | {t['kind']} | **{fmt(t['verified_pct_L'])}** | {fmt(t.get('search_fidelity_pct_L'))} | "
+                     f"{fmt(t.get('model_error_exploited_pct_L'))} | {fmt(t.get('verified_fidelity_error_pct_L'))} | "
+                     f"{t['verified_method']} | {fmt(t.get('search_fidelity_round_1_pct_L'))} | {fmt(bm.get('genetic'))} | "
+                     f"{fmt(bm.get('gradient'))} | {fmt(ct.get('verified_pct_L'))} / {fmt(ct['fe_error_pct_L'])} | "
+                     f"{t.get('picture') or ''} |")
     d = r["direct"]
     lines += ["", f"Direct FE search on `{d['target']}`: {d['direct']['best_pct_L']:.2f} % L after "
               f"{d['direct']['fe_evals']} FE runs in {d['direct']['seconds']:.0f} s; surrogate pipeline "
-              f"{d['surrogate_pipeline']['verified_pct_L']:.2f} % L with {d['surrogate_pipeline']['fe_samples']} FE runs in "
+              f"{d['surrogate_pipeline'].get('search_fidelity_pct_L', d['surrogate_pipeline']['verified_pct_L']):.2f} % L with {d['surrogate_pipeline']['fe_samples']} FE runs in "
               f"{d['surrogate_pipeline']['seconds']:.0f} s. Ratios direct / surrogate: error "
               f"{d['ratios']['error_direct_over_surrogate']:.2f}, time {d['ratios']['seconds_direct_over_surrogate']:.2f}, "
               f"FE runs {d['ratios']['fe_evals_direct_over_surrogate']:.2f}; matched: {d['direct']['matched_surrogate']}."]
