@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Voxel-beam inverse design end to end (docs/inverse-design.md, "Voxel beams"):
-# generate -> train (conv vs MLP) -> invert (genetic + softmax gradient, FE-verified) ->
-# direct FE search (cost ratio) -> active learning.
+# generate -> train (conv vs MLP) -> invert (genetic + softmax gradient, FE-verified at the
+# dataset's preset, each target's chosen design re-run at the reference preset: the
+# reported error) -> direct FE search (cost ratio) -> active learning.
 #
 #   scripts/inverse_design/voxel_run.sh [--quick] [--out DIR] [--bin MORPHGEN] [--threads N]
 #                                       [--dataset DIR] [--inks-dataset DIR]
