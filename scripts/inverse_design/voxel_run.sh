@@ -35,7 +35,7 @@ own_option() {
   esac
 }
 . "$here/run_args.sh"
-parse_run_args 2,25 "$@"
+parse_run_args 2,23 "$@"
 export PYTHONUNBUFFERED=1
 if [ "$quick" = 1 ]; then
   out="${out:-$root/out/voxel_inverse_quick}"
