@@ -4,7 +4,7 @@
 //! searches verified with the FE model through `table` campaigns at the dataset's draft
 //! preset, each target's chosen design re-run at the reference preset (the reported
 //! error), the direct FE search and active learning. Needs MORPHGEN_PYTHON with numpy,
-//! pyarrow, jax, equinox and optax (scripts/test sets it); about 4–5 min on 2 cores.
+//! pyarrow, jax, equinox and optax (scripts/test sets it); about 7 min on the 2 shared cores.
 
 mod common;
 
