@@ -37,10 +37,12 @@ impl Limits {
         Self { max_steps: DEFAULT_MAX_STEPS, max_seconds: DEFAULT_MAX_SECONDS, steps_key, seconds_key }
     }
 
-    /// The message of a sample whose up-front step count is too large.
-    pub fn planned_message(&self, planned: f64, what: &str) -> String {
+    /// The message of a sample whose up-front step count is too large, `used` the steps
+    /// the sample has already taken.
+    pub fn planned_message(&self, planned: f64, used: f64, what: &str) -> String {
+        let with = if used > 0.0 { format!("; with the {used} this sample has already taken that is") } else { ",".into() };
         format!(
-            "budget exceeded: {what} needs {planned:.4e} time steps, more than the {} allowed per sample (key `{}` = {})",
+            "budget exceeded: {what} needs {planned:.4e} time steps{with} more than the {} allowed per sample (key `{}` = {})",
             self.max_steps, self.steps_key, self.max_steps
         )
     }
@@ -154,7 +156,7 @@ pub fn plan(planned: f64, what: &str) -> Result<(), String> {
         // Written so that a NaN count (a NaN parameter) is refused too.
         let fits = used + planned <= s.limits.max_steps as f64;
         if !fits {
-            return Err(s.trip(s.limits.planned_message(planned, what)));
+            return Err(s.trip(s.limits.planned_message(planned, used, what)));
         }
         Ok(())
     })

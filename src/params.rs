@@ -9,6 +9,12 @@ use std::fmt::Write as _;
 /// The unit shown for quantities of dimension one.
 pub const DIMENSIONLESS: &str = "–";
 
+/// The most entries a list parameter takes (temperatures of recorded shapes, snapshot
+/// times, intensities, comparison setups, block patterns). Each entry is a snapshot, a
+/// curve or a solve of its own; the shipped configs use at most a dozen, and an
+/// unbounded list only makes a run that fills the memory before it fails.
+pub const MAX_LIST_LEN: usize = 256;
+
 /// Physical dimension of a parameter and the units accepted for it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum Unit {
@@ -369,6 +375,16 @@ impl Spec {
             let allowed = if range == what { String::new() } else { format!("; allowed {range}") };
             format!("key `{}`: expected {what}, found {} `{item}`{allowed}", self.key, item.type_str())
         };
+        if let (Kind::RealList { .. } | Kind::Pattern { .. }, Some(arr)) = (&self.kind, item.as_array())
+            && arr.len() > MAX_LIST_LEN
+        {
+            return Err(format!(
+                "key `{}`: value has {} entries; allowed at most {MAX_LIST_LEN} entries, each {}",
+                self.key,
+                arr.len(),
+                self.range().trim_start_matches("list of ")
+            ));
+        }
         match &self.kind {
             Kind::Real { unit, min, max, open } => Ok(Value::Real(self.parse_real(item, *unit, *min, *max, *open)?)),
             Kind::RealList { unit, min, max, open } => {

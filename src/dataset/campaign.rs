@@ -93,15 +93,20 @@ fn check_keys(t: &toml::Table, ctx: &str, allowed: &[&str]) -> Result<(), String
 }
 
 fn positive_int(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, max: i64) -> Result<i64, String> {
+    int_in(t, key, ctx, default, 1, max)
+}
+
+/// An integer key in [min, max]; every message states that range.
+fn int_in(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, min: i64, max: i64) -> Result<i64, String> {
     let v = match (t.get(key), default) {
         (Some(v), _) => v
             .as_integer()
-            .ok_or_else(|| format!("key `{ctx}.{key}`: expected an integer, found `{v}`; allowed [1, {max}]"))?,
+            .ok_or_else(|| format!("key `{ctx}.{key}`: expected an integer, found `{v}`; allowed [{min}, {max}]"))?,
         (None, Some(d)) => d,
         (None, None) => return Err(format!("missing key `{ctx}.{key}`")),
     };
-    if v < 1 || v > max {
-        return Err(format!("key `{ctx}.{key}`: value {v} is out of range; allowed [1, {max}]"));
+    if v < min || v > max {
+        return Err(format!("key `{ctx}.{key}`: value {v} is out of range; allowed [{min}, {max}]"));
     }
     Ok(v)
 }
@@ -368,12 +373,8 @@ impl Campaign {
                         out
                     }
                 };
-                let points = positive_int(t, "points", "outputs.curves", Some(32), 100_000)? as usize;
-                if points < 2 {
-                    return Err(format!(
-                        "key `outputs.curves.points`: value {points} is out of range; allowed [2, 100000]"
-                    ));
-                }
+                // A resampled curve needs both ends.
+                let points = int_in(t, "points", "outputs.curves", Some(32), 2, 100_000)? as usize;
                 curves.push(CurveOut { name: cname.to_string(), columns, points });
             }
         }

@@ -67,6 +67,10 @@ pub struct Solid {
     /// Body force per unit reference volume (N/m³), e.g. weight.
     pub body_force: [f64; 2],
     pub contact: Option<Contact>,
+    /// Elements that are part of the body (all by default); an inactive one adds nothing
+    /// to the residual or the tangent, and nodes only inactive elements touch must be
+    /// fixed by the dof map.
+    pub active: Vec<bool>,
     /// Displacement of every node component (fixed ones stay 0).
     pub u: Vec<f64>,
     pub(crate) lu: SymmetricSolver,
@@ -90,6 +94,7 @@ impl Solid {
             k_values: vec![0.0; pattern.nnz()],
             r: vec![0.0; dofs.n_eq],
             u: vec![0.0; n],
+            active: vec![true; mesh.n_elements()],
             mesh,
             values,
             dofs,
@@ -141,6 +146,9 @@ impl Solid {
         let mut internal_sq = 0.0;
         let bf = self.body_force;
         for e in 0..self.mesh.n_elements() {
+            if !self.active[e] {
+                continue;
+            }
             fe[..nd].iter_mut().for_each(|v| *v = 0.0);
             if with_tangent {
                 ke[..nd * nd].iter_mut().for_each(|v| *v = 0.0);
@@ -276,7 +284,7 @@ impl Solid {
         }
         for e in 0..self.mesh.n_elements() {
             let conn = self.mesh.element(e);
-            if !conn.iter().any(|&a| mask[a]) {
+            if !self.active[e] || !conn.iter().any(|&a| mask[a]) {
                 continue;
             }
             for q in 0..nq {

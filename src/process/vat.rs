@@ -28,12 +28,69 @@ use crate::fe::mesh::{Axis, Mesh, Order};
 /// (if any) and the vat.
 pub type Observer<'a> = dyn FnMut(f64, Option<usize>, &mut Vat) -> Result<(), String> + 'a;
 
-/// Macro-step schedule: steps of at most `dt` up to `t_end`, landing on each of `breaks`.
+/// Macro-step schedule: steps of at most `dt` up to `t_end`, landing on each of `breaks`;
+/// from `dark.0` on (a break: no light from then on) steps of at most `dark.1`.
 #[derive(Clone, Debug)]
 pub struct Schedule {
     pub t_end: f64,
     pub dt: f64,
     pub breaks: Vec<f64>,
+    pub dark: Option<(f64, f64)>,
+}
+
+/// Macro steps of a dark period. Without light a macro step resolves nothing: the
+/// intensity is zero whatever the absorbance, so neither the light updates nor the
+/// predictor–corrector coupling have anything to follow, and the adaptive kinetics
+/// integrator sets its own steps inside each macro step to `kinetics.tolerance` (the
+/// explicit one its fixed Δt). The macro steps there only sample the history (16 rows
+/// show the dark cure's approach to its plateau) and bound the work of a long dark time
+/// by a constant instead of dark time × v / √c.
+pub const DARK_STEPS: f64 = 16.0;
+
+impl Schedule {
+    /// The marks `run` lands on after `from`: breaks and stops inside (from, t_end), then t_end.
+    fn marks(&self, from: f64, stops: &[f64]) -> Vec<f64> {
+        let tiny = self.tiny();
+        let mut marks: Vec<f64> = self
+            .breaks
+            .iter()
+            .chain(stops)
+            .copied()
+            .filter(|t| *t > from + tiny && *t < self.t_end)
+            .chain(std::iter::once(self.t_end))
+            .collect();
+        marks.sort_by(f64::total_cmp);
+        marks.dedup_by(|a, b| (*a - *b).abs() <= tiny);
+        marks
+    }
+
+    fn tiny(&self) -> f64 {
+        1e-12 * self.t_end.max(1.0)
+    }
+
+    /// The largest macro step of the segment that starts at `t`.
+    fn step_at(&self, t: f64) -> f64 {
+        match self.dark {
+            Some((from, dt)) if t >= from - self.tiny() => dt,
+            _ => self.dt,
+        }
+    }
+
+    /// The macro steps `run` takes from `from` to the end, landing on `stops`: exactly the
+    /// count of its loop, for the budget before the first step.
+    pub fn steps(&self, from: f64, stops: &[f64]) -> f64 {
+        let tiny = self.tiny();
+        let mut t = from;
+        let mut n = 0.0;
+        for mark in self.marks(from, stops) {
+            if mark <= t + tiny {
+                continue;
+            }
+            n += ((mark - t) / self.step_at(t) * (1.0 - 1e-12)).ceil().max(1.0);
+            t = mark;
+        }
+        n
+    }
 }
 
 pub struct Vat {
@@ -205,35 +262,27 @@ impl Vat {
         stops: &[f64],
         observe: &mut Observer,
     ) -> Result<(), String> {
-        if !(schedule.dt > 0.0 && schedule.t_end >= 0.0) {
+        let dark_ok = schedule.dark.is_none_or(|(_, dt)| dt > 0.0);
+        if !(schedule.dt > 0.0 && schedule.t_end >= 0.0 && dark_ok) {
             return Err(format!("vat: invalid macro step {} s or end time {} s", schedule.dt, schedule.t_end));
         }
-        let tiny = 1e-12 * schedule.t_end.max(1.0);
+        let tiny = schedule.tiny();
         for (i, s) in stops.iter().enumerate() {
             if *s <= self.time + tiny {
                 let t = self.time;
                 observe(t, Some(i), self)?;
             }
         }
-        let mut marks: Vec<f64> = schedule
-            .breaks
-            .iter()
-            .chain(stops)
-            .copied()
-            .filter(|t| *t > self.time + tiny && *t < schedule.t_end)
-            .chain(std::iter::once(schedule.t_end))
-            .collect();
-        marks.sort_by(f64::total_cmp);
-        marks.dedup_by(|a, b| (*a - *b).abs() <= tiny);
+        let marks = schedule.marks(self.time, stops);
         // The macro step is set by laser.c (√c / v / steps per spot): a tiny spot means
         // more steps than any budget allows, refused before the first.
-        let planned = ((schedule.t_end - self.time) / schedule.dt).ceil().max(0.0) + marks.len() as f64;
+        let planned = schedule.steps(self.time, stops);
         crate::budget::plan(planned, &format!("a macro step of {:e} s (laser.c, time.steps_per_spot)", schedule.dt))?;
         for &mark in &marks {
             if mark <= self.time + tiny {
                 continue;
             }
-            let n = ((mark - self.time) / schedule.dt * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+            let n = ((mark - self.time) / schedule.step_at(self.time) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
             let t0 = self.time;
             for k in 1..=n {
                 let t1 = if k == n { mark } else { t0 + (mark - t0) * k as f64 / n as f64 };
@@ -292,8 +341,21 @@ impl ProcessParams {
         self.laser.transit_time() / self.steps_per_spot as f64
     }
 
+    /// The scan at [`Self::macro_dt`], the dark time after it in [`DARK_STEPS`] steps
+    /// (never finer than the scan's).
     pub fn schedule(&self) -> Schedule {
-        Schedule { t_end: self.laser.end_time(), dt: self.macro_dt(), breaks: vec![self.laser.curing_time()] }
+        let dt = self.macro_dt();
+        Schedule {
+            t_end: self.laser.end_time(),
+            dt,
+            breaks: vec![self.laser.curing_time()],
+            dark: Some((self.laser.curing_time(), (self.laser.dark_time / DARK_STEPS).max(dt))),
+        }
+    }
+
+    /// The macro steps of one exposure (scan and dark time), as [`Vat::run`] takes them.
+    pub fn planned_steps(&self) -> f64 {
+        self.schedule().steps(0.0, &[])
     }
 }
 
@@ -402,6 +464,18 @@ pub fn cure_layers(
     let mut stats = Stats::default();
     let (mut macro_steps, mut recomputations, mut energy) = (0, 0, 0.0);
     let mut rho_after = Vec::with_capacity(layers.len());
+    // The whole program against the budget before the first layer, rather than each
+    // exposure against what the earlier ones left.
+    let exposures: usize = layers.iter().map(|l| l.passes).sum();
+    let planned: f64 =
+        layers.iter().map(|l| l.passes as f64 * ProcessParams { laser: l.laser, ..*process }.planned_steps()).sum();
+    crate::budget::plan(
+        planned,
+        &format!(
+            "the {exposures} exposures of the {}-layer program (layers.count, layers.passes, laser.c, time.steps_per_spot)",
+            layers.len()
+        ),
+    )?;
     let whole = stack_mesh(width, cells_x, order, layers, layers);
     let values = ElementValues::new(&whole, &quadrature)?;
     for (k, layer) in layers.iter().enumerate() {
@@ -473,7 +547,7 @@ mod tests {
         let surface = Uniform { i0, until: f64::INFINITY };
         let rate = kin.k_pr * i0;
         let stops = [1.0 / rate, 3.0 / rate];
-        let sched = Schedule { t_end: stops[1], dt: 0.25, breaks: vec![] };
+        let sched = Schedule { t_end: stops[1], dt: 0.25, breaks: vec![], dark: None };
         let mut worst = (0.0f64, 0.0f64);
         let mut seen = 0;
         let mut intensity = vec![0.0; vat.len()];

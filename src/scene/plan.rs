@@ -1,6 +1,8 @@
 //! What a sample's parameters alone say it will cost, checked before anything runs: the
 //! heat steps of a heating schedule (duration / `heating.dt`), the macro steps of a laser
-//! scan (process time / (√c / v / steps per spot)) and the temperatures of a strip sweep.
+//! scan (scan time / (√c / v / steps per spot), each dark time in at most
+//! `process::vat::DARK_STEPS`), summed over every layer and pass of a layered program, and
+//! the temperatures of a strip sweep.
 //! An input whose count exceeds the step budget is refused with the key, its value and
 //! the range that fits; the same counts are checked again inside the loops (a sampled
 //! value can differ from the campaign's fixed one), so a sample never starts a loop it
@@ -51,18 +53,17 @@ pub fn planned(p: &Params) -> Result<Vec<Planned>, String> {
             unit: "K",
         });
     }
-    if has("laser.c") && has("time.steps_per_spot") && p.text("cure.source") != "uniform" {
-        let (v, c, w) = (p.real("laser.speed"), p.real("laser.c"), p.real("geometry.width"));
-        let t_end = w / v + p.real("laser.dark_time");
-        let per_spot = p.integer("time.steps_per_spot").max(1) as f64;
-        // Macro step √c / v / steps per spot (process::vat::ProcessParams::macro_dt).
-        let dt = c.sqrt() / v / per_spot;
+    if has("laser.c") && has("laser.speed") && has("time.steps_per_spot") && p.text("cure.source") != "uniform" {
+        let c = p.real("laser.c");
+        let (steps, over) = crate::scene::photo::cure::program_steps(p)?;
         out.push(Planned {
-            steps: (t_end / dt).ceil().max(1.0),
+            steps,
             key: "laser.c",
             value: format!("{c:e} m2"),
-            over: format!("the {t_end:.4e} s scan at {per_spot} macro steps per spot transit"),
-            min_value: Box::new(move |max| (t_end * v * per_spot / max as f64).powi(2)),
+            over,
+            // The scan's steps go as 1/√c and the dark times' are at most DARK_STEPS
+            // each: scaling c by (steps/max)² is enough.
+            min_value: Box::new(move |max| c * (steps / max as f64).powi(2)),
             unit: "m2",
         });
     }

@@ -220,6 +220,45 @@ pub fn layers_from(p: &Params, process: &ProcessParams, h: f64, uneven: bool) ->
         .map(Some)
 }
 
+/// The macro steps of the whole cure of `p` (every layer, pass and comparison setup), and
+/// what makes them, for the budget before anything runs.
+pub fn program_steps(p: &Params) -> Result<(f64, String), String> {
+    let w = p.real("geometry.width");
+    let process = ProcessParams::from_params(p, w)?;
+    let per_spot = process.steps_per_spot;
+    let layers = if p.values.contains_key("layers.count") {
+        layers_from(p, &process, p.real("geometry.height"), true)?
+    } else {
+        None
+    };
+    // The comparison setups are single passes of the same scan length and dark time.
+    let setups = 1 + p.list("compare.speeds").len().max(p.list("compare.intensities").len());
+    Ok(match layers {
+        None => (
+            setups as f64 * process.planned_steps(),
+            format!(
+                "{}the {:.4e} s scan and {:.4e} s dark time at {per_spot} macro steps per spot transit",
+                if setups > 1 { format!("{setups} setups of ") } else { String::new() },
+                process.laser.curing_time(),
+                process.laser.dark_time
+            ),
+        ),
+        Some(layers) => {
+            let exposures: usize = layers.iter().map(|l| l.passes).sum();
+            let steps =
+                layers.iter().map(|l| l.passes as f64 * ProcessParams { laser: l.laser, ..process }.planned_steps());
+            let time: f64 = layers.iter().map(|l| l.passes as f64 * l.laser.end_time()).sum();
+            (
+                steps.sum(),
+                format!(
+                    "the {exposures} exposures of the {}-layer program ({time:.4e} s with the dark times, layers.count × layers.passes) at {per_spot} macro steps per spot transit",
+                    layers.len()
+                ),
+            )
+        }
+    })
+}
+
 /// The layered cure: the final maps and scalars of the whole part, one snapshot and one
 /// history row after each layer's exposure, and the per-layer table.
 fn run_layered(p: &Params, process: &ProcessParams, order: Order, layers: &[Layer]) -> Result<SceneOutput, String> {
@@ -386,6 +425,10 @@ impl Scene for PhotoCure {
     }
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("mean_c_a_ratio")
+    }
+    fn check(&self, p: &Params) -> Result<(), String> {
+        let process = ProcessParams::from_params(p, p.real("geometry.width"))?;
+        layers_from(p, &process, p.real("geometry.height"), false).map(|_| ())
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         let (w, h) = (p.real("geometry.width"), p.real("geometry.height"));

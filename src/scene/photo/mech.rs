@@ -56,7 +56,7 @@ use crate::scene::photo::cure::qp_column;
 use crate::scene::photo::params::mech_preset;
 use crate::scene::photo::part::Part;
 use crate::scene::photo::part::{
-    LoadCase, LoadKind, LoadPoint, Loaded, PartField, Source, field_of, positive_list, process_at, relaxation_ratio,
+    LoadCase, LoadKind, LoadPoint, Loaded, PartField, Source, Uncured, field_of, positive_list, process_at, relaxation_ratio,
     source_from, uniform_field,
 };
 use crate::scene::photo::point::report_from;
@@ -199,15 +199,17 @@ struct Built {
     values: ElementValues,
 }
 
-fn build(p: &Params, test: LoadCase) -> Result<Built, String> {
-    p.check_shapes(&specs_for(test))?;
-    let mut part = Part::from_params(p, test)?;
-    let w = part.width;
-    let gamma = p.real("cure.gamma");
-    let source = source_from(p, w)?;
-    if let Source::Layers(_, layers) = &source {
-        part.bands = layers.iter().map(|l| (l.thickness, l.cells)).collect();
-    }
+/// The input checks of [`build`] that need no mesh: what a campaign runs before its first row.
+fn check_inputs(p: &Params, test: LoadCase) -> Result<(), String> {
+    let specs = specs_for(test);
+    p.check_shapes(&specs)?;
+    let part = Part::from_params(p, test)?;
+    let source = source_from(p, part.width)?;
+    compare_setups(p, part.width, &source).map(|_| ())
+}
+
+/// The single-pass comparison setups (v, I_m, process), paired as the keys say.
+fn compare_setups(p: &Params, w: f64, source: &Source) -> Result<Vec<(f64, f64, ProcessParams)>, String> {
     let (speeds, intensities) = (p.list("compare.speeds").to_vec(), p.list("compare.intensities").to_vec());
     let n_cmp = speeds.len().max(intensities.len());
     if n_cmp > 0 && matches!(source, Source::Layers(..)) {
@@ -230,6 +232,19 @@ fn build(p: &Params, test: LoadCase) -> Result<Built, String> {
         let i = intensities.get(k).or(intensities.first()).copied().unwrap_or(p.real("laser.intensity"));
         compare.push((v, i, process_at(p, w, v, i)?));
     }
+    Ok(compare)
+}
+
+fn build(p: &Params, test: LoadCase) -> Result<Built, String> {
+    p.check_shapes(&specs_for(test))?;
+    let mut part = Part::from_params(p, test)?;
+    let w = part.width;
+    let gamma = p.real("cure.gamma");
+    let source = source_from(p, w)?;
+    if let Source::Layers(_, layers) = &source {
+        part.bands = layers.iter().map(|l| (l.thickness, l.cells)).collect();
+    }
+    let compare = compare_setups(p, w, &source)?;
     let n_stops = p.integer("output.points").max(1) as usize;
     let stops: Vec<f64> = (1..=n_stops).map(|k| k as f64 / n_stops as f64).collect();
     let mesh = part.mesh();
@@ -268,7 +283,7 @@ fn solve(b: &Built) -> Result<Result<Solved, SceneOutput>, String> {
         report.status = Status::Failed(*class, format!("fully cured reference: {why}"));
     }
     // A load carried only by ersatz material is the usual cause of a failed solve: say so.
-    if let Status::Failed(class, why) = &report.status {
+    if let (Status::Failed(class, why), Uncured::Ersatz) = (&report.status, part.uncured) {
         let (path_ok, load_uncured) = part.load_path(values, &field.uncured);
         if load_uncured || !path_ok {
             let what = if load_uncured { "the load point is uncured" } else { "no cured path carries the load" };
@@ -676,6 +691,9 @@ impl Scene for PhotoCantilever {
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("delta_ratio_end")
     }
+    fn check(&self, p: &Params) -> Result<(), String> {
+        check_inputs(p, LoadCase::Cantilever)
+    }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(LoadCase::Cantilever, p)
     }
@@ -712,6 +730,9 @@ impl Scene for PhotoTension {
     }
     fn headline(&self) -> crate::scene::Headline {
         crate::scene::Headline::Scalar("delta_ratio_end")
+    }
+    fn check(&self, p: &Params) -> Result<(), String> {
+        check_inputs(p, LoadCase::Tension)
     }
     fn run(&self, p: &Params) -> Result<SceneOutput, String> {
         run_test(LoadCase::Tension, p)

@@ -224,6 +224,12 @@ impl ProcessParams {
     /// the ersatz still carries nothing that shows.
     pub fn mechanics_specs() -> Vec<Spec> {
         let mut s = ProcessParams::specs();
+        s.push(Spec::choice(
+            "cure.uncured",
+            &["removed", "ersatz"],
+            "removed",
+            "material below the gel point: removed from the loaded body (a liquid, docs/model.md §4.3), or kept with the ersatz modulus cure.g_min_ratio Ḡ",
+        ));
         for sp in s.iter_mut() {
             if sp.key == "cure.g_min_ratio" {
                 sp.default = Value::Real(1e-4);

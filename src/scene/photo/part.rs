@@ -8,7 +8,7 @@ use crate::fe::element::{ElementValues, Quadrature};
 use crate::fe::mesh::{Axis, Mesh, Order};
 use crate::fe::newton::NewtonSettings;
 use crate::fe::solid::{PointLoad, Solid};
-use crate::fe::stepping::{SolveReport, StepControl, march};
+use crate::fe::stepping::{ReasonClass, SolveReport, Status, StepControl, march};
 use crate::material::{ArrudaBoyce, Law, MooneyRivlin};
 use crate::params::{Kind, Params, Spec, Unit, Value};
 use crate::process::vat::{CureField, Layer, ProcessParams, cure_layers, cure_part};
@@ -112,6 +112,19 @@ fn place(c: f64, b: f64, lo: f64, hi: f64) -> (f64, f64) {
     (start, start + b)
 }
 
+/// What becomes of material below the gel point when the part is loaded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Uncured {
+    /// Not part of the body: below the gel point there is no spanning network, the resin
+    /// is a liquid without shear modulus (and is washed off the printed part). Cells whose
+    /// cured volume fraction is below ½, and cured cells joined to the support by no
+    /// chain of cured cells, are dropped and the nodes only they touch eliminated; a load
+    /// on eliminated nodes, or with no cured path to the support, is a failed row.
+    Removed,
+    /// Kept with the ersatz modulus G_min = `cure.g_min_ratio` Ḡ (the thesis' treatment).
+    Ersatz,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Loading {
     /// Clamped at x = 0, downward force at `point` (nearest node).
@@ -141,6 +154,7 @@ pub struct Part {
     /// Bands of cell rows from the bottom, (thickness, rows): the layers of a part cured
     /// layer by layer, whose interfaces are cell edges; empty: `cells.1` uniform rows.
     pub bands: Vec<(f64, usize)>,
+    pub uncured: Uncured,
 }
 
 /// The stiffness of the part at its quadrature points (`[e][q]` of [`Part::mesh`]).
@@ -337,20 +351,42 @@ impl Part {
                 self.cells.0 * self.cells.1 * nq
             ));
         }
+        let kept = self.body_cells(field)?;
         let mut laws = Vec::with_capacity(body.n_elements() * nq);
         for e in 0..body.n_elements() {
             for q in 0..nq {
                 let law = match self.part_element(&body, e) {
-                    Some(pe) => self.network.law(field.g[pe * nq + q])?,
+                    Some(pe) => {
+                        let k = pe * nq + q;
+                        let g = match std::env::var("XCUT").ok().and_then(|v| v.parse::<f64>().ok()) {
+                            Some(r) if field.uncured[k] && self.uncured == Uncured::Removed => r * self.g_bar,
+                            _ => field.g[k],
+                        };
+                        self.network.law(g)?
+                    }
                     None => Law::neo_hookean(self.bar().map_or(1.0, |b| b.1) * self.g_bar),
                 };
                 laws.push(law);
             }
         }
+        let active: Vec<bool> = (0..body.n_elements()).map(|e| self.part_element(&body, e).is_none_or(|pe| kept[pe])).collect();
+        // Nodes of the body: those an active element touches; the others are eliminated.
+        let mut in_body = vec![false; body.n_nodes()];
+        for e in (0..body.n_elements()).filter(|&e| active[e]) {
+            for &n in body.element(e) {
+                in_body[n] = true;
+            }
+        }
         let mut b = DofMapBuilder::new(body.n_nodes(), 2);
-        let left = body.side_nodes(crate::fe::mesh::Side::Left);
+        for n in (0..body.n_nodes()).filter(|&n| !in_body[n]) {
+            b.fix(n, 0).fix(n, 1);
+        }
+        let left: Vec<usize> =
+            body.side_nodes(crate::fe::mesh::Side::Left).into_iter().filter(|&n| in_body[n]).collect();
         let rc = self.right_column();
-        let right: Vec<usize> = (0..body.grid.1).map(|j| body.grid_node(rc, j)).collect();
+        let right_all: Vec<usize> = (0..body.grid.1).map(|j| body.grid_node(rc, j)).collect();
+        // A tie through an eliminated node would fix the whole edge.
+        let right: Vec<usize> = right_all.iter().copied().filter(|&n| in_body[n]).collect();
         let (component, sign) = match self.loading {
             Loading::Cantilever { .. } => {
                 b.fix_nodes(&left, 0).fix_nodes(&left, 1);
@@ -359,7 +395,10 @@ impl Part {
             Loading::Tension { bar, roller, .. } => {
                 b.fix_nodes(&left, 0);
                 if roller {
-                    b.fix(left[0], 1);
+                    // The lowest node of the body on x = 0 (the corner unless it was removed).
+                    if let Some(&n) = left.first() {
+                        b.fix(n, 1);
+                    }
                 } else {
                     b.fix_nodes(&left, 1);
                 }
@@ -376,12 +415,19 @@ impl Part {
             }
         };
         let monitor = self.load_weights(&body)?;
-        let (top, bottom) = (right[right.len() - 1], right[0]);
+        let (top, bottom) = (right_all[right_all.len() - 1], right_all[0]);
+        let lost = monitor.iter().any(|&(n, _)| !in_body[n]);
         let mut solid = Solid::new(body, b.build(), self.depth, laws)?;
+        solid.active = active;
         for &(node, share) in &monitor {
             solid.loads.push(PointLoad { node, component, value: sign * share * self.force });
         }
         let mut points = vec![LoadPoint { force: 0.0, u: [0.0, 0.0], rotation_deg: 0.0 }];
+        if let Some(why) = self.unloadable(field, lost) {
+            let mut report = SolveReport::new(0.0);
+            report.status = Status::Failed(ReasonClass::UncuredLoadPoint, why);
+            return Ok(Loaded { points, report, solid, monitor });
+        }
         let force = self.force;
         let report = march(
             &mut solid,
@@ -415,13 +461,10 @@ impl Part {
             .collect()
     }
 
-    /// Whether an edge-connected chain of cured part cells (cured volume fraction ≥ ½)
-    /// joins the loaded cells to the cells on the clamped edge x = 0, and whether every
-    /// loaded cell is uncured.
-    pub fn load_path(&self, values: &ElementValues, uncured: &[bool]) -> (bool, bool) {
-        let (nx, ny) = self.cells;
+    /// Part cells whose cured volume fraction is at least ½.
+    fn cured_cells(values: &ElementValues, uncured: &[bool]) -> Vec<bool> {
         let nq = values.n_qp;
-        let cured: Vec<bool> = (0..nx * ny)
+        (0..values.jxw.len() / nq)
             .map(|e| {
                 let (mut c, mut w) = (0.0, 0.0);
                 for q in 0..nq {
@@ -433,7 +476,82 @@ impl Part {
                 }
                 c >= 0.5 * w
             })
-            .collect();
+            .collect()
+    }
+
+    /// The part cells that belong to the loaded body: every cell under the ersatz
+    /// treatment; with uncured material removed, the cured cells (volume fraction ≥ ½)
+    /// that an edge-connected chain of cured cells joins to the support x = 0 (an island
+    /// held by nothing carries nothing and would leave the stiffness singular).
+    fn body_cells(&self, field: &PartField) -> Result<Vec<bool>, String> {
+        let (nx, ny) = self.cells;
+        if self.uncured == Uncured::Ersatz || !field.uncured.iter().any(|u| *u) {
+            return Ok(vec![true; nx * ny]);
+        }
+        let mesh = self.mesh();
+        let values = self.values(&mesh)?;
+        let cured: Vec<bool> = if std::env::var("XKEEP").is_ok() {
+            let nq = values.n_qp;
+            (0..nx * ny).map(|e| (0..nq).any(|q| !field.uncured[e * nq + q])).collect()
+        } else {
+            Self::cured_cells(&values, &field.uncured)
+        };
+        let mut kept = vec![false; nx * ny];
+        let mut stack: Vec<usize> = (0..ny).map(|cy| cy * nx).filter(|&e| cured[e]).collect();
+        for &e in &stack {
+            kept[e] = true;
+        }
+        while let Some(e) = stack.pop() {
+            let (cx, cy) = (e % nx, e / nx);
+            let mut nb = Vec::with_capacity(4);
+            if cx > 0 {
+                nb.push(e - 1);
+            }
+            if cx + 1 < nx {
+                nb.push(e + 1);
+            }
+            if cy > 0 {
+                nb.push(e - nx);
+            }
+            if cy + 1 < ny {
+                nb.push(e + nx);
+            }
+            for n in nb {
+                if cured[n] && !kept[n] {
+                    kept[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+        Ok(kept)
+    }
+
+    /// Why the part with uncured material removed cannot take the load (`lost`: some
+    /// loaded node was eliminated), or `None`.
+    fn unloadable(&self, field: &PartField, lost: bool) -> Option<String> {
+        if self.uncured == Uncured::Ersatz || !field.uncured.iter().any(|u| *u) {
+            return None;
+        }
+        let values = self.values(&self.mesh()).ok()?;
+        let (path_ok, load_uncured) = self.load_path(&values, &field.uncured);
+        let what = if load_uncured || lost {
+            "the load acts on uncured material"
+        } else if !path_ok {
+            "no cured path joins the load to the support"
+        } else {
+            return None;
+        };
+        Some(format!(
+            "{what}: material below the gel point (ρ ≤ cure.rho_gel) is liquid and not part of the body (cure.uncured = \"removed\"), so the part cannot carry the load"
+        ))
+    }
+
+    /// Whether an edge-connected chain of cured part cells (cured volume fraction ≥ ½)
+    /// joins the loaded cells to the cells on the clamped edge x = 0, and whether every
+    /// loaded cell is uncured.
+    pub fn load_path(&self, values: &ElementValues, uncured: &[bool]) -> (bool, bool) {
+        let (nx, ny) = self.cells;
+        let cured = Self::cured_cells(values, uncured);
         let loaded: Vec<usize> = match self.loading {
             Loading::Cantilever { .. } => {
                 // Cells whose closure contains a loaded node (the cantilever's body mesh
@@ -653,6 +771,7 @@ impl Part {
             },
             control: StepControl::new(initial, min, max),
             bands: Vec::new(),
+            uncured: if p.text("cure.uncured") == "ersatz" { Uncured::Ersatz } else { Uncured::Removed },
         };
         // A patch that does not fit its face is an input error.
         part.patch()?;
