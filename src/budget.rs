@@ -194,6 +194,18 @@ mod tests {
         assert!(r.is_err() && why.unwrap().contains("key `campaign.max_sample_seconds` = 0"));
     }
 
+    /// A plan made after some steps says how many were taken: its own count alone fits.
+    #[test]
+    fn a_later_plan_counts_the_steps_already_taken() {
+        let (r, why) = run(limits(100), || {
+            step(50).unwrap();
+            plan(60.0, "layer 2")
+        });
+        assert!(r.is_err());
+        let why = why.unwrap();
+        assert!(why.contains("layer 2 needs 6.0000e1 time steps; with the 50 this sample has already taken"), "{why}");
+    }
+
     #[test]
     fn work_on_another_thread_counts_against_the_sample_it_was_handed() {
         let (_, why) = run(limits(5), || {

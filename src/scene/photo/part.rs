@@ -116,10 +116,11 @@ fn place(c: f64, b: f64, lo: f64, hi: f64) -> (f64, f64) {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Uncured {
     /// Not part of the body: below the gel point there is no spanning network, the resin
-    /// is a liquid without shear modulus (and is washed off the printed part). Cells whose
-    /// cured volume fraction is below ½, and cured cells joined to the support by no
-    /// chain of cured cells, are dropped and the nodes only they touch eliminated; a load
-    /// on eliminated nodes, or with no cured path to the support, is a failed row.
+    /// is a liquid without shear modulus (and is washed off the printed part). Cells with
+    /// no cured quadrature point, and cells joined to the support by no chain of cells
+    /// holding cured material, are dropped and the nodes only they touch eliminated; a
+    /// load on eliminated nodes or on uncured cells only, or with no cured path to the
+    /// support, is a failed row.
     Removed,
     /// Kept with the ersatz modulus G_min = `cure.g_min_ratio` Ḡ (the thesis' treatment).
     Ersatz,
@@ -356,14 +357,7 @@ impl Part {
         for e in 0..body.n_elements() {
             for q in 0..nq {
                 let law = match self.part_element(&body, e) {
-                    Some(pe) => {
-                        let k = pe * nq + q;
-                        let g = match std::env::var("XCUT").ok().and_then(|v| v.parse::<f64>().ok()) {
-                            Some(r) if field.uncured[k] && self.uncured == Uncured::Removed => r * self.g_bar,
-                            _ => field.g[k],
-                        };
-                        self.network.law(g)?
-                    }
+                    Some(pe) => self.network.law(field.g[pe * nq + q])?,
                     None => Law::neo_hookean(self.bar().map_or(1.0, |b| b.1) * self.g_bar),
                 };
                 laws.push(law);
@@ -414,8 +408,21 @@ impl Part {
                 (0, 1.0)
             }
         };
-        let monitor = self.load_weights(&body)?;
-        let (top, bottom) = (right_all[right_all.len() - 1], right_all[0]);
+        let mut monitor = self.load_weights(&body)?;
+        // The rotation of the right edge: the chord of its ends in the body.
+        let edge = if right.is_empty() { &right_all } else { &right };
+        let (top, bottom) = (edge[edge.len() - 1], edge[0]);
+        // A tie is the guided bar itself: the horizontal force it takes acts on whichever
+        // tied node remains, all of them sharing u_x.
+        let tied = matches!(self.loading, Loading::Tension { bar: Bar::TieX | Bar::TieXY, .. });
+        if tied && monitor.iter().any(|&(n, _)| !in_body[n]) {
+            let y = self.load_target()[1];
+            if let Some(&n) = right.iter().min_by(|&&a, &&c| {
+                (body.nodes[a][1] - y).abs().total_cmp(&(body.nodes[c][1] - y).abs())
+            }) {
+                monitor = vec![(n, 1.0)];
+            }
+        }
         let lost = monitor.iter().any(|&(n, _)| !in_body[n]);
         let mut solid = Solid::new(body, b.build(), self.depth, laws)?;
         solid.active = active;
@@ -423,7 +430,7 @@ impl Part {
             solid.loads.push(PointLoad { node, component, value: sign * share * self.force });
         }
         let mut points = vec![LoadPoint { force: 0.0, u: [0.0, 0.0], rotation_deg: 0.0 }];
-        if let Some(why) = self.unloadable(field, lost) {
+        if let Some(why) = self.unloadable(lost, &kept) {
             let mut report = SolveReport::new(0.0);
             report.status = Status::Failed(ReasonClass::UncuredLoadPoint, why);
             return Ok(Loaded { points, report, solid, monitor });
@@ -480,9 +487,13 @@ impl Part {
     }
 
     /// The part cells that belong to the loaded body: every cell under the ersatz
-    /// treatment; with uncured material removed, the cured cells (volume fraction ≥ ½)
-    /// that an edge-connected chain of cured cells joins to the support x = 0 (an island
-    /// held by nothing carries nothing and would leave the stiffness singular).
+    /// treatment; with uncured material removed, the cells holding cured material (a
+    /// cured quadrature point) that an edge-connected chain of such cells joins to the
+    /// support x = 0 (an island held by nothing carries nothing and would leave the
+    /// stiffness singular). A cell the gel front cuts keeps G_min at its uncured points:
+    /// dropping it would move the body's boundary by up to a cell (a staircase whose
+    /// error changes sign from mesh to mesh), and a cell stiff at only some points has
+    /// zero-energy modes.
     fn body_cells(&self, field: &PartField) -> Result<Vec<bool>, String> {
         let (nx, ny) = self.cells;
         if self.uncured == Uncured::Ersatz || !field.uncured.iter().any(|u| *u) {
@@ -490,12 +501,8 @@ impl Part {
         }
         let mesh = self.mesh();
         let values = self.values(&mesh)?;
-        let cured: Vec<bool> = if std::env::var("XKEEP").is_ok() {
-            let nq = values.n_qp;
-            (0..nx * ny).map(|e| (0..nq).any(|q| !field.uncured[e * nq + q])).collect()
-        } else {
-            Self::cured_cells(&values, &field.uncured)
-        };
+        let nq = values.n_qp;
+        let cured: Vec<bool> = (0..nx * ny).map(|e| (0..nq).any(|q| !field.uncured[e * nq + q])).collect();
         let mut kept = vec![false; nx * ny];
         let mut stack: Vec<usize> = (0..ny).map(|cy| cy * nx).filter(|&e| cured[e]).collect();
         for &e in &stack {
@@ -526,24 +533,24 @@ impl Part {
         Ok(kept)
     }
 
-    /// Why the part with uncured material removed cannot take the load (`lost`: some
-    /// loaded node was eliminated), or `None`.
-    fn unloadable(&self, field: &PartField, lost: bool) -> Option<String> {
-        if self.uncured == Uncured::Ersatz || !field.uncured.iter().any(|u| *u) {
+    /// Why the part with uncured material removed cannot take the load, or `None`: a
+    /// loaded node left out of the body (`lost`), or, for the bar, no body cell on the
+    /// right edge it is attached to (`kept`: the body cells of [`Self::body_cells`]).
+    fn unloadable(&self, lost: bool, kept: &[bool]) -> Option<String> {
+        if self.uncured == Uncured::Ersatz || kept.iter().all(|k| *k) {
             return None;
         }
-        let values = self.values(&self.mesh()).ok()?;
-        let (path_ok, load_uncured) = self.load_path(&values, &field.uncured);
-        let what = if load_uncured || lost {
-            "the load acts on uncured material"
-        } else if !path_ok {
-            "no cured path joins the load to the support"
-        } else {
-            return None;
+        let (nx, ny) = self.cells;
+        let bar_held = match self.loading {
+            Loading::Tension { .. } => (0..ny).any(|cy| kept[cy * nx + nx - 1]),
+            Loading::Cantilever { .. } => true,
         };
-        Some(format!(
-            "{what}: material below the gel point (ρ ≤ cure.rho_gel) is liquid and not part of the body (cure.uncured = \"removed\"), so the part cannot carry the load"
-        ))
+        if !lost && bar_held {
+            return None;
+        }
+        Some(
+            "the load acts on material that is uncured or joined to the support by no cured material: below the gel point (ρ ≤ cure.rho_gel) the resin is liquid and not part of the body (cure.uncured = \"removed\"), so the part cannot carry the load".into(),
+        )
     }
 
     /// Whether an edge-connected chain of cured part cells (cured volume fraction ≥ ½)
