@@ -40,7 +40,8 @@ impl Limits {
     /// The message of a sample whose up-front step count is too large, `used` the steps
     /// the sample has already taken.
     pub fn planned_message(&self, planned: f64, used: f64, what: &str) -> String {
-        let with = if used > 0.0 { format!("; with the {used} this sample has already taken that is") } else { ",".into() };
+        let with =
+            if used > 0.0 { format!("; with the {used} this sample has already taken that is") } else { ",".into() };
         format!(
             "budget exceeded: {what} needs {planned:.4e} time steps{with} more than the {} allowed per sample (key `{}` = {})",
             self.max_steps, self.steps_key, self.max_steps

@@ -419,22 +419,25 @@ fn mech_cases() -> Vec<Case> {
     cases
 }
 
-/// Measured: 4 of 23 fail, all with the 8-chain law locking (λch/√N → 0.99) where the
-/// part is barely cured (I_m = 1e-6 W/m2, or v at its bound) and the ersatz material is
-/// stretched without limit; bound 0.25.
+/// Measured: 12 of 23 fail, all with the load on uncured material (class
+/// `uncured_load_point`): I_m = 1e-6 W/m2 cures nothing at either speed and v = 0.999 m/s
+/// leaves the load corner uncured, and uncured resin is not part of the body (docs/model.md
+/// §4.3; under the former ersatz bulk 4 of these failed, the 8-chain law locking in the
+/// ersatz material, and the rest reported a deflection of liquid resin); bound 0.55.
 #[test]
 fn photo_cantilever_extremes() {
     let mut cases = mech_cases();
     cases.extend(corners(MECH_BASE, &[axis("load.force", &["\"999999 N\""])]));
-    sweep("photo_cantilever", cases, 0.25);
+    sweep("photo_cantilever", cases, 0.55);
 }
 
-/// Measured: 7 of 23 fail: the load point is uncured (v = 0.999 m/s leaves 97 % of the part
-/// uncured even at I_m = 1e6 W/m2) and the reason says so, or the 8-chain law locks in the
-/// ersatz material; bound 0.4.
+/// Measured: 13 of 23 fail: 12 with the load on uncured material (I_m = 1e-6 W/m2 cures
+/// nothing, v = 0.999 m/s leaves 97 % of the part uncured even at I_m = 1e6 W/m2; uncured
+/// resin is not part of the body, docs/model.md §4.3) and the reason says so, one with
+/// Newton failing under 999999 N; bound 0.6.
 #[test]
 fn photo_tension_extremes() {
     let mut cases = mech_cases();
     cases.extend(corners(MECH_BASE, &[axis("load.force", &["\"999999 N\""])]));
-    sweep("photo_tension", cases, 0.4);
+    sweep("photo_tension", cases, 0.6);
 }

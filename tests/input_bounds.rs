@@ -94,7 +94,10 @@ fn layer_programs_every_row_of_which_would_fail_are_refused_before_the_first_row
                 "[sample.\"layers.count\"]\ndist = \"integer\"\nlow = 1\nhigh = 3",
                 cure_out,
             ),
-            vec!["[sample.\"layers.count\"] at its high end", "key `mesh.cells_y`: value 4 is not a multiple of layers.count = 3"],
+            vec![
+                "[sample.\"layers.count\"] at its high end",
+                "key `mesh.cells_y`: value 4 is not a multiple of layers.count = 3",
+            ],
         ),
         (
             "tension_dark_times",
@@ -122,7 +125,7 @@ fn layer_programs_every_row_of_which_would_fail_are_refused_before_the_first_row
 fn long_lists_are_refused_naming_the_key_and_the_allowed_length() {
     let sc = scene::find("lce_voxel_beam").unwrap();
     let specs = sc.specs();
-    let temps: Vec<String> = (0..100_000).map(|k| format!("\"{} degC\"", 60.0 + k as f64 * 1e-3)).collect();
+    let temps: Vec<String> = (0..100_000).map(|k| format!("\"{} degC\"", 60.0 + k as f64 * 1e-4)).collect();
     let literal = format!("[{}]", temps.join(", "));
     let err = Params::defaults(&specs).set_literal(&specs, "output.shape_temperatures", &literal).unwrap_err();
     assert!(
@@ -131,7 +134,9 @@ fn long_lists_are_refused_naming_the_key_and_the_allowed_length() {
     );
     let ok: Vec<String> = (0..256).map(|k| format!("\"{} degC\"", 60.0 + k as f64 * 0.1)).collect();
     assert!(
-        Params::defaults(&specs).set_literal(&specs, "output.shape_temperatures", &format!("[{}]", ok.join(", "))).is_ok()
+        Params::defaults(&specs)
+            .set_literal(&specs, "output.shape_temperatures", &format!("[{}]", ok.join(", ")))
+            .is_ok()
     );
     let text = campaign(
         "lce_voxel_beam",
@@ -166,7 +171,9 @@ fn layered_step_counts_are_bounded_before_the_first_layer() {
     let limits = Limits::new("--max-steps", "--max-seconds");
     let err = scene::plan::check(&p, &limits).unwrap_err();
     assert!(
-        err.starts_with("key `laser.c`: value 1e-6 m2 needs 7.6800e5 time steps for the 6400 exposures of the 64-layer program"),
+        err.starts_with(
+            "key `laser.c`: value 1e-6 m2 needs 7.6800e5 time steps for the 6400 exposures of the 64-layer program"
+        ),
         "{err}"
     );
     assert!(err.contains("more than the 100000 allowed per sample (key `--max-steps`)"), "{err}");
@@ -224,10 +231,8 @@ fn dark_periods_stepped_coarsely_match_a_fine_reference() {
         };
         let coarse_sched = process.schedule();
         let fine_sched = Schedule { dark: None, ..process.schedule() };
-        let tight = ProcessParams {
-            integrator: Integrator::Rosenbrock(ImplicitSettings::new(1e-8, f64::INFINITY)),
-            ..process
-        };
+        let tight =
+            ProcessParams { integrator: Integrator::Rosenbrock(ImplicitSettings::new(1e-8, f64::INFINITY)), ..process };
         let (coarse, n_coarse) = rho_of(&process, &coarse_sched);
         let (fine, n_fine) = rho_of(&process, &fine_sched);
         let (reference, _) = rho_of(&tight, &fine_sched);

@@ -56,8 +56,8 @@ use crate::scene::photo::cure::qp_column;
 use crate::scene::photo::params::mech_preset;
 use crate::scene::photo::part::Part;
 use crate::scene::photo::part::{
-    LoadCase, LoadKind, LoadPoint, Loaded, PartField, Source, Uncured, field_of, positive_list, process_at, relaxation_ratio,
-    source_from, uniform_field,
+    LoadCase, LoadKind, LoadPoint, Loaded, PartField, Source, Uncured, field_of, positive_list, process_at,
+    relaxation_ratio, source_from, uniform_field,
 };
 use crate::scene::photo::point::report_from;
 use crate::scene::{ArrayDecl, ArrayOut, Curve, OutputDecl, PlotSpec, Quantity, Scene, SceneOutput, Snapshot};

@@ -363,7 +363,8 @@ impl Part {
                 laws.push(law);
             }
         }
-        let active: Vec<bool> = (0..body.n_elements()).map(|e| self.part_element(&body, e).is_none_or(|pe| kept[pe])).collect();
+        let active: Vec<bool> =
+            (0..body.n_elements()).map(|e| self.part_element(&body, e).is_none_or(|pe| kept[pe])).collect();
         // Nodes of the body: those an active element touches; the others are eliminated.
         let mut in_body = vec![false; body.n_nodes()];
         for e in (0..body.n_elements()).filter(|&e| active[e]) {
@@ -417,9 +418,9 @@ impl Part {
         let tied = matches!(self.loading, Loading::Tension { bar: Bar::TieX | Bar::TieXY, .. });
         if tied && monitor.iter().any(|&(n, _)| !in_body[n]) {
             let y = self.load_target()[1];
-            if let Some(&n) = right.iter().min_by(|&&a, &&c| {
-                (body.nodes[a][1] - y).abs().total_cmp(&(body.nodes[c][1] - y).abs())
-            }) {
+            if let Some(&n) =
+                right.iter().min_by(|&&a, &&c| (body.nodes[a][1] - y).abs().total_cmp(&(body.nodes[c][1] - y).abs()))
+            {
                 monitor = vec![(n, 1.0)];
             }
         }
