@@ -350,6 +350,10 @@ fn cases() -> Vec<Case> {
             ]
             .into_iter()
             .chain([("load.patch_width", "acts only with load.kind = \"patch\"; checked in photo_tension")])
+            .chain([(
+                "cure.uncured",
+                "acts only where the part has uncured material, which none of this short search's parts has; checked in photo_tension",
+            )])
             .chain(PHOTO_VARIANT_KEYS.iter().map(|k| (*k, "acts only in a model variant; checked in photo_tension")))
             .collect(),
         },

@@ -27,11 +27,13 @@
 //! right edge; the ties are kept as options (`bar.kind = "tie_x" | "tie_xy"`): `tie_x`
 //! with a roller at x = 0 is the homogeneous uniaxial test of the verification suite.
 //!
-//! **Uncured material** (ρ ≤ ρ_gel) carries the ersatz modulus G_min = `cure.g_min_ratio` Ḡ
-//! (default 1e-4 here, not docs/model.md's 1e-6: see [`mechanics_process_specs`]).
+//! **Uncured material** (ρ ≤ ρ_gel) is a liquid and not part of the loaded body
+//! (`cure.uncured = "removed"`, [`crate::scene::photo::part::Uncured`]); under
+//! `"ersatz"` it carries G_min = `cure.g_min_ratio` Ḡ (default 1e-4 here, not
+//! docs/model.md's 1e-6: see [`ProcessParams::mechanics_specs`]).
 //! The sample is flagged (`uncured_path` = 1) when no edge-connected chain of cured cells
 //! joins the loaded cells to the clamped edge, i.e. when the load can only be carried
-//! through ersatz material, and `load_point_uncured` = 1 when the force is applied to
+//! through uncured material, and `load_point_uncured` = 1 when the force is applied to
 //! uncured cells only. A flagged run says so in its plot title as well.
 //!
 //! **Laws** (`material.network`), each mapped from the local G(X) = c_a k_B T:

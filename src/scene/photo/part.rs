@@ -116,11 +116,10 @@ fn place(c: f64, b: f64, lo: f64, hi: f64) -> (f64, f64) {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Uncured {
     /// Not part of the body: below the gel point there is no spanning network, the resin
-    /// is a liquid without shear modulus (and is washed off the printed part). Cells with
-    /// no cured quadrature point, and cells joined to the support by no chain of cells
-    /// holding cured material, are dropped and the nodes only they touch eliminated; a
-    /// load on eliminated nodes or on uncured cells only, or with no cured path to the
-    /// support, is a failed row.
+    /// is a liquid without shear modulus (and is washed off the printed part). Cells less
+    /// than half cured, and cells joined to the support by no chain of cured cells, are
+    /// dropped and the nodes only they touch eliminated; a load on eliminated nodes, or
+    /// with no cured path to the support, is a failed row.
     Removed,
     /// Kept with the ersatz modulus G_min = `cure.g_min_ratio` Ḡ (the thesis' treatment).
     Ersatz,
@@ -488,13 +487,12 @@ impl Part {
     }
 
     /// The part cells that belong to the loaded body: every cell under the ersatz
-    /// treatment; with uncured material removed, the cells holding cured material (a
-    /// cured quadrature point) that an edge-connected chain of such cells joins to the
-    /// support x = 0 (an island held by nothing carries nothing and would leave the
-    /// stiffness singular). A cell the gel front cuts keeps G_min at its uncured points:
-    /// dropping it would move the body's boundary by up to a cell (a staircase whose
-    /// error changes sign from mesh to mesh), and a cell stiff at only some points has
-    /// zero-energy modes.
+    /// treatment; with uncured material removed, the cells at least half cured (by
+    /// volume) that an edge-connected chain of such cells joins to the support x = 0 (an
+    /// island held by nothing carries nothing and would leave the stiffness singular).
+    /// A kept cell the gel front cuts has G_min at its uncured points. Keeping every cell
+    /// with a cured point instead would leave cells stiff at one or two points only:
+    /// their nearly free modes fold over and stop the solve on fine meshes (240 × 80).
     fn body_cells(&self, field: &PartField) -> Result<Vec<bool>, String> {
         let (nx, ny) = self.cells;
         if self.uncured == Uncured::Ersatz || !field.uncured.iter().any(|u| *u) {
@@ -502,8 +500,7 @@ impl Part {
         }
         let mesh = self.mesh();
         let values = self.values(&mesh)?;
-        let nq = values.n_qp;
-        let cured: Vec<bool> = (0..nx * ny).map(|e| (0..nq).any(|q| !field.uncured[e * nq + q])).collect();
+        let cured = Self::cured_cells(&values, &field.uncured);
         let mut kept = vec![false; nx * ny];
         let mut stack: Vec<usize> = (0..ny).map(|cy| cy * nx).filter(|&e| cured[e]).collect();
         for &e in &stack {
