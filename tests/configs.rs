@@ -87,8 +87,10 @@ fn pins() -> Vec<Pin> {
         pin("photo_multilayer.toml", "mean_c_a_ratio", ReferenceRun(0.831292493479593), 2e-5),
         // draft run 1.232758e+00, error 7.2e-03
         pin("photo_cantilever.toml", "delta_ratio_end", ReferenceRun(1.2239591197467088), 2e-2),
-        // draft run 5.271088e+00, error 6.1e-03
-        pin("photo_cantilever_sensitivity.toml", "delta_ratio_end", ReferenceRun(5.239313375208288), 2e-2),
+        // Uncured material removed from the body: reference run 2026-12-19; draft run
+        // 5.490337e+00, error 3.3e-02 (the draft cells are 3.3 mm high, so the removed zone's
+        // boundary is a coarse staircase; with the ersatz bulk it was 6.1e-03).
+        pin("photo_cantilever_sensitivity.toml", "delta_ratio_end", ReferenceRun(5.313881703001199), 7e-2),
         // draft run 1.300775e+00, error 3.8e-03
         pin("photo_tension.toml", "delta_ratio_end", ReferenceRun(1.3057296028986072), 8e-3),
         // draft run 1.014831e+00, error 6.4e-04 (3 layers on 8 × 3 and 60 × 20: rows shared out)
