@@ -50,6 +50,12 @@ pub fn replace(path: &Path, tmp: &Path, durable: bool, write: impl FnOnce(&Path)
     }
 }
 
+/// Writes a file atomically (temp name, fsync, rename, fsync folder).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    replace(path, &path.with_extension("tmp"), true, |tmp| std::fs::write(tmp, bytes))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
 /// Makes `tmp` a new empty regular file of this process: a leftover there (a killed
 /// write's file, or a symbolic link) is removed first, the entry itself and never what a
 /// link points to, and the file is then created exclusively (O_EXCL never follows a link),

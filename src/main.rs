@@ -555,7 +555,10 @@ fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
     let out = out.unwrap_or_else(|| outside_default(&dataset, "spot-check", &label));
     let r = query::spot_check(&dataset, &sel, &out).map_err(Error::Input)?;
     if r.identical {
-        say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display());
+        match &r.no_output {
+            None => say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display()),
+            Some(why) => say!("row {}: recomputed bit-identically (status {}); no results to write: {why}", r.index, r.status),
+        }
         Ok(())
     } else {
         Err(Error::Failure(format!("row {}: recomputed row differs in {}", r.index, r.differing.join(", "))))

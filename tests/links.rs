@@ -386,7 +386,7 @@ fn merge_refuses_a_swapped_shard_whose_checksum_was_fixed() {
     std::fs::copy(&from, &to).unwrap();
     let mp = parts[0].join("manifest.json");
     let mut m = json(&mp);
-    let sha = morphgen::dataset::generate::file_sha256(&to).unwrap();
+    let sha = morphgen::dataset::manifest::file_sha256(&to).unwrap();
     for e in m["shards"].as_array_mut().unwrap() {
         if e["file"] == "shards/part-00002.parquet" {
             e["sha256"] = sha.clone().into();

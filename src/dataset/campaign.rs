@@ -79,7 +79,7 @@ pub struct Campaign {
     pub shard_text: String,
     /// SHA-256 of `text` (the manifest's `campaign_sha256`).
     pub sha256: String,
-    /// `generate::campaign_identity` of `text`: the same while a dataset grows.
+    /// `manifest::campaign_identity` of `text`: the same while a dataset grows.
     pub identity: String,
     /// The preset asked for and the knobs `[fixed]`/`[sample]` pinned (file metadata).
     pub fidelity: scene::FidelityUse,
@@ -501,8 +501,8 @@ impl Campaign {
             arrays,
             split,
             shard_text: shard_text(text, &root)?,
-            sha256: super::generate::sha256_hex(text.as_bytes()),
-            identity: super::generate::campaign_identity(text)?,
+            sha256: super::manifest::sha256_hex(text.as_bytes()),
+            identity: super::manifest::campaign_identity(text)?,
             table,
             text: text.to_string(),
             budget,
@@ -662,7 +662,7 @@ pub fn field_values(out: &crate::scene::SceneOutput, name: &str, snap: i64) -> R
 fn shard_text(text: &str, root: &toml::Table) -> Result<String, String> {
     let Some(table) = root.get("table") else { return Ok(text.to_string()) };
     let rows = table.get("rows").and_then(|r| r.as_array()).map_or(0, |r| r.len());
-    let sha = super::generate::sha256_hex(toml::to_string(table).map_err(|e| e.to_string())?.as_bytes());
+    let sha = super::manifest::sha256_hex(toml::to_string(table).map_err(|e| e.to_string())?.as_bytes());
     let mut rest = root.clone();
     rest.remove("table");
     Ok(format!(
@@ -940,4 +940,30 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             Distribution::Choice(vals.clone())
         }
     })
+}
+
+/// Sample `index` of a campaign as the design gives it: what a row records about its
+/// inputs and what the scene runs on.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    pub index: u64,
+    /// The sample's own seed (its column; what `spot-check --seed` finds).
+    pub seed: u64,
+    /// "train", "val" or "test".
+    pub split: &'static str,
+    /// The scene parameters, or why the drawn values are not a valid sample.
+    pub params: Result<Params, String>,
+}
+
+impl Campaign {
+    /// Seed, split and parameters of sample `index` in one call (the design decides all
+    /// three from the campaign seed and the index alone).
+    pub fn sample(&self, index: u64) -> Sample {
+        Sample {
+            index,
+            seed: super::design::sample_seed(self.seed, index),
+            split: super::design::split(self.seed, index, self.split),
+            params: self.params_of(index),
+        }
+    }
 }

@@ -10,7 +10,8 @@
 //! failure removes the temporary folder; the inputs are only ever read.
 
 use super::campaign::Campaign;
-use super::generate::{self, Manifest, ShardEntry};
+use super::generate;
+use super::manifest::{self, Manifest, ShardEntry};
 use super::stats;
 use crate::error::Error;
 use sha2::{Digest, Sha256};
@@ -64,14 +65,14 @@ fn read_folder(dir: &Path, campaigns: &mut Campaigns) -> Result<ShardFolder, Vec
     }
     // A linked shard would be hard-linked as the link itself into the merged dataset.
     super::links::refuse_links(dir).map_err(|e| vec![e])?;
-    let manifest = match generate::read_manifest(dir) {
+    let manifest = match manifest::read_manifest(dir) {
         Ok(Some(m)) => m,
         Ok(None) => return Err(vec![format!("{d}: no manifest.json (not a folder written by morphgen generate)")]),
         Err(e) => return Err(vec![e]),
     };
     let cpath = dir.join("campaign.toml");
     let text = std::fs::read_to_string(&cpath).map_err(|e| vec![format!("{d}: cannot read campaign.toml: {e}")])?;
-    let sha = generate::sha256_hex(text.as_bytes());
+    let sha = manifest::sha256_hex(text.as_bytes());
     if sha != manifest.campaign_sha256 {
         return Err(vec![format!(
             "{d}: campaign.toml (sha256 {}…) does not match the manifest's campaign_sha256 {}…",
@@ -112,7 +113,7 @@ fn read_folder(dir: &Path, campaigns: &mut Campaigns) -> Result<ShardFolder, Vec
     }
     let mine: Vec<u64> = (0..campaign.n_shards()).filter(|k| k % n == i).collect();
     if !manifest.complete {
-        let done = mine.iter().filter(|k| listed.contains_key(generate::shard_file(**k).as_str())).count();
+        let done = mine.iter().filter(|k| listed.contains_key(manifest::shard_file(**k).as_str())).count();
         problems.push(format!(
             "{d}: incomplete shard folder (manifest complete = false, {done} of {} shard files done: generation interrupted or still running); {resume_hint}",
             mine.len()
@@ -120,7 +121,7 @@ fn read_folder(dir: &Path, campaigns: &mut Campaigns) -> Result<ShardFolder, Vec
         return Err(problems);
     }
     for &k in &mine {
-        let rel = generate::shard_file(k);
+        let rel = manifest::shard_file(k);
         let Some(e) = listed.remove(rel.as_str()) else {
             problems
                 .push(format!("{d}: incomplete shard folder: shard {rel} is missing from the manifest; {resume_hint}"));
@@ -274,7 +275,7 @@ fn check_inputs(inputs: &[PathBuf]) -> Result<(Vec<ShardFolder>, Campaign), Stri
         let failed_labels: Vec<(u64, u64)> = inputs
             .iter()
             .filter(|d| !folders.iter().any(|f| &f.dir == *d))
-            .filter_map(|d| generate::read_manifest(d).ok().flatten())
+            .filter_map(|d| manifest::read_manifest(d).ok().flatten())
             .filter_map(|m| parse_label(m.cluster_shard.as_deref()).ok())
             .collect();
         let missing: Vec<String> = (0..n)
@@ -357,7 +358,7 @@ fn link_or_copy(src: &Path, dst: &Path) -> Result<(String, bool), Transfer> {
     let read = |e: std::io::Error| Transfer::Read(format!("cannot read {}: {e}", src.display()));
     let write = |e: std::io::Error| Transfer::Write(format!("cannot write {}: {e}", dst.display()));
     if std::fs::hard_link(src, dst).is_ok() {
-        return Ok((generate::file_sha256(dst).map_err(read)?, true));
+        return Ok((manifest::file_sha256(dst).map_err(read)?, true));
     }
     let mut from = std::fs::File::open(src).map_err(read)?;
     let mut to = std::fs::File::create(dst).map_err(write)?;
@@ -531,13 +532,13 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
     let synced = |d: &Path| crate::atomic::sync_dir(d).map_err(|e| fail(format!("cannot fsync {}: {e}", d.display())));
     synced(&tmp.path.join("shards"))?;
 
-    generate::write_atomic(&tmp.path.join("campaign.toml"), c.text.as_bytes()).map_err(fail)?;
+    crate::atomic::write_atomic(&tmp.path.join("campaign.toml"), c.text.as_bytes()).map_err(fail)?;
     let files: Vec<PathBuf> = entries.iter().map(|e| tmp.path.join(&e.file)).collect();
     let st = stats::compute(&files).map_err(fail)?;
     let text = serde_json::to_string_pretty(&st).map_err(|e| fail(e.to_string()))?;
-    generate::write_atomic(&tmp.path.join("stats.json"), text.as_bytes()).map_err(fail)?;
+    crate::atomic::write_atomic(&tmp.path.join("stats.json"), text.as_bytes()).map_err(fail)?;
     let pictures = generate::draw_pictures(&tmp.path, &c, &files);
-    let card = stats::card(&c, &st, None, &pictures, &generate::builds_of(entries.iter()));
+    let card = super::publish::card(&c, &st, None, &pictures, &generate::builds_of(entries.iter()));
     super::publish::write_card(&tmp.path, &c, &card, &entries, None).map_err(fail)?;
     let m = &first.manifest;
     let manifest = Manifest {
@@ -551,11 +552,11 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, Error> {
         cluster_shard: None,
         shards: entries.clone(),
         complete: true,
-        summaries_sha256: Some(generate::SummariesSha256::of(&tmp.path).map_err(fail)?),
+        summaries_sha256: Some(manifest::SummariesSha256::of(&tmp.path).map_err(fail)?),
         extension: None,
     };
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| fail(e.to_string()))?;
-    generate::write_atomic(&tmp.path.join("manifest.json"), text.as_bytes()).map_err(fail)?;
+    crate::atomic::write_atomic(&tmp.path.join("manifest.json"), text.as_bytes()).map_err(fail)?;
     let rows: u64 = entries.iter().map(|e| e.rows).sum();
     let wall_s = t0.elapsed().as_secs_f64();
     let line = super::history::Entry {

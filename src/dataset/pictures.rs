@@ -489,7 +489,7 @@ fn fans(c: &Campaign, d: &Data, out: &Path, thinned: &str) -> Result<Vec<Picture
 
 fn write_index(out: &Path, pics: &[Picture]) -> Result<(), String> {
     let text = serde_json::to_string_pretty(pics).map_err(|e| e.to_string())?;
-    super::generate::write_atomic(&out.join(INDEX), text.as_bytes())
+    crate::atomic::write_atomic(&out.join(INDEX), text.as_bytes())
 }
 
 /// Removes PNG files in the pictures folder that this drawing did not write (left by a

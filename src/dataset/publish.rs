@@ -1,18 +1,20 @@
-//! What lets ML tools read a dataset folder with no further arguments: the Hugging Face
-//! YAML front matter of the card (`datasets.load_dataset(DIR)` finds the shards and their
-//! features) and `croissant.json`, a Croissant 1.0 JSON-LD description of the columns
-//! (with units), the files (with SHA-256) and the record set. Both follow from the
-//! campaign's schema and the manifest's shard entries only, so identical rows give
-//! identical files.
+//! The dataset card (README.md: what was sampled, the outputs, the failures, the
+//! pictures) and what lets ML tools read a dataset folder with no further arguments: the
+//! Hugging Face YAML front matter of the card (`datasets.load_dataset(DIR)` finds the
+//! shards and their features) and `croissant.json`, a Croissant 1.0 JSON-LD description of
+//! the columns (with units), the files (with SHA-256) and the record set. The front matter
+//! and `croissant.json` follow from the campaign's schema and the manifest's shard entries
+//! only, so identical rows give identical files.
 
 use super::campaign::Campaign;
-use super::generate::ShardEntry;
+use super::design::Distribution;
+use super::manifest::{CROISSANT, ShardEntry};
+use super::pictures::Picture;
+use super::stats::DatasetStats;
+use crate::atomic::write_atomic;
 use arrow_schema::{DataType, Field, Schema};
 use serde_json::{Value, json};
 use std::fmt::Write;
-
-/// The Croissant file written next to the card.
-pub const CROISSANT: &str = "croissant.json";
 
 /// The name of the one record set of `croissant.json`: one record per row.
 pub const RECORD_SET: &str = "rows";
@@ -262,6 +264,218 @@ pub fn write_card(
     cluster_shard: Option<&str>,
 ) -> Result<(), String> {
     let card = format!("{}{body}", front_matter(&super::writer::schema(c))?);
-    super::generate::write_atomic(&dir.join("README.md"), card.as_bytes())?;
-    super::generate::write_atomic(&dir.join(CROISSANT), croissant_text(c, shards, cluster_shard)?.as_bytes())
+    write_atomic(&dir.join("README.md"), card.as_bytes())?;
+    write_atomic(&dir.join(CROISSANT), croissant_text(c, shards, cluster_shard)?.as_bytes())
+}
+
+fn describe_dist(c: &Campaign, key: &str, d: &Distribution) -> String {
+    let u = c.spec(key).unit().si();
+    match d {
+        Distribution::Uniform { low, high } => format!("uniform [{low}, {high}] {u}"),
+        Distribution::LogUniform { low, high } => format!("log-uniform [{low}, {high}] {u}"),
+        Distribution::TruncatedNormal { mean, std, low, high } => {
+            format!("normal({mean}, {std}) on [{low}, {high}] {u}")
+        }
+        Distribution::Choice(v) => {
+            format!("choice of {}", v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", "))
+        }
+        Distribution::Integer { low, high } => format!("integer in [{low}, {high}]"),
+        Distribution::Grid { low, high, n } => format!("{n}-point grid on [{low}, {high}] {u}"),
+        Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows } => format!(
+            "{rows} × {cols} voxel map, each {}voxel drawn from {}{}",
+            if *uniform_rows { "row one letter, " } else { "" },
+            letter_probs(letters),
+            symmetry_text(*symmetry)
+        ),
+        Distribution::CategoricalRuns { letters, rows, cols, mean_run, symmetry } => format!(
+            "{rows} × {cols} voxel map, runs along x of mean length {mean_run} voxels, each run drawn from {}{}",
+            letter_probs(letters),
+            symmetry_text(*symmetry)
+        ),
+        Distribution::PerVoxel { element, len } => {
+            format!("{len} values (one per voxel), each {}", describe_dist(c, key, element))
+        }
+    }
+}
+
+fn letter_probs(l: &super::design::Letters) -> String {
+    l.letters.iter().zip(&l.probs).map(|(c, p)| format!("{c}: {p}")).collect::<Vec<_>>().join(", ")
+}
+
+fn symmetry_text(s: super::design::Symmetry) -> &'static str {
+    match s {
+        super::design::Symmetry::None => "",
+        super::design::Symmetry::Thickness => ", mirrored about mid-thickness",
+        super::design::Symmetry::Length => ", mirrored about mid-length",
+    }
+}
+
+/// The dataset card (README.md in the dataset folder), linking `pictures` by their paths
+/// relative to the folder.
+pub fn card(
+    c: &Campaign,
+    st: &DatasetStats,
+    cluster_shard: Option<&str>,
+    pictures: &[Picture],
+    builds: &[(Option<crate::build_info::Build>, u64)],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# morphgen dataset: {}\n", c.scene.name());
+    let _ = writeln!(s, "{}\n", c.scene.about());
+    if let Some(cs) = cluster_shard {
+        let _ = writeln!(s, "**This folder is cluster shard {cs}: it holds only part of the campaign.**\n");
+    }
+    let _ = writeln!(
+        s,
+        "- samples: {} ({} ok, {} failed, failure rate {:.2} %)\n- design: {:?}, campaign seed {}\n- split fractions: train {}, val {}, test {}\n- files: `shards/part-*.parquet` (zstd), `manifest.json` (row counts, index ranges, SHA-256), `stats.json`, `campaign.toml`\n- morphgen {} , schema version {}\n",
+        st.rows,
+        st.ok,
+        st.failed,
+        if st.rows > 0 { 100.0 * st.failed as f64 / st.rows as f64 } else { 0.0 },
+        c.design,
+        c.seed,
+        c.split[0],
+        c.split[1],
+        c.split[2],
+        env!("CARGO_PKG_VERSION"),
+        super::writer::SCHEMA_VERSION
+    );
+    if !builds.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Builds that wrote it\n\n| morphgen | git commit | rustc | target | shards |\n|---|---|---|---|---|"
+        );
+        for (b, n) in builds {
+            match b {
+                Some(b) => {
+                    let _ = writeln!(
+                        s,
+                        "| {} | `{}` | {} | {} | {n} |",
+                        b.morphgen_version, b.git_commit, b.rustc, b.target
+                    );
+                }
+                None => {
+                    let _ = writeln!(s, "| not recorded (an older build) | | | | {n} |");
+                }
+            }
+        }
+        let _ = writeln!(
+            s,
+            "\nPer shard, `manifest.json` (`provenance`) and each file's metadata (`morphgen.provenance.*`) also hold the thread count, host and start and end time.\n"
+        );
+    }
+    if !pictures.is_empty() {
+        let _ = writeln!(s, "## Pictures\n");
+        for p in pictures {
+            let _ = writeln!(s, "{}\n\n![{}]({})\n", p.caption, p.drawn.title.replace(['[', ']'], ""), p.file);
+        }
+        let _ = writeln!(
+            s,
+            "Drawn from the shards at the end of the run; `morphgen inspect <this folder> --plots` redraws them. What each one shows (title, axes, legend) is in `{}/{}`.\n",
+            super::pictures::FOLDER,
+            super::pictures::INDEX
+        );
+    }
+    let _ = writeln!(
+        s,
+        "## Sampled parameters\n\n| column | distribution | observed min | observed max |\n|---|---|---|---|"
+    );
+    if let Some(t) = &c.table {
+        let _ = writeln!(
+            s,
+            "| {} | the rows of the design table in campaign.toml | | |",
+            t.keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ")
+        );
+    }
+    for p in &c.sampled {
+        let o = st.columns.get(&p.key);
+        let _ = writeln!(
+            s,
+            "| `{}` | {} | {} | {} |",
+            p.key,
+            describe_dist(c, &p.key, &p.dist),
+            o.map_or("–".into(), |o| format!("{:.6e}", o.min)),
+            o.map_or("–".into(), |o| format!("{:.6e}", o.max))
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nEvery other scene parameter is a column too (fixed for the campaign); units are in each field's metadata (`unit`).\n"
+    );
+    for spec in &c.specs {
+        if let crate::params::Kind::Codes { alphabet, .. } = spec.kind {
+            let letters: Vec<String> = alphabet.chars().enumerate().map(|(k, ch)| format!("{k} = `{ch}`")).collect();
+            let _ = writeln!(
+                s,
+                "`{}` is a voxel map stored as fixed_size_list<int8> of {} codes, row-major with row 0 at the bottom (field metadata `shape`, `alphabet`): {}; null where the map is left empty.\n",
+                spec.key,
+                c.grid_len(spec),
+                letters.join(", ")
+            );
+        }
+    }
+    let _ = writeln!(s, "## Outputs\n\n| column | type | shape |\n|---|---|---|");
+    for n in &c.scalars {
+        let _ = writeln!(s, "| `{}` | float64, null on failure | () |", super::writer::scalar_column(n));
+    }
+    for co in &c.curves {
+        for col in &co.columns {
+            let _ = writeln!(
+                s,
+                "| `{}` | fixed_size_list<float64>, null on failure | ({},) |",
+                super::writer::curve_column(&co.name, col),
+                co.points
+            );
+        }
+    }
+    for f in &c.fields {
+        let _ = writeln!(
+            s,
+            "| `{}` | fixed_size_list<float64>, null on failure (snapshot {}) | ({},) |",
+            super::writer::field_column(&f.name),
+            f.snapshot,
+            f.len
+        );
+    }
+    for a in &c.arrays {
+        let dims = a.shape.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "| `{}` | fixed_size_list<float64> of {} ({}), null on failure; values in {}, axes: {} | ({dims}) |",
+            super::writer::array_column(a.decl.name),
+            a.values(),
+            a.decl.doc,
+            a.decl.unit,
+            a.decl.axes
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nAlso: `index`, `seed`, `split`, `status` (ok/failed), `reason`, `reason_class` (one of a fixed set, null when ok), `steps`, `newton_iterations`, `cutbacks`, `final_residual`, `wall_time_s` (the only column that differs between identical reruns).\n"
+    );
+    let _ = writeln!(s, "## Failures by class\n");
+    if st.failures_by_class.is_empty() {
+        let _ = writeln!(s, "none\n");
+    } else {
+        let _ = writeln!(s, "| reason_class | rows |\n|---|---|");
+        for (r, n) in &st.failures_by_class {
+            let _ = writeln!(s, "| `{r}` | {n} |");
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(s, "## Failures by reason\n");
+    if st.failures_by_reason.is_empty() {
+        let _ = writeln!(s, "none\n");
+    } else {
+        let _ = writeln!(s, "| reason (numbers as #) | rows |\n|---|---|");
+        for (r, n) in &st.failures_by_reason {
+            let _ = writeln!(s, "| {} | {n} |", r.replace('|', "/"));
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "## Loading\n\n```python\nimport pyarrow.dataset as ds\ntable = ds.dataset(\"shards\", format=\"parquet\").to_table()\n\nimport polars as pl\ndf = pl.scan_parquet(\"shards/*.parquet\").filter(pl.col(\"status\") == \"ok\").collect()\n\nfrom datasets import load_dataset  # the front matter above names the shards and features\nhf = load_dataset(\"<this folder>\")\n\n# numpy arrays (reshaped by the `shape` metadata), streaming by row group (a PyTorch\n# IterableDataset when torch is importable) and JAX batches: pip install ./python\nimport morphgen_data\n```\n\n`croissant.json` describes the columns (units included), the files (SHA-256) and the record set in Croissant 1.0.\n\nRe-run and check one row: `morphgen spot-check <this folder> --index K`."
+    );
+    s
 }

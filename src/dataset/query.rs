@@ -6,7 +6,8 @@
 //! without polars can still check what it wrote.
 
 use super::campaign::Campaign;
-use super::generate::{self, Manifest};
+use super::generate;
+use super::manifest::{self, Manifest};
 use super::{row, writer};
 use arrow_array::cast::AsArray;
 use arrow_array::types::UInt64Type;
@@ -41,7 +42,7 @@ fn scan(dir: &Path) -> Result<LazyFrame, String> {
 
 pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
     super::links::refuse_links(dir)?;
-    let m = generate::read_manifest(dir)?
+    let m = manifest::read_manifest(dir)?
         .ok_or_else(|| format!("{}: no manifest.json (not a morphgen dataset)", dir.display()))?;
     let text = std::fs::read_to_string(dir.join("campaign.toml"))
         .map_err(|e| format!("cannot read {}: {e}", dir.join("campaign.toml").display()))?;
@@ -83,11 +84,14 @@ pub struct SpotCheck {
     /// Columns whose stored and recomputed values differ (wall_time_s excluded).
     pub differing: Vec<String>,
     pub status: String,
+    /// Why no results were written: the rerun gave no scene output (an invalid sample, or a
+    /// scene that stopped with an error); `None` when they were.
+    pub no_output: Option<String>,
 }
 
-/// Re-runs the selected sample and compares it with the stored row, column by column
-/// (everything but wall time must be bit-identical); writes the sample's results
-/// (pictures, VTU) to `out`.
+/// Re-runs the selected sample under the campaign's budget and compares it with the
+/// stored row, column by column (everything but wall time must be bit-identical); writes
+/// the results (pictures, VTU) of that same run to `out`.
 pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, String> {
     let (c, _) = load_campaign(dir)?;
     let found = find(&c, dir, sel)?;
@@ -99,7 +103,7 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
         .and_then(|a| a.as_primitive_opt::<UInt64Type>())
         .map(|a| a.value(0))
         .ok_or("missing index")?;
-    let fresh = row::compute(&c, index);
+    let row::Run { row: fresh, output } = row::compute(&c, index);
     let recomputed = writer::batch(&c, &writer::schema(&c), std::slice::from_ref(&fresh))?;
     let mut differing = Vec::new();
     for field in stored.schema().fields() {
@@ -114,19 +118,23 @@ pub fn spot_check(dir: &Path, sel: &Selector, out: &Path) -> Result<SpotCheck, S
             differing.push(name.clone());
         }
     }
-    // Pictures and VTU of the sample.
-    let (result, wall) = crate::output::folder::simulate(c.scene.as_ref(), &fresh.params).map_err(|e| e.to_string())?;
-    crate::output::folder::write_results(
-        out,
-        c.scene.as_ref(),
-        &fresh.params,
-        Some(&c.fidelity),
-        &result,
-        wall,
-        &c.text,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(SpotCheck { index, identical: differing.is_empty(), differing, status: fresh.status.to_string() })
+    let no_output = match &output {
+        Some(result) => {
+            crate::output::folder::write_results(
+                out,
+                c.scene.as_ref(),
+                &fresh.params,
+                Some(&c.fidelity),
+                result,
+                fresh.wall_time_s,
+                &c.text,
+            )
+            .map_err(|e| e.to_string())?;
+            None
+        }
+        None => Some(fresh.reason.clone().unwrap_or_else(|| "the scene gave no output".into())),
+    };
+    Ok(SpotCheck { index, identical: differing.is_empty(), differing, status: fresh.status.to_string(), no_output })
 }
 
 /// Text report: counts, failures by reason, per-parameter coverage, output statistics.
@@ -253,7 +261,7 @@ fn one_row_listing(dir: &Path, df: &DataFrame) -> Result<String, String> {
 pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
     let (c, m) = load_campaign(dir)?;
     let mut problems = Vec::new();
-    if m.campaign_sha256 != generate::sha256_hex(c.text.as_bytes()) {
+    if m.campaign_sha256 != manifest::sha256_hex(c.text.as_bytes()) {
         problems.push("campaign.toml does not match the manifest's campaign checksum".to_string());
     }
     if !m.complete {
@@ -304,13 +312,13 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
         }
     }
     for k in &shards {
-        let rel = generate::shard_file(*k);
+        let rel = manifest::shard_file(*k);
         let Some(e) = m.shards.iter().find(|e| e.file == rel) else {
             problems.push(format!("shard {rel} is missing from the manifest"));
             continue;
         };
         let path: PathBuf = dir.join(&e.file);
-        match generate::file_sha256(&path) {
+        match manifest::file_sha256(&path) {
             Err(err) => {
                 problems.push(format!("{}: {err}", e.file));
                 continue;
@@ -324,7 +332,7 @@ pub fn validate(dir: &Path) -> Result<Vec<String>, String> {
             }
             Ok(_) => {}
         }
-        if let Err(why) = generate::check_provenance(&path, e) {
+        if let Err(why) = manifest::check_provenance(&path, e) {
             problems.push(format!("{}: {why}", e.file));
         }
         let opened = std::fs::File::open(&path)
@@ -439,10 +447,10 @@ fn check_summaries(dir: &Path, m: &Manifest) -> Vec<String> {
     let mut recorded = vec![("stats.json", &want.stats), ("README.md", &want.card)];
     // Checked where the manifest recorded it (manifests of older builds did not).
     if let Some(sha) = &want.croissant {
-        recorded.push((super::publish::CROISSANT, sha));
+        recorded.push((super::manifest::CROISSANT, sha));
     }
     for (name, sha) in recorded {
-        match generate::file_sha256(&dir.join(name)) {
+        match manifest::file_sha256(&dir.join(name)) {
             Err(e) => problems.push(format!("{name}: missing or unreadable ({e}); {rewrite}")),
             Ok(h) if h != *sha => {
                 problems.push(format!("{name}: SHA-256 {h} differs from the manifest's {sha}; {rewrite}"))
@@ -459,7 +467,7 @@ fn missing_shards(dir: &Path, c: &Campaign, m: &Manifest) -> Vec<String> {
     let task = m.cluster_shard.as_deref().and_then(generate::Shard::parse).unwrap_or(generate::Shard::WHOLE);
     (0..c.n_shards())
         .filter(|k| task.owns(*k))
-        .map(generate::shard_file)
+        .map(manifest::shard_file)
         .filter(|f| !m.shards.iter().any(|e| &e.file == f) || !dir.join(f).exists())
         .collect()
 }
@@ -627,7 +635,7 @@ pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Resu
     let chosen = spread_choice(&indices, k);
     let schema = writer::schema(&c);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
-    let fresh: Vec<row::Row> = pool.install(|| chosen.par_iter().map(|&i| row::compute(&c, i)).collect());
+    let fresh: Vec<row::Row> = pool.install(|| chosen.par_iter().map(|&i| row::compute(&c, i).row).collect());
     let mut cols: Vec<ColumnDrift> = schema
         .fields()
         .iter()
@@ -638,7 +646,7 @@ pub fn drift_check(dir: &Path, k: usize, tolerance: f64, threads: usize) -> Resu
     for (i, r) in chosen.iter().zip(&fresh) {
         let e = m.shards.iter().find(|e| (e.index_lo..e.index_hi).contains(i)).ok_or("index not in any shard")?;
         let path = dir.join(&e.file);
-        let sha = generate::file_sha256(&path).map_err(|err| format!("{}: {err}", e.file))?;
+        let sha = manifest::file_sha256(&path).map_err(|err| format!("{}: {err}", e.file))?;
         if sha != e.sha256 {
             return Err(format!(
                 "{}: SHA-256 {sha} differs from the manifest's {} (run `morphgen validate`)",

@@ -1,6 +1,6 @@
 //! One dataset row: a sample's inputs, outputs, status and solver statistics.
 
-use super::campaign::Campaign;
+use super::campaign::{Campaign, Sample};
 use crate::fe::stepping::{ReasonClass, Status};
 use crate::params::Params;
 use crate::scene::SceneOutput;
@@ -114,11 +114,18 @@ fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, (ReasonClass, Str
     Ok((scalars, curves, fields, arrays))
 }
 
-/// Runs sample `index`. Never panics on a solver failure: the row says why.
-pub fn compute(c: &Campaign, index: u64) -> Row {
+/// A sample's row and what the scene returned (absent when the sample was invalid or the
+/// scene stopped with an error), so a caller drawing its results uses this very run.
+pub struct Run {
+    pub row: Row,
+    pub output: Option<SceneOutput>,
+}
+
+/// Runs sample `index` under the campaign's budget. Never panics on a solver failure: the
+/// row says why.
+pub fn compute(c: &Campaign, index: u64) -> Run {
     let t0 = Instant::now();
-    let seed = super::design::sample_seed(c.seed, index);
-    let split = super::design::split(c.seed, index, c.split);
+    let Sample { seed, split, params, .. } = c.sample(index);
     let n_curves: usize = c.curves.iter().map(|x| x.columns.len()).sum();
     let mut row = Row {
         index,
@@ -139,19 +146,19 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
         wall_time_s: 0.0,
     };
     let (result, over) = crate::budget::run(c.budget, || {
-        c.params_of(index).and_then(|p| {
+        params.and_then(|p| {
             row.params = p;
             c.scene.run(&row.params)
         })
     });
-    let failure = match result {
-        Err(e) => Some((ReasonClass::InvalidSample, format!("invalid sample: {e}"))),
+    let (failure, output) = match result {
+        Err(e) => (Some((ReasonClass::InvalidSample, format!("invalid sample: {e}"))), None),
         Ok(out) => {
             row.steps = out.report.steps as u64;
             row.newton_iterations = out.report.newton_iterations as u64;
             row.cutbacks = out.report.cutbacks as u64;
             row.final_residual = out.report.final_residual;
-            match &out.report.status {
+            let failure = match &out.report.status {
                 Status::Failed(class, r) => Some((*class, r.clone())),
                 Status::Ok => match outputs(c, &out) {
                     Ok((s, cv, fv, av)) => {
@@ -163,7 +170,8 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
                     }
                     Err(e) => Some(e),
                 },
-            }
+            };
+            (failure, Some(out))
         }
     };
     match (failure, over) {
@@ -180,7 +188,7 @@ pub fn compute(c: &Campaign, index: u64) -> Row {
         (Some((class, why)), None) => (row.reason_class, row.reason) = (Some(class), Some(why)),
     }
     row.wall_time_s = t0.elapsed().as_secs_f64();
-    row
+    Run { row, output }
 }
 
 #[cfg(test)]
@@ -248,11 +256,11 @@ scalars = ["tip_y_end"]
 arrays = ["shape", "curvature"]
 "#;
         let mut c = super::Campaign::parse(text).unwrap();
-        let plain = super::compute(&c, 0);
+        let plain = super::compute(&c, 0).row;
         assert_eq!(plain.status, "ok", "{:?}", plain.reason);
         assert!(plain.arrays.iter().all(|a| a.is_some()));
         c.scene = Box::new(SwallowsTheStop(c.scene));
-        let r = super::compute(&c, 0);
+        let r = super::compute(&c, 0).row;
         assert_eq!((r.status, r.reason_class), ("failed", Some(super::ReasonClass::BudgetExceeded)), "{:?}", r.reason);
         assert!(r.scalars.iter().all(|v| v.is_none()) && r.curves.iter().all(|v| v.is_none()));
         assert!(r.fields.iter().all(|v| v.is_none()));

@@ -115,7 +115,7 @@ pub fn read_file(
     if bytes.len() as u64 > MAX_TABLE_BYTES {
         return Err(too_big(bytes.len() as u64));
     }
-    let sha = super::generate::sha256_hex(&bytes);
+    let sha = super::manifest::sha256_hex(&bytes);
     let (header, cells) = match ext {
         "csv" => read_csv(&bytes, path)?,
         _ => read_parquet(bytes, path, specs, base)?,

@@ -404,7 +404,7 @@ pub fn campaign_difference(c: &Campaign, kv: &arrow_schema::Metadata) -> Result<
     // Shards of older builds record only the campaign text (all of it).
     let text = get("morphgen.campaign");
     let sha =
-        get(CAMPAIGN_SHA256).map(String::from).or_else(|| text.map(|t| super::generate::sha256_hex(t.as_bytes())));
+        get(CAMPAIGN_SHA256).map(String::from).or_else(|| text.map(|t| super::manifest::sha256_hex(t.as_bytes())));
     let Some(sha) = sha else {
         return Err("its metadata records no campaign".into());
     };
@@ -415,7 +415,7 @@ pub fn campaign_difference(c: &Campaign, kv: &arrow_schema::Metadata) -> Result<
     if matches!(c.design, Design::Iid | Design::Sobol) {
         let identity = match get(CAMPAIGN_IDENTITY) {
             Some(i) => Some(i.to_string()),
-            None => text.and_then(|t| super::generate::campaign_identity(t).ok()),
+            None => text.and_then(|t| super::manifest::campaign_identity(t).ok()),
         };
         if identity.as_deref() == Some(c.identity.as_str()) {
             return Ok(());
