@@ -556,8 +556,12 @@ fn cmd_spot_check(args: SpotCheckArgs) -> Result<(), Error> {
     let r = query::spot_check(&dataset, &sel, &out).map_err(Error::Input)?;
     if r.identical {
         match &r.no_output {
-            None => say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display()),
-            Some(why) => say!("row {}: recomputed bit-identically (status {}); no results to write: {why}", r.index, r.status),
+            None => {
+                say!("row {}: recomputed bit-identically (status {}); results in {}", r.index, r.status, out.display())
+            }
+            Some(why) => {
+                say!("row {}: recomputed bit-identically (status {}); no results to write: {why}", r.index, r.status)
+            }
         }
         Ok(())
     } else {

@@ -73,11 +73,7 @@ impl SummariesSha256 {
     /// The checksums of `dir`'s stats.json, README.md and croissant.json as they are on disk.
     pub fn of(dir: &Path) -> Result<Self, String> {
         let sha = |f: &str| file_sha256(&dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
-        Ok(Self {
-            stats: sha("stats.json")?,
-            card: sha("README.md")?,
-            croissant: Some(sha(CROISSANT)?),
-        })
+        Ok(Self { stats: sha("stats.json")?, card: sha("README.md")?, croissant: Some(sha(CROISSANT)?) })
     }
 }
 

@@ -121,10 +121,8 @@ mod tests {
     /// `LAYERS` (an import loop in the making) fails here, naming both.
     #[test]
     fn no_module_imports_one_above_it() {
-        let declared: Vec<&str> = include_str!("mod.rs")
-            .lines()
-            .filter_map(|l| l.strip_prefix("pub mod ")?.strip_suffix(';'))
-            .collect();
+        let declared: Vec<&str> =
+            include_str!("mod.rs").lines().filter_map(|l| l.strip_prefix("pub mod ")?.strip_suffix(';')).collect();
         let mut listed: Vec<&str> = LAYERS.to_vec();
         listed.sort_unstable();
         assert_eq!(declared, listed, "every module of dataset/ has its place in LAYERS");
