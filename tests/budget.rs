@@ -146,6 +146,17 @@ fn an_overrun_is_a_failed_row_of_class_budget_exceeded() {
         let text = String::from_utf8_lossy(&o.stdout);
         assert!(text.contains("failures by class") && text.contains("budget_exceeded"), "{text}");
         assert!(bin().arg("validate").arg(&ds).output().unwrap().status.success());
+        if name == "steps" {
+            // spot-check reruns the row under the same budget and draws from that run, not
+            // from a second one without a budget (which would finish ok).
+            let spot = d.join("spot");
+            let o = bin().arg("spot-check").arg(&ds).args(["--index", "1", "--out"]).arg(&spot).output().unwrap();
+            assert!(o.status.success(), "{}", stderr(&o));
+            assert!(String::from_utf8_lossy(&o.stdout).contains("bit-identically (status failed)"), "{o:?}");
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(spot.join("summary.json")).unwrap()).unwrap();
+            assert_eq!(summary["solve"]["reason_class"], "budget_exceeded", "{summary}");
+        }
     }
     // The default budget changes nothing for the campaign: every row ok, no class.
     let cfg = write(&d, "plain.toml", &beam);

@@ -1,7 +1,7 @@
 //! One dataset row: a sample's inputs, outputs, status and solver statistics.
 
 use super::campaign::{Campaign, Sample};
-use crate::fe::stepping::{ReasonClass, Status};
+use crate::fe::stepping::{ReasonClass, SolveReport, Status};
 use crate::params::Params;
 use crate::scene::SceneOutput;
 use std::time::Instant;
@@ -114,8 +114,9 @@ fn outputs(c: &Campaign, out: &SceneOutput) -> Result<Outputs, (ReasonClass, Str
     Ok((scalars, curves, fields, arrays))
 }
 
-/// A sample's row and what the scene returned (absent when the sample was invalid or the
-/// scene stopped with an error), so a caller drawing its results uses this very run.
+/// A sample's row and what the scene returned, so a caller drawing its results uses this
+/// very run: absent when the sample was invalid or the scene stopped with an error, except
+/// over the budget, where it is the failed run's (status `budget_exceeded`, as the row's).
 pub struct Run {
     pub row: Row,
     pub output: Option<SceneOutput>,
@@ -151,7 +152,7 @@ pub fn compute(c: &Campaign, index: u64) -> Run {
             c.scene.run(&row.params)
         })
     });
-    let (failure, output) = match result {
+    let (failure, mut output) = match result {
         Err(e) => (Some((ReasonClass::InvalidSample, format!("invalid sample: {e}"))), None),
         Ok(out) => {
             row.steps = out.report.steps as u64;
@@ -179,6 +180,11 @@ pub fn compute(c: &Campaign, index: u64) -> Run {
         // However the scene reported the stop (an error, a failed status, or not at all
         // when a search swallowed it), an overrun is the cause: the budget says which limit.
         (_, Some(why)) => {
+            // The output says so too (as `morphgen run` has it), so results drawn from it
+            // are those of a failed run.
+            let mut out = output.take().unwrap_or_else(|| SceneOutput::failed(SolveReport::new(0.0)));
+            out.report.status = Status::Failed(ReasonClass::BudgetExceeded, why.clone());
+            output = Some(out);
             (row.reason_class, row.reason) = (Some(ReasonClass::BudgetExceeded), Some(why));
             row.scalars.iter_mut().for_each(|v| *v = None);
             row.curves.iter_mut().for_each(|v| *v = None);
