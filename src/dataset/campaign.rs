@@ -101,18 +101,136 @@ fn check_keys(t: &toml::Table, ctx: &str, allowed: &[&str]) -> Result<(), String
     Ok(())
 }
 
-fn positive_int(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, max: i64) -> Result<i64, String> {
-    let v = match (t.get(key), default) {
-        (Some(v), _) => v
-            .as_integer()
-            .ok_or_else(|| format!("key `{ctx}.{key}`: expected an integer, found `{v}`; allowed [1, {max}]"))?,
-        (None, Some(d)) => d,
-        (None, None) => return Err(format!("missing key `{ctx}.{key}`")),
-    };
+/// `[campaign]`. Every field is optional to serde: a missing key gets its default or its
+/// message where the section is read, so each message names the key.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CampaignSection {
+    /// For people: checked to be a string, kept only in the campaign text.
+    #[serde(rename = "name")]
+    _name: Option<String>,
+    scene: Option<String>,
+    samples: Option<i64>,
+    seed: Option<i64>,
+    design: Option<String>,
+    shard_rows: Option<i64>,
+    row_group_rows: Option<i64>,
+    /// A preset name or a `{ tolerance, output }` table (`levels::choose_from`).
+    fidelity: Option<toml::Value>,
+    table: Option<String>,
+    table_keys: Option<Vec<String>>,
+    max_steps: Option<i64>,
+    max_sample_seconds: Option<f64>,
+}
+
+/// `[outputs]`. Curves and fields are lists of tables, each read as its own section so
+/// that its messages name `outputs.curves.…` / `outputs.fields.…`.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OutputsSection {
+    scalars: Option<Vec<String>>,
+    curves: Option<Vec<toml::Value>>,
+    fields: Option<Vec<toml::Value>>,
+    arrays: Option<Vec<String>>,
+}
+
+/// One `[[outputs.curves]]` entry.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CurveSection {
+    name: Option<String>,
+    columns: Option<Vec<String>>,
+    points: Option<i64>,
+}
+
+/// One `[[outputs.fields]]` entry.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FieldSection {
+    name: Option<String>,
+    snapshot: Option<i64>,
+}
+
+/// `[split]`: the train, val and test fractions.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SplitSection {
+    train: Option<f64>,
+    val: Option<f64>,
+    test: Option<f64>,
+}
+
+/// `[table]`: the rows of a table design inlined into the campaign text.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableSection {
+    columns: Option<Vec<String>>,
+    rows: Option<Vec<Vec<String>>>,
+}
+
+/// The keys a section type takes, in declaration order, as serde's derive lists them
+/// (so the unknown-key message and the type cannot disagree).
+fn fields_of<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+    use serde::de::{Error as _, Visitor, value::Error};
+    struct Probe<'a>(&'a mut &'static [&'static str]);
+    impl<'de> serde::Deserializer<'de> for Probe<'_> {
+        type Error = Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Error> {
+            Err(Error::custom("not a struct"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Error> {
+            *self.0 = fields;
+            Err(Error::custom("fields taken"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+            option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
+        }
+    }
+    let mut fields: &'static [&'static str] = &[];
+    let _ = T::deserialize(Probe(&mut fields));
+    fields
+}
+
+/// Reads section `t` (named `ctx` in messages) into its type: an unknown key is named
+/// with the keys the type takes, a value of the wrong type by `bad(key, value)` (serde's
+/// own message names the type it wanted but not the key, nor what is allowed).
+fn section<T: serde::de::DeserializeOwned>(
+    t: &toml::Table,
+    ctx: &str,
+    bad: impl Fn(&str, &toml::Value) -> String,
+) -> Result<T, String> {
+    check_keys(t, ctx, fields_of::<T>())?;
+    t.clone().try_into::<T>().map_err(|e| {
+        // Every field is optional, so the key whose value alone fails is the wrong one.
+        let alone = |k: &String, v: &toml::Value| toml::Table::from_iter([(k.clone(), v.clone())]).try_into::<T>();
+        t.iter().find(|(k, v)| alone(k, v).is_err()).map_or_else(|| format!("[{ctx}]: {e}"), |(k, v)| bad(k, v))
+    })
+}
+
+/// A section that must be a table, or `missing` (a value of another type in its place
+/// is as good as none).
+fn section_table<'a>(root: &'a toml::Table, name: &str, missing: &str) -> Result<&'a toml::Table, String> {
+    root.get(name).and_then(|v| v.as_table()).ok_or_else(|| missing.to_string())
+}
+
+/// An integer key that must lie in [1, max]: `default` where it is absent.
+fn bounded(v: Option<i64>, key: &str, default: Option<i64>, max: i64) -> Result<i64, String> {
+    let v = v.or(default).ok_or_else(|| format!("missing key `{key}`"))?;
     if v < 1 || v > max {
-        return Err(format!("key `{ctx}.{key}`: value {v} is out of range; allowed [1, {max}]"));
+        return Err(format!("key `{key}`: value {v} is out of range; allowed [1, {max}]"));
     }
     Ok(v)
+}
+
+/// The message of an integer key in [1, max] given a value of another type.
+fn not_integer(key: &str, v: &toml::Value, max: i64) -> String {
+    format!("key `{key}`: expected an integer, found `{v}`; allowed [1, {max}]")
 }
 
 impl Campaign {
@@ -126,70 +244,66 @@ impl Campaign {
     pub fn parse_at(text: &str, dir: Option<&Path>) -> Result<Self, String> {
         let root: toml::Table = crate::params::parse_toml(text)?;
         check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split", "table"])?;
-        let c = root.get("campaign").and_then(|v| v.as_table()).ok_or("missing section [campaign]")?;
-        check_keys(
-            c,
-            "campaign",
-            &[
-                "name",
-                "scene",
-                "samples",
-                "seed",
-                "design",
-                "shard_rows",
-                "row_group_rows",
-                "fidelity",
-                "table",
-                "table_keys",
-                "max_steps",
-                "max_sample_seconds",
-            ],
-        )?;
         let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
-        let scene_v = get(c, "scene", "campaign")?;
-        let name = scene_v.as_str().ok_or_else(|| {
-            format!(
-                "key `campaign.scene`: expected a scene name string, found {} `{scene_v}`; scenes: {}",
-                scene_v.type_str(),
-                names.join(", ")
-            )
-        })?;
+        let c: CampaignSection =
+            section(section_table(&root, "campaign", "missing section [campaign]")?, "campaign", |k, v| match k {
+                "scene" => format!(
+                    "key `campaign.scene`: expected a scene name string, found {} `{v}`; scenes: {}",
+                    v.type_str(),
+                    names.join(", ")
+                ),
+                "samples" => not_integer("campaign.samples", v, MAX_SAMPLES),
+                "shard_rows" | "row_group_rows" => not_integer(&format!("campaign.{k}"), v, 1_000_000),
+                "max_steps" => not_integer("campaign.max_steps", v, crate::budget::MAX_STEPS_LIMIT as i64),
+                "seed" => format!("key `campaign.seed`: value `{v}` must be a non-negative integer"),
+                "design" => format!(
+                    "key `campaign.design`: value {v} is not allowed; allowed one of iid, lhs, sobol, table"
+                ),
+                "max_sample_seconds" => format!(
+                    "key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {:e}] s",
+                    crate::budget::MAX_SECONDS_LIMIT
+                ),
+                "table" => format!(
+                    "key `campaign.table`: expected the path of the CSV or Parquet file of designs, found {} `{v}`",
+                    v.type_str()
+                ),
+                "table_keys" => "key `campaign.table_keys`: expected a list of parameter keys".to_string(),
+                _ => format!("key `campaign.{k}`: expected a string, found {} `{v}`", v.type_str()),
+            })?;
+        let name = c.scene.as_deref().ok_or("missing key `campaign.scene`")?;
         let scene = scene::find(name)
             .ok_or_else(|| format!("key `campaign.scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
         let specs = scene.specs();
-        let design_s = c.get("design").and_then(|v| v.as_str()).unwrap_or("sobol");
+        let design_s = c.design.as_deref().unwrap_or("sobol");
         let design = Design::parse(design_s).ok_or_else(|| {
             format!("key `campaign.design`: value \"{design_s}\" is not allowed; allowed one of iid, lhs, sobol, table")
         })?;
         // A table gives the sample count by its rows.
-        let samples = if design == Design::Table && !c.contains_key("samples") {
+        let samples = if design == Design::Table && c.samples.is_none() {
             0
         } else {
-            positive_int(c, "samples", "campaign", None, MAX_SAMPLES)? as u64
+            bounded(c.samples, "campaign.samples", None, MAX_SAMPLES)? as u64
         };
-        let seed_v = get(c, "seed", "campaign")?;
-        let seed = seed_v
-            .as_integer()
-            .filter(|s| *s >= 0)
-            .ok_or_else(|| format!("key `campaign.seed`: value `{seed_v}` must be a non-negative integer"))?
-            as u64;
+        let seed = c.seed.ok_or("missing key `campaign.seed`")?;
+        let seed = u64::try_from(seed)
+            .map_err(|_| format!("key `campaign.seed`: value `{seed}` must be a non-negative integer"))?;
         if design == Design::Sobol && samples > u32::MAX as u64 {
             return Err(format!("key `campaign.samples`: {samples} exceeds the Sobol design's 2^32 points"));
         }
-        let shard_rows = positive_int(c, "shard_rows", "campaign", Some(256), 1_000_000)? as u64;
-        let row_group_rows = positive_int(c, "row_group_rows", "campaign", Some(64), 1_000_000)? as usize;
+        let shard_rows = bounded(c.shard_rows, "campaign.shard_rows", Some(256), 1_000_000)? as u64;
+        let row_group_rows = bounded(c.row_group_rows, "campaign.row_group_rows", Some(64), 1_000_000)? as usize;
         let mut budget = crate::budget::Limits::new("campaign.max_steps", "campaign.max_sample_seconds");
         let max = crate::budget::MAX_STEPS_LIMIT as i64;
-        budget.max_steps = positive_int(c, "max_steps", "campaign", Some(budget.max_steps as i64), max)? as u64;
-        if let Some(v) = c.get("max_sample_seconds") {
+        budget.max_steps = bounded(c.max_steps, "campaign.max_steps", Some(budget.max_steps as i64), max)? as u64;
+        if let Some(x) = c.max_sample_seconds {
             let top = crate::budget::MAX_SECONDS_LIMIT;
-            budget.max_seconds = v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .filter(|x| *x > 0.0 && *x <= top)
-                .ok_or_else(|| {
-                    format!("key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {top:e}] s")
-                })?;
+            if !(x > 0.0 && x <= top) {
+                let v = root.get("campaign").and_then(|c| c.get("max_sample_seconds")).map_or(x.to_string(), |v| v.to_string());
+                return Err(format!(
+                    "key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {top:e}] s"
+                ));
+            }
+            budget.max_seconds = x;
         }
 
         let empty = toml::Table::new();
@@ -199,7 +313,7 @@ impl Campaign {
         };
         // The preset sets the numerical knobs; [fixed] overrides any of them.
         // A tolerance instead of a preset name chooses the cheapest measured setting.
-        let (fidelity, choice) = match c.get("fidelity") {
+        let (fidelity, choice) = match &c.fidelity {
             Some(toml::Value::Table(t)) => {
                 let ch = super::levels::choose_from(scene.as_ref(), t)?;
                 (ch.preset, Some(ch))
@@ -248,7 +362,7 @@ impl Campaign {
                 return Err("[sample]: a table design takes every varied key from its table; allowed: no [sample] sections with design = \"table\"".into());
             }
             let Some(inline) = root.get("table") else {
-                let path = c.get("table").and_then(|v| v.as_str()).ok_or(
+                let path = c.table.as_deref().ok_or(
                     "missing key `campaign.table` (the CSV or Parquet file of designs, one row per sample) for design = \"table\"",
                 )?;
                 let dir = dir.ok_or_else(|| {
@@ -258,9 +372,9 @@ impl Campaign {
                 let full = format!("{text}{}", super::table::inline_section(path, &sha, &header, &cells));
                 return Self::parse_at(&full, None);
             };
-            Some(parse_inline_table(inline, &specs, c, name)?)
+            Some(parse_inline_table(inline, &specs, c.table_keys.as_deref(), name)?)
         } else {
-            if root.contains_key("table") || c.contains_key("table") {
+            if root.contains_key("table") || c.table.is_some() {
                 return Err(format!(
                     "key `campaign.table`: only for design = \"table\", found design = \"{design_s}\""
                 ));
@@ -322,91 +436,72 @@ impl Campaign {
         if decl.scalars.is_empty() && decl.curves.is_empty() && scene.arrays().is_empty() {
             return Err(format!("key `campaign.scene`: scene {name} declares no dataset outputs"));
         }
-        let o = root.get("outputs").and_then(|v| v.as_table()).ok_or("missing section [outputs]")?;
-        check_keys(o, "outputs", &["scalars", "curves", "fields", "arrays"])?;
+        let o: OutputsSection =
+            section(section_table(&root, "outputs", "missing section [outputs]")?, "outputs", |k, _| match k {
+                "curves" => "key `outputs.curves`: expected a list of { name, columns, points } tables".to_string(),
+                "fields" => "key `outputs.fields`: expected a list of { name, snapshot } tables".to_string(),
+                _ => format!("key `outputs.{k}`: expected a list of names"),
+            })?;
         let mut scalars = Vec::new();
-        if let Some(v) = o.get("scalars") {
-            let arr = v.as_array().ok_or("key `outputs.scalars`: expected a list of names")?;
-            for s in arr {
-                let s = s.as_str().ok_or("key `outputs.scalars`: expected a list of names")?;
-                if !decl.scalars.contains(&s) {
-                    return Err(format!(
-                        "key `outputs.scalars`: scene {name} has no scalar \"{s}\"; available: {}",
-                        decl.scalars.join(", ")
-                    ));
-                }
-                scalars.push(s.to_string());
+        for s in o.scalars.unwrap_or_default() {
+            if !decl.scalars.contains(&s.as_str()) {
+                return Err(format!(
+                    "key `outputs.scalars`: scene {name} has no scalar \"{s}\"; available: {}",
+                    decl.scalars.join(", ")
+                ));
             }
+            scalars.push(s);
         }
         let mut curves = Vec::new();
-        if let Some(v) = o.get("curves") {
-            let arr =
-                v.as_array().ok_or("key `outputs.curves`: expected a list of { name, columns, points } tables")?;
-            for c in arr {
-                let t = c.as_table().ok_or("key `outputs.curves`: expected { name, columns, points } tables")?;
-                check_keys(t, "outputs.curves", &["name", "columns", "points"])?;
-                let cname =
-                    get(t, "name", "outputs.curves")?.as_str().ok_or("key `outputs.curves.name`: expected a string")?;
-                let Some((_, cols)) = decl.curves.iter().find(|(n, _)| *n == cname) else {
-                    let avail: Vec<&str> = decl.curves.iter().map(|c| c.0).collect();
-                    return Err(format!(
-                        "key `outputs.curves.name`: scene {name} has no curve \"{cname}\"; available: {}",
-                        avail.join(", ")
-                    ));
-                };
-                let columns: Vec<String> = match t.get("columns") {
-                    None => cols.iter().map(|c| c.to_string()).collect(),
-                    Some(v) => {
-                        let a = v.as_array().ok_or("key `outputs.curves.columns`: expected a list of column names")?;
-                        let mut out = Vec::new();
-                        for x in a {
-                            let x =
-                                x.as_str().ok_or("key `outputs.curves.columns`: expected a list of column names")?;
-                            if !cols.contains(&x) {
-                                return Err(format!(
-                                    "key `outputs.curves.columns`: curve {cname} has no column \"{x}\"; available: {}",
-                                    cols.join(", ")
-                                ));
-                            }
-                            out.push(x.to_string());
-                        }
-                        out
+        for c in o.curves.unwrap_or_default() {
+            let t = c.as_table().ok_or("key `outputs.curves`: expected { name, columns, points } tables")?;
+            let t: CurveSection = section(t, "outputs.curves", |k, v| match k {
+                "name" => "key `outputs.curves.name`: expected a string".to_string(),
+                "columns" => "key `outputs.curves.columns`: expected a list of column names".to_string(),
+                _ => not_integer("outputs.curves.points", v, 100_000),
+            })?;
+            let cname = t.name.ok_or("missing key `outputs.curves.name`")?;
+            let Some((_, cols)) = decl.curves.iter().find(|(n, _)| *n == cname) else {
+                let avail: Vec<&str> = decl.curves.iter().map(|c| c.0).collect();
+                return Err(format!(
+                    "key `outputs.curves.name`: scene {name} has no curve \"{cname}\"; available: {}",
+                    avail.join(", ")
+                ));
+            };
+            let columns = match t.columns {
+                None => cols.iter().map(|c| c.to_string()).collect(),
+                Some(columns) => {
+                    if let Some(x) = columns.iter().find(|x| !cols.contains(&x.as_str())) {
+                        return Err(format!(
+                            "key `outputs.curves.columns`: curve {cname} has no column \"{x}\"; available: {}",
+                            cols.join(", ")
+                        ));
                     }
-                };
-                let points = positive_int(t, "points", "outputs.curves", Some(32), 100_000)? as usize;
-                if points < 2 {
-                    return Err(format!(
-                        "key `outputs.curves.points`: value {points} is out of range; allowed [2, 100000]"
-                    ));
+                    columns
                 }
-                curves.push(CurveOut { name: cname.to_string(), columns, points });
+            };
+            let points = bounded(t.points, "outputs.curves.points", Some(32), 100_000)? as usize;
+            if points < 2 {
+                return Err(format!("key `outputs.curves.points`: value {points} is out of range; allowed [2, 100000]"));
             }
+            curves.push(CurveOut { name: cname, columns, points });
         }
         let mut field_defs = Vec::new();
-        if let Some(v) = o.get("fields") {
-            let arr = v.as_array().ok_or("key `outputs.fields`: expected a list of { name, snapshot } tables")?;
-            for f in arr {
-                let t = f.as_table().ok_or("key `outputs.fields`: expected { name, snapshot } tables")?;
-                check_keys(t, "outputs.fields", &["name", "snapshot"])?;
-                let fname =
-                    get(t, "name", "outputs.fields")?.as_str().ok_or("key `outputs.fields.name`: expected a string")?;
-                let snap = match t.get("snapshot") {
-                    None => -1,
-                    Some(x) => x
-                        .as_integer()
-                        .ok_or_else(|| format!("key `outputs.fields.snapshot`: expected an integer, found `{x}`"))?,
-                };
-                field_defs.push((fname.to_string(), snap));
-            }
+        for f in o.fields.unwrap_or_default() {
+            let t = f.as_table().ok_or("key `outputs.fields`: expected { name, snapshot } tables")?;
+            let t: FieldSection = section(t, "outputs.fields", |k, v| match k {
+                "name" => "key `outputs.fields.name`: expected a string".to_string(),
+                _ => format!("key `outputs.fields.snapshot`: expected an integer, found `{v}`"),
+            })?;
+            let fname = t.name.ok_or("missing key `outputs.fields.name`")?;
+            field_defs.push((fname, t.snapshot.unwrap_or(-1)));
         }
         let mut arrays = Vec::new();
-        if let Some(v) = o.get("arrays") {
+        if let Some(arr) = o.arrays {
             let decls = scene.arrays();
             let avail: Vec<&str> = decls.iter().map(|d| d.name).collect();
-            let arr = v.as_array().ok_or("key `outputs.arrays`: expected a list of names")?;
-            for a in arr {
-                let a = a.as_str().ok_or("key `outputs.arrays`: expected a list of names")?;
-                let decl = decls.iter().find(|d| d.name == a).ok_or_else(|| {
+            for a in &arr {
+                let decl = decls.iter().find(|d| d.name == a.as_str()).ok_or_else(|| {
                     format!(
                         "key `outputs.arrays`: scene {name} has no array \"{a}\"; available: {}",
                         if avail.is_empty() { "none".to_string() } else { avail.join(", ") }
@@ -447,14 +542,14 @@ impl Campaign {
         let mut split = [0.8, 0.1, 0.1];
         if let Some(v) = root.get("split") {
             let t = v.as_table().ok_or("key `split`: expected a [split] section")?;
-            check_keys(t, "split", &["train", "val", "test"])?;
-            for (i, k) in ["train", "val", "test"].iter().enumerate() {
-                if let Some(x) = t.get(*k) {
-                    let f = x.as_float().or_else(|| x.as_integer().map(|i| i as f64));
-                    split[i] = f
-                        .filter(|f| (0.0..=1.0).contains(f))
-                        .ok_or_else(|| format!("key `split.{k}`: value `{x}` is out of range; allowed [0, 1]"))?;
+            let out_of_range = |k: &str, v: &toml::Value| format!("key `split.{k}`: value `{v}` is out of range; allowed [0, 1]");
+            let s: SplitSection = section(t, "split", out_of_range)?;
+            for (i, (k, x)) in [("train", s.train), ("val", s.val), ("test", s.test)].into_iter().enumerate() {
+                let Some(x) = x else { continue };
+                if !(0.0..=1.0).contains(&x) {
+                    return Err(t.get(k).map_or_else(|| format!("key `split.{k}`: value {x} is out of range; allowed [0, 1]"), |v| out_of_range(k, v)));
                 }
+                split[i] = x;
             }
             let sum: f64 = split.iter().sum();
             if (sum - 1.0).abs() > 1e-9 {
@@ -675,35 +770,22 @@ fn fixed_keys_of(fixed: &toml::Table) -> Vec<String> {
     crate::params::table_keys(fixed)
 }
 
-/// The `[table]` section: `columns` and `rows` of cell strings.
+/// The `[table]` section: `columns` and `rows` of cell strings; `only` the keys
+/// `campaign.table_keys` picks.
 fn parse_inline_table(
     v: &toml::Value,
     specs: &[Spec],
-    c: &toml::Table,
+    only: Option<&[String]>,
     scene: &str,
 ) -> Result<super::table::DesignTable, String> {
     let t = v.as_table().ok_or("key `table`: expected a [table] section with `columns` and `rows`")?;
-    check_keys(t, "table", &["columns", "rows"])?;
-    let strings = |x: &toml::Value, what: &str| -> Result<Vec<String>, String> {
-        x.as_array()
-            .and_then(|a| a.iter().map(|c| c.as_str().map(String::from)).collect::<Option<Vec<_>>>())
-            .ok_or_else(|| format!("key `table.{what}`: expected a list of strings"))
-    };
-    let header = strings(get(t, "columns", "table")?, "columns")?;
-    let rows = get(t, "rows", "table")?
-        .as_array()
-        .ok_or("key `table.rows`: expected a list of rows")?
-        .iter()
-        .map(|r| strings(r, "rows"))
-        .collect::<Result<Vec<_>, _>>()?;
-    let only = match c.get("table_keys") {
-        None => None,
-        Some(v) => Some(
-            strings(v, "table_keys")
-                .map_err(|_| "key `campaign.table_keys`: expected a list of parameter keys".to_string())?,
-        ),
-    };
-    super::table::parse_rows(&header, &rows, specs, only.as_deref(), scene)
+    let t: TableSection = section(t, "table", |k, v| match (k, v.as_array()) {
+        ("rows", None) => "key `table.rows`: expected a list of rows".to_string(),
+        _ => format!("key `table.{k}`: expected a list of strings"),
+    })?;
+    let header = t.columns.ok_or("missing key `table.columns`")?;
+    let rows = t.rows.ok_or("missing key `table.rows`")?;
+    super::table::parse_rows(&header, &rows, specs, only, scene)
 }
 
 fn real_bound(spec: &Spec, def: &toml::Table, name: &str) -> Result<f64, String> {
