@@ -471,6 +471,45 @@ impl Value {
     }
 }
 
+/// A parameter read the declarations do not back: a key no spec declares, or a value
+/// read as another kind than its spec's.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("parameter `{key}` is not declared by the scene")]
+    Undeclared { key: String },
+    #[error("parameter `{key}` holds {found}, read as {wanted}")]
+    Kind { key: String, wanted: &'static str, found: &'static str },
+}
+
+impl ParamError {
+    fn kind(key: &str, wanted: &'static str, v: &Value) -> Self {
+        let found = match v {
+            Value::Real(_) => "a real",
+            Value::Integer(_) => "an integer",
+            Value::Text(_) => "a string",
+            Value::Bool(_) => "a flag",
+            Value::RealList(_) => "a list of reals",
+            Value::TextList(_) => "a list of strings",
+        };
+        ParamError::Kind { key: key.to_string(), wanted, found }
+    }
+}
+
+impl From<ParamError> for String {
+    fn from(e: ParamError) -> Self {
+        e.to_string()
+    }
+}
+
+/// The value of a read the sources are checked to make only of declared keys: a miss
+/// is a bug in the reading code, stopped in debug builds.
+fn declared<T>(read: Result<T, ParamError>, fallback: T) -> T {
+    read.unwrap_or_else(|e| {
+        debug_assert!(false, "{e}");
+        fallback
+    })
+}
+
 /// Parameter values of one scene run, keyed "section.key", defaults filled in.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Params {
@@ -536,18 +575,58 @@ impl Params {
         Ok(())
     }
 
-    pub fn real(&self, key: &str) -> f64 {
-        match self.values.get(key) {
-            Some(Value::Real(v)) => *v,
-            Some(Value::Integer(i)) => *i as f64,
-            _ => f64::NAN,
+    /// The value of `key`: every declared key has one (its default where the config sets
+    /// none), so a missing one is a key the scene does not declare.
+    pub fn value(&self, key: &str) -> Result<&Value, ParamError> {
+        self.values.get(key).ok_or_else(|| ParamError::Undeclared { key: key.to_string() })
+    }
+    pub fn try_real(&self, key: &str) -> Result<f64, ParamError> {
+        match self.value(key)? {
+            Value::Real(v) => Ok(*v),
+            Value::Integer(i) => Ok(*i as f64),
+            v => Err(ParamError::kind(key, "a number", v)),
         }
     }
-    pub fn integer(&self, key: &str) -> i64 {
-        match self.values.get(key) {
-            Some(Value::Integer(i)) => *i,
-            _ => 0,
+    pub fn try_integer(&self, key: &str) -> Result<i64, ParamError> {
+        match self.value(key)? {
+            Value::Integer(i) => Ok(*i),
+            v => Err(ParamError::kind(key, "an integer", v)),
         }
+    }
+    pub fn try_text(&self, key: &str) -> Result<&str, ParamError> {
+        match self.value(key)? {
+            Value::Text(s) => Ok(s),
+            v => Err(ParamError::kind(key, "a string", v)),
+        }
+    }
+    pub fn try_flag(&self, key: &str) -> Result<bool, ParamError> {
+        match self.value(key)? {
+            Value::Bool(b) => Ok(*b),
+            v => Err(ParamError::kind(key, "true or false", v)),
+        }
+    }
+    pub fn try_list(&self, key: &str) -> Result<&[f64], ParamError> {
+        match self.value(key)? {
+            Value::RealList(v) => Ok(v),
+            v => Err(ParamError::kind(key, "a list of numbers", v)),
+        }
+    }
+    pub fn try_texts(&self, key: &str) -> Result<&[String], ParamError> {
+        match self.value(key)? {
+            Value::TextList(v) => Ok(v),
+            v => Err(ParamError::kind(key, "a list of strings", v)),
+        }
+    }
+
+    // The plain getters are for keys the reading scene declares, with the kind it
+    // declares: those always hold a value of that kind after parsing, which
+    // `tests::every_key_a_scene_reads_is_declared_with_its_kind` checks for every read in
+    // the sources. A read of any other key goes through the `try_` getters.
+    pub fn real(&self, key: &str) -> f64 {
+        declared(self.try_real(key), f64::NAN)
+    }
+    pub fn integer(&self, key: &str) -> i64 {
+        declared(self.try_integer(key), 0)
     }
     /// (rows, columns) of a map or per-voxel list from its shape keys; a column key ""
     /// is one column.
@@ -555,25 +634,16 @@ impl Params {
         (self.integer(rk), if ck.is_empty() { 1 } else { self.integer(ck) })
     }
     pub fn text(&self, key: &str) -> &str {
-        match self.values.get(key) {
-            Some(Value::Text(s)) => s,
-            _ => "",
-        }
+        declared(self.try_text(key), "")
     }
     pub fn flag(&self, key: &str) -> bool {
-        matches!(self.values.get(key), Some(Value::Bool(true)))
+        declared(self.try_flag(key), false)
     }
     pub fn list(&self, key: &str) -> &[f64] {
-        match self.values.get(key) {
-            Some(Value::RealList(v)) => v,
-            _ => &[],
-        }
+        declared(self.try_list(key), &[])
     }
     pub fn texts(&self, key: &str) -> &[String] {
-        match self.values.get(key) {
-            Some(Value::TextList(v)) => v,
-            _ => &[],
-        }
+        declared(self.try_texts(key), &[])
     }
 
     /// Checks every voxel map and per-voxel list has the shape its `shape` keys give.
@@ -743,5 +813,75 @@ mod tests {
         assert!(e.contains("unknown unit"), "{e}");
         let e = read("[nope]\nx = 1").unwrap_err();
         assert!(e.contains("unknown section [nope]"), "{e}");
+    }
+
+    /// A read of an undeclared key, or of a key as another kind than declared, is an
+    /// error naming the key (it was NaN, 0 or "" before: a silent default).
+    #[test]
+    fn undeclared_or_mistyped_reads_are_errors() {
+        let p = read("").unwrap();
+        assert_eq!(p.try_real("geometry.hh"), Err(ParamError::Undeclared { key: "geometry.hh".into() }));
+        let e = p.try_text("geometry.h").unwrap_err();
+        assert!(matches!(e, ParamError::Kind { .. }) && e.to_string().contains("geometry.h"), "{e}");
+        assert_eq!(p.try_real("geometry.h"), Ok(0.25e-3));
+        assert_eq!(p.try_text("support.kind"), Ok("cantilever"));
+    }
+
+    /// Every key a plain getter reads in the sources (`p.real("section.key")` and the
+    /// like) is declared by a scene with the kind the getter reads, and every shape key
+    /// of a voxel map is a declared integer: so the plain getters never fall back to a
+    /// default, and a misspelt key fails here instead of reading NaN.
+    #[test]
+    fn every_key_a_scene_reads_is_declared_with_its_kind() {
+        let scenes = crate::scene::registry();
+        let declared: Vec<(String, Spec)> =
+            scenes.iter().flat_map(|sc| sc.specs().into_iter().map(|s| (sc.name().to_string(), s))).collect();
+        let fits = |getter: &str, kind: &Kind| match getter {
+            "real" => matches!(kind, Kind::Real { .. } | Kind::Integer { .. }),
+            "integer" => matches!(kind, Kind::Integer { .. }),
+            "text" => matches!(kind, Kind::Choice(_)),
+            "flag" => matches!(kind, Kind::Bool),
+            "list" => matches!(kind, Kind::RealList { .. } | Kind::RealGrid { .. }),
+            _ => matches!(kind, Kind::Pattern { .. } | Kind::Codes { .. }),
+        };
+        let mut files = vec![std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/src"))];
+        let (mut reads, mut bad) = (0, Vec::new());
+        while let Some(f) = files.pop() {
+            if f.is_dir() {
+                files.extend(std::fs::read_dir(&f).unwrap().map(|e| e.unwrap().path()));
+                continue;
+            }
+            if f.extension().is_none_or(|e| e != "rs") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&f).unwrap();
+            for getter in ["real", "integer", "text", "flag", "list", "texts"] {
+                let open = format!(".{getter}(\"");
+                for (at, _) in text.match_indices(&open) {
+                    let rest = &text[at + open.len()..];
+                    let key = &rest[..rest.find('"').unwrap_or(0)];
+                    let is_key = key.split_once('.').is_some_and(|(a, b)| {
+                        [a, b].iter().all(|w| !w.is_empty() && w.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_'))
+                    });
+                    if !is_key {
+                        continue;
+                    }
+                    reads += 1;
+                    if !declared.iter().any(|(_, s)| s.key == key && fits(getter, &s.kind)) {
+                        bad.push(format!("{}: .{getter}(\"{key}\")", f.display()));
+                    }
+                }
+            }
+        }
+        for (scene, s) in &declared {
+            for k in s.grid_shape().into_iter().flatten().filter(|k| !k.is_empty()) {
+                let ok = declared.iter().any(|(sc, d)| sc == scene && d.key == k && matches!(d.kind, Kind::Integer { .. }));
+                if !ok {
+                    bad.push(format!("{scene}: shape key {k} of {}", s.key));
+                }
+            }
+        }
+        assert!(reads > 200, "only {reads} reads found: has the getter syntax changed?");
+        assert!(bad.is_empty(), "reads of undeclared keys or of another kind:\n{}", bad.join("\n"));
     }
 }

@@ -6,7 +6,7 @@ use super::design::{Design, Distribution, Draw};
 
 /// The largest `samples` of a campaign.
 pub const MAX_SAMPLES: i64 = 100_000_000;
-use crate::params::{Kind, Params, Spec, Value};
+use crate::params::{Kind, ParamError, Params, Spec, Value};
 use crate::scene::{self, Scene};
 use std::path::Path;
 
@@ -15,6 +15,8 @@ use std::path::Path;
 pub struct Sampled {
     pub key: String,
     pub dist: Distribution,
+    /// The declaration of `key`.
+    pub spec: Spec,
 }
 
 /// A curve stored as fixed-length columns, resampled to `points` rows evenly spaced in
@@ -86,10 +88,6 @@ pub struct Campaign {
     /// Steps and wall time each sample may take (`campaign.max_steps`,
     /// `campaign.max_sample_seconds`).
     pub budget: crate::budget::Limits,
-}
-
-fn get<'a>(t: &'a toml::Table, key: &str, ctx: &str) -> Result<&'a toml::Value, String> {
-    t.get(key).ok_or_else(|| format!("missing key `{ctx}.{key}`"))
 }
 
 fn check_keys(t: &toml::Table, ctx: &str, allowed: &[&str]) -> Result<(), String> {
@@ -166,6 +164,31 @@ struct SplitSection {
 struct TableSection {
     columns: Option<Vec<String>>,
     rows: Option<Vec<Vec<String>>>,
+}
+
+/// One `[sample."section.key"]` table: a distribution and its arguments. Which keys a
+/// distribution takes is checked by `dist` before the section is read; bounds and
+/// means carry units and are read by the parameter's spec.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SampleSection {
+    /// Read before the section, as it decides which keys are allowed.
+    #[serde(rename = "dist")]
+    _dist: Option<String>,
+    low: Option<toml::Value>,
+    high: Option<toml::Value>,
+    mean: Option<toml::Value>,
+    std: Option<f64>,
+    n: Option<i64>,
+    values: Option<Vec<toml::Value>>,
+    /// The distribution of one voxel's value (`per_voxel`).
+    element: Option<toml::Table>,
+    /// Letter = probability of a voxel map's sampler.
+    probabilities: Option<toml::Table>,
+    shape: Option<Vec<i64>>,
+    symmetry: Option<String>,
+    uniform_rows: Option<bool>,
+    mean_run: Option<f64>,
 }
 
 /// The keys a section type takes, in declaration order, as serde's derive lists them
@@ -347,7 +370,7 @@ impl Campaign {
                         "key `sample.\"{key}\"`: also set in [fixed.{section}]; allowed: a parameter is either fixed or sampled"
                     ));
                 }
-                sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def, &base)? });
+                sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def, &base)?, spec: spec.clone() });
             }
         }
         let dims: usize = sampled.iter().map(|s| s.dist.dims()).sum();
@@ -623,7 +646,7 @@ impl Campaign {
         let mut p = self.base.clone();
         let mut at = 0;
         for s in &self.sampled {
-            let spec = self.spec(&s.key);
+            let spec = &s.spec;
             let d = s.dist.dims();
             // Structured samplers draw beyond their coordinates from their own stream.
             let mut rng = None;
@@ -647,9 +670,9 @@ impl Campaign {
         Ok(p)
     }
 
-    pub fn spec(&self, key: &str) -> &Spec {
-        // Keys were checked against the specs when parsing.
-        self.specs.iter().find(|s| s.key == key).unwrap_or(&self.specs[0])
+    /// The declaration of `key` (a sampled one's is also `Sampled::spec`).
+    pub fn spec(&self, key: &str) -> Result<&Spec, ParamError> {
+        self.specs.iter().find(|s| s.key == key).ok_or_else(|| ParamError::Undeclared { key: key.to_string() })
     }
 
     pub fn n_shards(&self) -> u64 {
@@ -788,9 +811,14 @@ fn parse_inline_table(
     super::table::parse_rows(&header, &rows, specs, only, scene)
 }
 
-fn real_bound(spec: &Spec, def: &toml::Table, name: &str) -> Result<f64, String> {
+/// Value `k` of `def` as the campaign file writes it (for messages).
+fn shown(def: &toml::Table, k: &str) -> String {
+    def.get(k).map_or_else(String::new, |v| v.to_string())
+}
+
+fn real_bound(spec: &Spec, v: Option<&toml::Value>, name: &str) -> Result<f64, String> {
     let ctx = format!("sample.\"{}\".{name}", spec.key);
-    let v = def.get(name).ok_or_else(|| format!("missing key `{ctx}`"))?;
+    let v = v.ok_or_else(|| format!("missing key `{ctx}`"))?;
     match spec.read(v).map_err(|e| e.replace(&format!("key `{}`", spec.key), &format!("key `{ctx}`")))? {
         Value::Real(x) => Ok(x),
         Value::Integer(i) => Ok(i as f64),
@@ -817,17 +845,29 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
     check_keys(def, &ctx, allowed)?;
     let Some([rk, ck]) = spec.grid_shape() else { return Err(format!("key `{key}` is not a voxel map")) };
     let (rows, cols) = (base.integer(rk) as usize, base.integer(ck) as usize);
-    if let Some(v) = def.get("shape") {
-        let shape: Option<Vec<i64>> = v.as_array().and_then(|a| a.iter().map(|x| x.as_integer()).collect());
-        if shape.as_deref() != Some(&[rows as i64, cols as i64]) {
-            return Err(format!(
-                "key `{ctx}.shape`: value `{v}` does not match the scene's map ({rk} = {rows}, {ck} = {cols}); allowed [{rows}, {cols}]"
-            ));
-        }
-    }
-    let pv = get(def, "probabilities", &ctx)?.as_table().ok_or_else(|| {
-        format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}")
+    let shape_error = |v: &dyn std::fmt::Display| {
+        format!(
+            "key `{ctx}.shape`: value `{v}` does not match the scene's map ({rk} = {rows}, {ck} = {cols}); allowed [{rows}, {cols}]"
+        )
+    };
+    let mean_run_error =
+        |v: &dyn std::fmt::Display| format!("key `{ctx}.mean_run`: value `{v}` is out of range; allowed [1, {cols}] voxels");
+    let s: SampleSection = section(def, &ctx, |k, v| match k {
+        "shape" => shape_error(v),
+        "probabilities" => format!(
+            "key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}"
+        ),
+        "symmetry" => format!("key `{ctx}.symmetry`: value `{v}` is not allowed; allowed one of none, thickness, length"),
+        "uniform_rows" => format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"),
+        "mean_run" => mean_run_error(v),
+        _ => format!("key `{ctx}.{k}`: value `{v}` is not allowed"),
     })?;
+    if let Some(shape) = &s.shape
+        && shape[..] != [rows as i64, cols as i64]
+    {
+        return Err(shape_error(&shown(def, "shape")));
+    }
+    let pv = s.probabilities.as_ref().ok_or_else(|| format!("missing key `{ctx}.probabilities`"))?;
     let mut letters = Vec::new();
     let mut probs = Vec::new();
     for (letter, p) in pv {
@@ -845,33 +885,25 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
     if (sum - 1.0).abs() > 1e-9 {
         return Err(format!("key `{ctx}.probabilities`: the probabilities sum to {sum}; allowed: they must sum to 1"));
     }
-    let symmetry = match def.get("symmetry").map(|v| v.as_str()) {
-        None | Some(Some("none")) => Symmetry::None,
-        Some(Some("thickness")) => Symmetry::Thickness,
-        Some(Some("length")) => Symmetry::Length,
-        Some(_) => {
+    let symmetry = match s.symmetry.as_deref() {
+        None | Some("none") => Symmetry::None,
+        Some("thickness") => Symmetry::Thickness,
+        Some("length") => Symmetry::Length,
+        Some(other) => {
             return Err(format!(
-                "key `{ctx}.symmetry`: value `{}` is not allowed; allowed one of none, thickness, length",
-                def["symmetry"]
+                "key `{ctx}.symmetry`: value `\"{other}\"` is not allowed; allowed one of none, thickness, length"
             ));
         }
     };
     let letters = Letters { letters, probs };
     if dist == "categorical_grid" {
-        let uniform_rows = match def.get("uniform_rows") {
-            None => false,
-            Some(v) => {
-                v.as_bool().ok_or_else(|| format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"))?
-            }
-        };
+        let uniform_rows = s.uniform_rows.unwrap_or(false);
         return Ok(Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows });
     }
-    let mv = get(def, "mean_run", &ctx)?;
-    let mean_run = mv
-        .as_float()
-        .or_else(|| mv.as_integer().map(|i| i as f64))
-        .filter(|m| *m >= 1.0 && *m <= cols as f64)
-        .ok_or_else(|| format!("key `{ctx}.mean_run`: value `{mv}` is out of range; allowed [1, {cols}] voxels"))?;
+    let mean_run = s.mean_run.ok_or_else(|| format!("missing key `{ctx}.mean_run`"))?;
+    if !(mean_run >= 1.0 && mean_run <= cols as f64) {
+        return Err(mean_run_error(&shown(def, "mean_run")));
+    }
     Ok(Distribution::CategoricalRuns { letters, rows, cols, mean_run, symmetry })
 }
 
@@ -887,9 +919,10 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
                 ));
             }
             check_keys(def, &ctx, &["dist", "element"])?;
-            let el = get(def, "element", &ctx)?.as_table().ok_or_else(|| {
+            let s: SampleSection = section(def, &ctx, |_, _| {
                 format!("key `{ctx}.element`: expected a table such as {{ dist = \"uniform\", low = …, high = … }}")
             })?;
+            let el = s.element.as_ref().ok_or_else(|| format!("missing key `{ctx}.element`"))?;
             let one =
                 Spec { kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(min), ..spec.clone() };
             let element = parse_dist(&one, el, base).map_err(|e| e.replace(&ctx, &format!("{ctx}.element")))?;
@@ -929,7 +962,18 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             ));
         }
     };
-    check_keys(def, &format!("sample.\"{key}\""), allowed)?;
+    let ctx = format!("sample.\"{key}\"");
+    check_keys(def, &ctx, allowed)?;
+    let std_error =
+        |v: &dyn std::fmt::Display| format!("key `{ctx}.std`: value `{v}` must be a positive number in {}", spec.unit().si());
+    let n_error =
+        |v: &dyn std::fmt::Display| format!("key `{ctx}.n`: value `{v}` is out of range; allowed integer in [1, 1000000]");
+    let s: SampleSection = section(def, &ctx, |k, v| match k {
+        "std" => std_error(v),
+        "n" => n_error(v),
+        "values" => format!("key `{ctx}.values`: expected a non-empty list"),
+        _ => format!("key `{ctx}.{k}`: value `{v}` is not allowed"),
+    })?;
     let real_kind = matches!(spec.kind, Kind::Real { .. });
     if matches!(dist, "uniform" | "log_uniform" | "truncated_normal" | "grid") && !real_kind {
         return Err(format!(
@@ -937,8 +981,8 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             spec.range()
         ));
     }
-    let bounds = |d: &toml::Table| -> Result<(f64, f64), String> {
-        let (lo, hi) = (real_bound(spec, d, "low")?, real_bound(spec, d, "high")?);
+    let bounds = |s: &SampleSection| -> Result<(f64, f64), String> {
+        let (lo, hi) = (real_bound(spec, s.low.as_ref(), "low")?, real_bound(spec, s.high.as_ref(), "high")?);
         if lo >= hi {
             let u =
                 if spec.unit() == crate::params::Unit::None { String::new() } else { format!(" {}", spec.unit().si()) };
@@ -951,11 +995,11 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
     };
     Ok(match dist {
         "uniform" => {
-            let (low, high) = bounds(def)?;
+            let (low, high) = bounds(&s)?;
             Distribution::Uniform { low, high }
         }
         "log_uniform" => {
-            let (low, high) = bounds(def)?;
+            let (low, high) = bounds(&s)?;
             if low <= 0.0 {
                 return Err(format!(
                     "key `sample.\"{key}\".low`: value {low} must be > 0 for log_uniform; allowed (0, high)"
@@ -964,28 +1008,24 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             Distribution::LogUniform { low, high }
         }
         "truncated_normal" => {
-            let (low, high) = bounds(def)?;
-            let mean = real_bound(spec, def, "mean")?;
+            let (low, high) = bounds(&s)?;
+            let mean = real_bound(spec, s.mean.as_ref(), "mean")?;
             // A spread has no offset (°C vs K), so it is a plain number in the
             // parameter's SI unit.
-            let sv = def.get("std").ok_or_else(|| format!("missing key `sample.\"{key}\".std`"))?;
-            let std = sv.as_float().or_else(|| sv.as_integer().map(|i| i as f64)).unwrap_or(f64::NAN);
+            let std = s.std.ok_or_else(|| format!("missing key `sample.\"{key}\".std`"))?;
             if !(std > 0.0 && std.is_finite()) {
-                return Err(format!(
-                    "key `sample.\"{key}\".std`: value `{sv}` must be a positive number in {}",
-                    spec.unit().si()
-                ));
+                return Err(std_error(&shown(def, "std")));
             }
             Distribution::TruncatedNormal { mean, std, low, high }
         }
         "grid" => {
-            let (low, high) = bounds(def)?;
-            let nv = def
-                .get("n")
-                .ok_or_else(|| format!("missing key `sample.\"{key}\".n` (grid points, integer in [1, 1000000])"))?;
-            let n = nv.as_integer().filter(|n| *n >= 1 && *n <= 1_000_000).ok_or_else(|| {
-                format!("key `sample.\"{key}\".n`: value `{nv}` is out of range; allowed integer in [1, 1000000]")
-            })? as usize;
+            let (low, high) = bounds(&s)?;
+            let n =
+                s.n.ok_or_else(|| format!("missing key `sample.\"{key}\".n` (grid points, integer in [1, 1000000])"))?;
+            if !(1..=1_000_000).contains(&n) {
+                return Err(n_error(&n));
+            }
+            let n = n as usize;
             Distribution::Grid { low, high, n }
         }
         "integer" => {
@@ -995,12 +1035,12 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
                     spec.range()
                 ));
             }
-            let int = |n: &str| -> Result<i64, String> {
-                let v = def.get(n).ok_or_else(|| format!("missing key `sample.\"{key}\".{n}`"))?;
+            let int = |n: &str, v: Option<&toml::Value>| -> Result<i64, String> {
+                let v = v.ok_or_else(|| format!("missing key `sample.\"{key}\".{n}`"))?;
                 spec.read(v).map_err(|e| e.replace(&format!("key `{key}`"), &format!("key `sample.\"{key}\".{n}`")))?;
                 v.as_integer().ok_or_else(|| format!("key `sample.\"{key}\".{n}`: expected an integer"))
             };
-            let (low, high) = (int("low")?, int("high")?);
+            let (low, high) = (int("low", s.low.as_ref())?, int("high", s.high.as_ref())?);
             if low > high {
                 return Err(format!(
                     "key `sample.\"{key}\"`: inverted bounds low = {low} > high = {high}; allowed low ≤ high within {}",
@@ -1010,9 +1050,9 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             Distribution::Integer { low, high }
         }
         _ => {
-            let vals = def
-                .get("values")
-                .and_then(|v| v.as_array())
+            let vals = s
+                .values
+                .as_ref()
                 .filter(|a| !a.is_empty())
                 .ok_or_else(|| format!("key `sample.\"{key}\".values`: expected a non-empty list"))?;
             for v in vals {

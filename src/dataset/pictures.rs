@@ -63,7 +63,7 @@ struct Data {
 fn numeric_inputs(c: &Campaign) -> Vec<(String, bool)> {
     c.sampled
         .iter()
-        .filter(|p| matches!(c.spec(&p.key).kind, Kind::Real { .. } | Kind::Integer { .. }))
+        .filter(|p| matches!(p.spec.kind, Kind::Real { .. } | Kind::Integer { .. }))
         .map(|p| (p.key.clone(), matches!(p.dist, Distribution::LogUniform { .. })))
         .collect()
 }
@@ -299,7 +299,7 @@ pub fn draw(dir: &Path, c: &Campaign, files: &[PathBuf]) -> Result<Vec<Picture>,
     let failed = d.ok.iter().filter(|ok| !**ok).count();
     let n_ok = d.ok.len() - failed;
 
-    let axes = input_axes(c, &d);
+    let axes = input_axes(c, &d)?;
     if !axes.is_empty() {
         let names = ["ok".to_string(), "failed".to_string()];
         let of: Vec<usize> = d.ok.iter().map(|ok| usize::from(!ok)).collect();
@@ -390,18 +390,18 @@ fn short(s: &str, n: usize) -> String {
 }
 
 /// Pair plot axes in display units (mm, MPa, °C, …), log10 for log-uniform inputs.
-fn input_axes(c: &Campaign, d: &Data) -> Vec<GridAxis> {
+fn input_axes(c: &Campaign, d: &Data) -> Result<Vec<GridAxis>, String> {
     numeric_inputs(c)
         .into_iter()
         .zip(&d.inputs)
         .take(MAX_AXES)
         .map(|((key, log), v)| {
             let magnitude = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let (unit, factor) = c.spec(&key).unit().display(magnitude);
+            let (unit, factor) = c.spec(&key)?.unit().display(magnitude);
             let log = log && v.iter().all(|x| *x > 0.0);
             let values = v.iter().map(|x| if log { (x / factor).log10() } else { x / factor }).collect();
             let label = if log { format!("{key} ({unit}, log scale)") } else { format!("{key} ({unit})") };
-            GridAxis { label, values, log }
+            Ok(GridAxis { label, values, log })
         })
         .collect()
 }

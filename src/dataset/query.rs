@@ -179,7 +179,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
     s.push_str(&format!("failures by reason\n{fails}\n\n"));
     let mut cov = Vec::new();
     for p in &c.sampled {
-        if matches!(c.spec(&p.key).kind, crate::params::Kind::Real { .. } | crate::params::Kind::Integer { .. }) {
+        if matches!(p.spec.kind, crate::params::Kind::Real { .. } | crate::params::Kind::Integer { .. }) {
             cov.push(col(p.key.as_str()).min().alias(format!("{} min", p.key)));
             cov.push(col(p.key.as_str()).max().alias(format!("{} max", p.key)));
         }

@@ -159,8 +159,8 @@ pub fn compute(files: &[impl AsRef<Path>]) -> Result<DatasetStats, String> {
     Ok(st)
 }
 
-fn describe_dist(c: &Campaign, key: &str, d: &Distribution) -> String {
-    let u = c.spec(key).unit().si();
+/// `d` in words, its bounds in SI unit `u`.
+fn describe_dist(u: &str, d: &Distribution) -> String {
     match d {
         Distribution::Uniform { low, high } => format!("uniform [{low}, {high}] {u}"),
         Distribution::LogUniform { low, high } => format!("log-uniform [{low}, {high}] {u}"),
@@ -184,7 +184,7 @@ fn describe_dist(c: &Campaign, key: &str, d: &Distribution) -> String {
             symmetry_text(*symmetry)
         ),
         Distribution::PerVoxel { element, len } => {
-            format!("{len} values (one per voxel), each {}", describe_dist(c, key, element))
+            format!("{len} values (one per voxel), each {}", describe_dist(u, element))
         }
     }
 }
@@ -284,7 +284,7 @@ pub fn card(
             s,
             "| `{}` | {} | {} | {} |",
             p.key,
-            describe_dist(c, &p.key, &p.dist),
+            describe_dist(p.spec.unit().si(), &p.dist),
             o.map_or("–".into(), |o| format!("{:.6e}", o.min)),
             o.map_or("–".into(), |o| format!("{:.6e}", o.max))
         );

@@ -51,7 +51,8 @@ pub fn planned(p: &Params) -> Result<Vec<Planned>, String> {
             unit: "K",
         });
     }
-    if has("laser.c") && has("time.steps_per_spot") && p.text("cure.source") != "uniform" {
+    // A scene without `cure.source` always scans its laser.
+    if has("laser.c") && has("time.steps_per_spot") && p.try_text("cure.source") != Ok("uniform") {
         let (v, c, w) = (p.real("laser.speed"), p.real("laser.c"), p.real("geometry.width"));
         let t_end = w / v + p.real("laser.dark_time");
         let per_spot = p.integer("time.steps_per_spot").max(1) as f64;
