@@ -851,7 +851,8 @@ mod tests {
                 files.extend(std::fs::read_dir(&f).unwrap().map(|e| e.unwrap().path()));
                 continue;
             }
-            if f.extension().is_none_or(|e| e != "rs") {
+            // This file's own tests read keys of their own small spec list.
+            if f.extension().is_none_or(|e| e != "rs") || f.ends_with("src/params.rs") {
                 continue;
             }
             let text = std::fs::read_to_string(&f).unwrap();
@@ -861,7 +862,9 @@ mod tests {
                     let rest = &text[at + open.len()..];
                     let key = &rest[..rest.find('"').unwrap_or(0)];
                     let is_key = key.split_once('.').is_some_and(|(a, b)| {
-                        [a, b].iter().all(|w| !w.is_empty() && w.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_'))
+                        [a, b].iter().all(|w| {
+                            !w.is_empty() && w.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+                        })
                     });
                     if !is_key {
                         continue;
@@ -875,7 +878,8 @@ mod tests {
         }
         for (scene, s) in &declared {
             for k in s.grid_shape().into_iter().flatten().filter(|k| !k.is_empty()) {
-                let ok = declared.iter().any(|(sc, d)| sc == scene && d.key == k && matches!(d.kind, Kind::Integer { .. }));
+                let ok =
+                    declared.iter().any(|(sc, d)| sc == scene && d.key == k && matches!(d.kind, Kind::Integer { .. }));
                 if !ok {
                     bad.push(format!("{scene}: shape key {k} of {}", s.key));
                 }

@@ -268,3 +268,45 @@ fn beam_gravity_and_transition_keys() {
     assert!(corner_g < corner - 1e-4, "weight lowers the tip: {corner_g} vs {corner}");
     assert!((mid - corner).abs() > 1e-6, "the midline tip is not the corner: {mid} vs {corner}");
 }
+
+/// Campaign keys are read through typed sections: a value of another type is bad input
+/// naming the key (a `design` that is no string was the Sobol design, silently, and any
+/// `name` passed), and a parameter the scene does not declare has no spec (it was the
+/// scene's first).
+#[test]
+fn campaign_values_of_another_type_and_undeclared_parameters_are_errors() {
+    use morphgen::dataset::campaign::Campaign;
+    let text = "[campaign]\nscene = \"lce_strip\"\nsamples = 4\nseed = 1\ndesign = \"lhs\"\n\n\
+                [sample.\"material.t_ni\"]\ndist = \"uniform\"\nlow = \"60 degC\"\nhigh = \"100 degC\"\n\n\
+                [outputs]\nscalars = [\"lambda_par_end\"]\n";
+    let c = Campaign::parse(text).unwrap();
+    assert_eq!(c.spec("material.t_ni").map(|s| s.key), Ok("material.t_ni"));
+    let e = c.spec("material.tni").map(|s| s.key).unwrap_err().to_string();
+    assert!(e.contains("`material.tni`"), "{e}");
+    let outputs = "[outputs]\nscalars = [\"lambda_par_end\"]";
+    for (from, to, expected) in [
+        (
+            "design = \"lhs\"",
+            "design = 3",
+            "key `campaign.design`: value 3 is not allowed; allowed one of iid, lhs, sobol, table",
+        ),
+        ("design = \"lhs\"", "design = \"lhs\"\nname = 3", "key `campaign.name`: expected a string, found integer `3`"),
+        (
+            "[outputs]",
+            "[split]\ntrain = \"most\"\n\n[outputs]",
+            "key `split.train`: value `\"most\"` is out of range; allowed [0, 1]",
+        ),
+        (
+            outputs,
+            "[outputs]\ncurves = [{ name = \"strain\", points = \"many\" }]",
+            "key `outputs.curves.points`: expected an integer, found `\"many\"`; allowed [1, 100000]",
+        ),
+        (
+            "dist = \"uniform\"",
+            "dist = \"grid\"\nn = \"ten\"",
+            "key `sample.\"material.t_ni\".n`: value `\"ten\"` is out of range; allowed integer in [1, 1000000]",
+        ),
+    ] {
+        assert_eq!(Campaign::parse(&text.replacen(from, to, 1)).err().as_deref(), Some(expected), "{to}");
+    }
+}

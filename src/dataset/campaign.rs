@@ -279,9 +279,9 @@ impl Campaign {
                 "shard_rows" | "row_group_rows" => not_integer(&format!("campaign.{k}"), v, 1_000_000),
                 "max_steps" => not_integer("campaign.max_steps", v, crate::budget::MAX_STEPS_LIMIT as i64),
                 "seed" => format!("key `campaign.seed`: value `{v}` must be a non-negative integer"),
-                "design" => format!(
-                    "key `campaign.design`: value {v} is not allowed; allowed one of iid, lhs, sobol, table"
-                ),
+                "design" => {
+                    format!("key `campaign.design`: value {v} is not allowed; allowed one of iid, lhs, sobol, table")
+                }
                 "max_sample_seconds" => format!(
                     "key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {:e}] s",
                     crate::budget::MAX_SECONDS_LIMIT
@@ -321,7 +321,10 @@ impl Campaign {
         if let Some(x) = c.max_sample_seconds {
             let top = crate::budget::MAX_SECONDS_LIMIT;
             if !(x > 0.0 && x <= top) {
-                let v = root.get("campaign").and_then(|c| c.get("max_sample_seconds")).map_or(x.to_string(), |v| v.to_string());
+                let v = root
+                    .get("campaign")
+                    .and_then(|c| c.get("max_sample_seconds"))
+                    .map_or(x.to_string(), |v| v.to_string());
                 return Err(format!(
                     "key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {top:e}] s"
                 ));
@@ -505,7 +508,9 @@ impl Campaign {
             };
             let points = bounded(t.points, "outputs.curves.points", Some(32), 100_000)? as usize;
             if points < 2 {
-                return Err(format!("key `outputs.curves.points`: value {points} is out of range; allowed [2, 100000]"));
+                return Err(format!(
+                    "key `outputs.curves.points`: value {points} is out of range; allowed [2, 100000]"
+                ));
             }
             curves.push(CurveOut { name: cname, columns, points });
         }
@@ -565,12 +570,16 @@ impl Campaign {
         let mut split = [0.8, 0.1, 0.1];
         if let Some(v) = root.get("split") {
             let t = v.as_table().ok_or("key `split`: expected a [split] section")?;
-            let out_of_range = |k: &str, v: &toml::Value| format!("key `split.{k}`: value `{v}` is out of range; allowed [0, 1]");
+            let out_of_range =
+                |k: &str, v: &toml::Value| format!("key `split.{k}`: value `{v}` is out of range; allowed [0, 1]");
             let s: SplitSection = section(t, "split", out_of_range)?;
             for (i, (k, x)) in [("train", s.train), ("val", s.val), ("test", s.test)].into_iter().enumerate() {
                 let Some(x) = x else { continue };
                 if !(0.0..=1.0).contains(&x) {
-                    return Err(t.get(k).map_or_else(|| format!("key `split.{k}`: value {x} is out of range; allowed [0, 1]"), |v| out_of_range(k, v)));
+                    return Err(t.get(k).map_or_else(
+                        || format!("key `split.{k}`: value {x} is out of range; allowed [0, 1]"),
+                        |v| out_of_range(k, v),
+                    ));
                 }
                 split[i] = x;
             }
@@ -850,14 +859,17 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
             "key `{ctx}.shape`: value `{v}` does not match the scene's map ({rk} = {rows}, {ck} = {cols}); allowed [{rows}, {cols}]"
         )
     };
-    let mean_run_error =
-        |v: &dyn std::fmt::Display| format!("key `{ctx}.mean_run`: value `{v}` is out of range; allowed [1, {cols}] voxels");
+    let mean_run_error = |v: &dyn std::fmt::Display| {
+        format!("key `{ctx}.mean_run`: value `{v}` is out of range; allowed [1, {cols}] voxels")
+    };
     let s: SampleSection = section(def, &ctx, |k, v| match k {
         "shape" => shape_error(v),
-        "probabilities" => format!(
-            "key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}"
-        ),
-        "symmetry" => format!("key `{ctx}.symmetry`: value `{v}` is not allowed; allowed one of none, thickness, length"),
+        "probabilities" => {
+            format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}")
+        }
+        "symmetry" => {
+            format!("key `{ctx}.symmetry`: value `{v}` is not allowed; allowed one of none, thickness, length")
+        }
         "uniform_rows" => format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"),
         "mean_run" => mean_run_error(v),
         _ => format!("key `{ctx}.{k}`: value `{v}` is not allowed"),
@@ -964,10 +976,12 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
     };
     let ctx = format!("sample.\"{key}\"");
     check_keys(def, &ctx, allowed)?;
-    let std_error =
-        |v: &dyn std::fmt::Display| format!("key `{ctx}.std`: value `{v}` must be a positive number in {}", spec.unit().si());
-    let n_error =
-        |v: &dyn std::fmt::Display| format!("key `{ctx}.n`: value `{v}` is out of range; allowed integer in [1, 1000000]");
+    let std_error = |v: &dyn std::fmt::Display| {
+        format!("key `{ctx}.std`: value `{v}` must be a positive number in {}", spec.unit().si())
+    };
+    let n_error = |v: &dyn std::fmt::Display| {
+        format!("key `{ctx}.n`: value `{v}` is out of range; allowed integer in [1, 1000000]")
+    };
     let s: SampleSection = section(def, &ctx, |k, v| match k {
         "std" => std_error(v),
         "n" => n_error(v),
