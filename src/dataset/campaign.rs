@@ -6,7 +6,7 @@ use super::design::{Design, Distribution, Draw};
 
 /// The largest `samples` of a campaign.
 pub const MAX_SAMPLES: i64 = 100_000_000;
-use crate::params::{Kind, Params, Spec, Value};
+use crate::params::{Kind, ParamError, Params, Spec, Value};
 use crate::scene::{self, Scene};
 use std::path::Path;
 
@@ -15,6 +15,8 @@ use std::path::Path;
 pub struct Sampled {
     pub key: String,
     pub dist: Distribution,
+    /// The declaration of `key`.
+    pub spec: Spec,
 }
 
 /// A curve stored as fixed-length columns, resampled to `points` rows evenly spaced in
@@ -88,10 +90,6 @@ pub struct Campaign {
     pub budget: crate::budget::Limits,
 }
 
-fn get<'a>(t: &'a toml::Table, key: &str, ctx: &str) -> Result<&'a toml::Value, String> {
-    t.get(key).ok_or_else(|| format!("missing key `{ctx}.{key}`"))
-}
-
 fn check_keys(t: &toml::Table, ctx: &str, allowed: &[&str]) -> Result<(), String> {
     for k in t.keys() {
         if !allowed.contains(&k.as_str()) {
@@ -101,23 +99,170 @@ fn check_keys(t: &toml::Table, ctx: &str, allowed: &[&str]) -> Result<(), String
     Ok(())
 }
 
-fn positive_int(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, max: i64) -> Result<i64, String> {
-    int_in(t, key, ctx, default, 1, max)
+/// `[campaign]`. Every field is optional to serde: a missing key gets its default or its
+/// message where the section is read, so each message names the key.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CampaignSection {
+    /// For people: checked to be a string, kept only in the campaign text.
+    #[serde(rename = "name")]
+    _name: Option<String>,
+    scene: Option<String>,
+    samples: Option<i64>,
+    seed: Option<i64>,
+    design: Option<String>,
+    shard_rows: Option<i64>,
+    row_group_rows: Option<i64>,
+    /// A preset name or a `{ tolerance, output }` table (`levels::choose_from`).
+    fidelity: Option<toml::Value>,
+    table: Option<String>,
+    table_keys: Option<Vec<String>>,
+    max_steps: Option<i64>,
+    max_sample_seconds: Option<f64>,
+}
+
+/// `[outputs]`. Curves and fields are lists of tables, each read as its own section so
+/// that its messages name `outputs.curves.…` / `outputs.fields.…`.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OutputsSection {
+    scalars: Option<Vec<String>>,
+    curves: Option<Vec<toml::Value>>,
+    fields: Option<Vec<toml::Value>>,
+    arrays: Option<Vec<String>>,
+}
+
+/// One `[[outputs.curves]]` entry.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CurveSection {
+    name: Option<String>,
+    columns: Option<Vec<String>>,
+    points: Option<i64>,
+}
+
+/// One `[[outputs.fields]]` entry.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FieldSection {
+    name: Option<String>,
+    snapshot: Option<i64>,
+}
+
+/// `[split]`: the train, val and test fractions.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SplitSection {
+    train: Option<f64>,
+    val: Option<f64>,
+    test: Option<f64>,
+}
+
+/// `[table]`: the rows of a table design inlined into the campaign text.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableSection {
+    columns: Option<Vec<String>>,
+    rows: Option<Vec<Vec<String>>>,
+}
+
+/// One `[sample."section.key"]` table: a distribution and its arguments. Which keys a
+/// distribution takes is checked by `dist` before the section is read; bounds and
+/// means carry units and are read by the parameter's spec.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SampleSection {
+    /// Read before the section, as it decides which keys are allowed.
+    #[serde(rename = "dist")]
+    _dist: Option<String>,
+    low: Option<toml::Value>,
+    high: Option<toml::Value>,
+    mean: Option<toml::Value>,
+    std: Option<f64>,
+    n: Option<i64>,
+    values: Option<Vec<toml::Value>>,
+    /// The distribution of one voxel's value (`per_voxel`).
+    element: Option<toml::Table>,
+    /// Letter = probability of a voxel map's sampler.
+    probabilities: Option<toml::Table>,
+    shape: Option<Vec<i64>>,
+    symmetry: Option<String>,
+    uniform_rows: Option<bool>,
+    mean_run: Option<f64>,
+}
+
+/// The keys a section type takes, in declaration order, as serde's derive lists them
+/// (so the unknown-key message and the type cannot disagree).
+fn fields_of<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+    use serde::de::{Error as _, Visitor, value::Error};
+    struct Probe<'a>(&'a mut &'static [&'static str]);
+    impl<'de> serde::Deserializer<'de> for Probe<'_> {
+        type Error = Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Error> {
+            Err(Error::custom("not a struct"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Error> {
+            *self.0 = fields;
+            Err(Error::custom("fields taken"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes byte_buf
+            option unit unit_struct newtype_struct seq tuple tuple_struct map enum identifier ignored_any
+        }
+    }
+    let mut fields: &'static [&'static str] = &[];
+    let _ = T::deserialize(Probe(&mut fields));
+    fields
+}
+
+/// Reads section `t` (named `ctx` in messages) into its type: an unknown key is named
+/// with the keys the type takes, a value of the wrong type by `bad(key, value)` (serde's
+/// own message names the type it wanted but not the key, nor what is allowed).
+fn section<T: serde::de::DeserializeOwned>(
+    t: &toml::Table,
+    ctx: &str,
+    bad: impl Fn(&str, &toml::Value) -> String,
+) -> Result<T, String> {
+    check_keys(t, ctx, fields_of::<T>())?;
+    t.clone().try_into::<T>().map_err(|e| {
+        // Every field is optional, so the key whose value alone fails is the wrong one.
+        let alone = |k: &String, v: &toml::Value| toml::Table::from_iter([(k.clone(), v.clone())]).try_into::<T>();
+        t.iter().find(|(k, v)| alone(k, v).is_err()).map_or_else(|| format!("[{ctx}]: {e}"), |(k, v)| bad(k, v))
+    })
+}
+
+/// A section that must be a table, or `missing` (a value of another type in its place
+/// is as good as none).
+fn section_table<'a>(root: &'a toml::Table, name: &str, missing: &str) -> Result<&'a toml::Table, String> {
+    root.get(name).and_then(|v| v.as_table()).ok_or_else(|| missing.to_string())
+}
+
+/// An integer key that must lie in [1, max]: `default` where it is absent.
+fn bounded(v: Option<i64>, key: &str, default: Option<i64>, max: i64) -> Result<i64, String> {
+    bounded_in(v, key, default, 1, max)
 }
 
 /// An integer key in [min, max]; every message states that range.
-fn int_in(t: &toml::Table, key: &str, ctx: &str, default: Option<i64>, min: i64, max: i64) -> Result<i64, String> {
-    let v = match (t.get(key), default) {
-        (Some(v), _) => v
-            .as_integer()
-            .ok_or_else(|| format!("key `{ctx}.{key}`: expected an integer, found `{v}`; allowed [{min}, {max}]"))?,
-        (None, Some(d)) => d,
-        (None, None) => return Err(format!("missing key `{ctx}.{key}`")),
-    };
+fn bounded_in(v: Option<i64>, key: &str, default: Option<i64>, min: i64, max: i64) -> Result<i64, String> {
+    let v = v.or(default).ok_or_else(|| format!("missing key `{key}`"))?;
     if v < min || v > max {
-        return Err(format!("key `{ctx}.{key}`: value {v} is out of range; allowed [{min}, {max}]"));
+        return Err(format!("key `{key}`: value {v} is out of range; allowed [{min}, {max}]"));
     }
     Ok(v)
+}
+
+/// The message of an integer key in [1, max] given a value of another type.
+fn not_integer(key: &str, v: &toml::Value, max: i64) -> String {
+    not_integer_in(key, v, 1, max)
+}
+
+fn not_integer_in(key: &str, v: &toml::Value, min: i64, max: i64) -> String {
+    format!("key `{key}`: expected an integer, found `{v}`; allowed [{min}, {max}]")
 }
 
 impl Campaign {
@@ -131,70 +276,69 @@ impl Campaign {
     pub fn parse_at(text: &str, dir: Option<&Path>) -> Result<Self, String> {
         let root: toml::Table = crate::params::parse_toml(text)?;
         check_keys(&root, "campaign file", &["campaign", "fixed", "sample", "outputs", "split", "table"])?;
-        let c = root.get("campaign").and_then(|v| v.as_table()).ok_or("missing section [campaign]")?;
-        check_keys(
-            c,
-            "campaign",
-            &[
-                "name",
-                "scene",
-                "samples",
-                "seed",
-                "design",
-                "shard_rows",
-                "row_group_rows",
-                "fidelity",
-                "table",
-                "table_keys",
-                "max_steps",
-                "max_sample_seconds",
-            ],
-        )?;
         let names: Vec<&str> = scene::registry().iter().map(|s| s.name()).collect();
-        let scene_v = get(c, "scene", "campaign")?;
-        let name = scene_v.as_str().ok_or_else(|| {
-            format!(
-                "key `campaign.scene`: expected a scene name string, found {} `{scene_v}`; scenes: {}",
-                scene_v.type_str(),
-                names.join(", ")
-            )
-        })?;
+        let c: CampaignSection =
+            section(section_table(&root, "campaign", "missing section [campaign]")?, "campaign", |k, v| match k {
+                "scene" => format!(
+                    "key `campaign.scene`: expected a scene name string, found {} `{v}`; scenes: {}",
+                    v.type_str(),
+                    names.join(", ")
+                ),
+                "samples" => not_integer("campaign.samples", v, MAX_SAMPLES),
+                "shard_rows" | "row_group_rows" => not_integer(&format!("campaign.{k}"), v, 1_000_000),
+                "max_steps" => not_integer("campaign.max_steps", v, crate::budget::MAX_STEPS_LIMIT as i64),
+                "seed" => format!("key `campaign.seed`: value `{v}` must be a non-negative integer"),
+                "design" => {
+                    format!("key `campaign.design`: value {v} is not allowed; allowed one of iid, lhs, sobol, table")
+                }
+                "max_sample_seconds" => format!(
+                    "key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {:e}] s",
+                    crate::budget::MAX_SECONDS_LIMIT
+                ),
+                "table" => format!(
+                    "key `campaign.table`: expected the path of the CSV or Parquet file of designs, found {} `{v}`",
+                    v.type_str()
+                ),
+                "table_keys" => "key `campaign.table_keys`: expected a list of parameter keys".to_string(),
+                _ => format!("key `campaign.{k}`: expected a string, found {} `{v}`", v.type_str()),
+            })?;
+        let name = c.scene.as_deref().ok_or("missing key `campaign.scene`")?;
         let scene = scene::find(name)
             .ok_or_else(|| format!("key `campaign.scene`: unknown scene \"{name}\"; scenes: {}", names.join(", ")))?;
         let specs = scene.specs();
-        let design_s = c.get("design").and_then(|v| v.as_str()).unwrap_or("sobol");
+        let design_s = c.design.as_deref().unwrap_or("sobol");
         let design = Design::parse(design_s).ok_or_else(|| {
             format!("key `campaign.design`: value \"{design_s}\" is not allowed; allowed one of iid, lhs, sobol, table")
         })?;
         // A table gives the sample count by its rows.
-        let samples = if design == Design::Table && !c.contains_key("samples") {
+        let samples = if design == Design::Table && c.samples.is_none() {
             0
         } else {
-            positive_int(c, "samples", "campaign", None, MAX_SAMPLES)? as u64
+            bounded(c.samples, "campaign.samples", None, MAX_SAMPLES)? as u64
         };
-        let seed_v = get(c, "seed", "campaign")?;
-        let seed = seed_v
-            .as_integer()
-            .filter(|s| *s >= 0)
-            .ok_or_else(|| format!("key `campaign.seed`: value `{seed_v}` must be a non-negative integer"))?
-            as u64;
+        let seed = c.seed.ok_or("missing key `campaign.seed`")?;
+        let seed = u64::try_from(seed)
+            .map_err(|_| format!("key `campaign.seed`: value `{seed}` must be a non-negative integer"))?;
         if design == Design::Sobol && samples > u32::MAX as u64 {
             return Err(format!("key `campaign.samples`: {samples} exceeds the Sobol design's 2^32 points"));
         }
-        let shard_rows = positive_int(c, "shard_rows", "campaign", Some(256), 1_000_000)? as u64;
-        let row_group_rows = positive_int(c, "row_group_rows", "campaign", Some(64), 1_000_000)? as usize;
+        let shard_rows = bounded(c.shard_rows, "campaign.shard_rows", Some(256), 1_000_000)? as u64;
+        let row_group_rows = bounded(c.row_group_rows, "campaign.row_group_rows", Some(64), 1_000_000)? as usize;
         let mut budget = crate::budget::Limits::new("campaign.max_steps", "campaign.max_sample_seconds");
         let max = crate::budget::MAX_STEPS_LIMIT as i64;
-        budget.max_steps = positive_int(c, "max_steps", "campaign", Some(budget.max_steps as i64), max)? as u64;
-        if let Some(v) = c.get("max_sample_seconds") {
+        budget.max_steps = bounded(c.max_steps, "campaign.max_steps", Some(budget.max_steps as i64), max)? as u64;
+        if let Some(x) = c.max_sample_seconds {
             let top = crate::budget::MAX_SECONDS_LIMIT;
-            budget.max_seconds = v
-                .as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .filter(|x| *x > 0.0 && *x <= top)
-                .ok_or_else(|| {
-                    format!("key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {top:e}] s")
-                })?;
+            if !(x > 0.0 && x <= top) {
+                let v = root
+                    .get("campaign")
+                    .and_then(|c| c.get("max_sample_seconds"))
+                    .map_or(x.to_string(), |v| v.to_string());
+                return Err(format!(
+                    "key `campaign.max_sample_seconds`: value `{v}` is out of range; allowed (0, {top:e}] s"
+                ));
+            }
+            budget.max_seconds = x;
         }
 
         let empty = toml::Table::new();
@@ -204,7 +348,7 @@ impl Campaign {
         };
         // The preset sets the numerical knobs; [fixed] overrides any of them.
         // A tolerance instead of a preset name chooses the cheapest measured setting.
-        let (fidelity, choice) = match c.get("fidelity") {
+        let (fidelity, choice) = match &c.fidelity {
             Some(toml::Value::Table(t)) => {
                 let ch = super::levels::choose_from(scene.as_ref(), t)?;
                 (ch.preset, Some(ch))
@@ -238,7 +382,7 @@ impl Campaign {
                         "key `sample.\"{key}\"`: also set in [fixed.{section}]; allowed: a parameter is either fixed or sampled"
                     ));
                 }
-                sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def, &base)? });
+                sampled.push(Sampled { key: key.clone(), dist: parse_dist(spec, def, &base)?, spec: spec.clone() });
             }
         }
         let dims: usize = sampled.iter().map(|s| s.dist.dims()).sum();
@@ -253,7 +397,7 @@ impl Campaign {
                 return Err("[sample]: a table design takes every varied key from its table; allowed: no [sample] sections with design = \"table\"".into());
             }
             let Some(inline) = root.get("table") else {
-                let path = c.get("table").and_then(|v| v.as_str()).ok_or(
+                let path = c.table.as_deref().ok_or(
                     "missing key `campaign.table` (the CSV or Parquet file of designs, one row per sample) for design = \"table\"",
                 )?;
                 let dir = dir.ok_or_else(|| {
@@ -263,9 +407,9 @@ impl Campaign {
                 let full = format!("{text}{}", super::table::inline_section(path, &sha, &header, &cells));
                 return Self::parse_at(&full, None);
             };
-            Some(parse_inline_table(inline, &specs, c, name)?)
+            Some(parse_inline_table(inline, &specs, c.table_keys.as_deref(), name)?)
         } else {
-            if root.contains_key("table") || c.contains_key("table") {
+            if root.contains_key("table") || c.table.is_some() {
                 return Err(format!(
                     "key `campaign.table`: only for design = \"table\", found design = \"{design_s}\""
                 ));
@@ -327,87 +471,70 @@ impl Campaign {
         if decl.scalars.is_empty() && decl.curves.is_empty() && scene.arrays().is_empty() {
             return Err(format!("key `campaign.scene`: scene {name} declares no dataset outputs"));
         }
-        let o = root.get("outputs").and_then(|v| v.as_table()).ok_or("missing section [outputs]")?;
-        check_keys(o, "outputs", &["scalars", "curves", "fields", "arrays"])?;
+        let o: OutputsSection =
+            section(section_table(&root, "outputs", "missing section [outputs]")?, "outputs", |k, _| match k {
+                "curves" => "key `outputs.curves`: expected a list of { name, columns, points } tables".to_string(),
+                "fields" => "key `outputs.fields`: expected a list of { name, snapshot } tables".to_string(),
+                _ => format!("key `outputs.{k}`: expected a list of names"),
+            })?;
         let mut scalars = Vec::new();
-        if let Some(v) = o.get("scalars") {
-            let arr = v.as_array().ok_or("key `outputs.scalars`: expected a list of names")?;
-            for s in arr {
-                let s = s.as_str().ok_or("key `outputs.scalars`: expected a list of names")?;
-                if !decl.scalars.contains(&s) {
-                    return Err(format!(
-                        "key `outputs.scalars`: scene {name} has no scalar \"{s}\"; available: {}",
-                        decl.scalars.join(", ")
-                    ));
-                }
-                scalars.push(s.to_string());
+        for s in o.scalars.unwrap_or_default() {
+            if !decl.scalars.contains(&s.as_str()) {
+                return Err(format!(
+                    "key `outputs.scalars`: scene {name} has no scalar \"{s}\"; available: {}",
+                    decl.scalars.join(", ")
+                ));
             }
+            scalars.push(s);
         }
         let mut curves = Vec::new();
-        if let Some(v) = o.get("curves") {
-            let arr =
-                v.as_array().ok_or("key `outputs.curves`: expected a list of { name, columns, points } tables")?;
-            for c in arr {
-                let t = c.as_table().ok_or("key `outputs.curves`: expected { name, columns, points } tables")?;
-                check_keys(t, "outputs.curves", &["name", "columns", "points"])?;
-                let cname =
-                    get(t, "name", "outputs.curves")?.as_str().ok_or("key `outputs.curves.name`: expected a string")?;
-                let Some((_, cols)) = decl.curves.iter().find(|(n, _)| *n == cname) else {
-                    let avail: Vec<&str> = decl.curves.iter().map(|c| c.0).collect();
-                    return Err(format!(
-                        "key `outputs.curves.name`: scene {name} has no curve \"{cname}\"; available: {}",
-                        avail.join(", ")
-                    ));
-                };
-                let columns: Vec<String> = match t.get("columns") {
-                    None => cols.iter().map(|c| c.to_string()).collect(),
-                    Some(v) => {
-                        let a = v.as_array().ok_or("key `outputs.curves.columns`: expected a list of column names")?;
-                        let mut out = Vec::new();
-                        for x in a {
-                            let x =
-                                x.as_str().ok_or("key `outputs.curves.columns`: expected a list of column names")?;
-                            if !cols.contains(&x) {
-                                return Err(format!(
-                                    "key `outputs.curves.columns`: curve {cname} has no column \"{x}\"; available: {}",
-                                    cols.join(", ")
-                                ));
-                            }
-                            out.push(x.to_string());
-                        }
-                        out
+        for c in o.curves.unwrap_or_default() {
+            let t = c.as_table().ok_or("key `outputs.curves`: expected { name, columns, points } tables")?;
+            let t: CurveSection = section(t, "outputs.curves", |k, v| match k {
+                "name" => "key `outputs.curves.name`: expected a string".to_string(),
+                "columns" => "key `outputs.curves.columns`: expected a list of column names".to_string(),
+                _ => not_integer_in("outputs.curves.points", v, 2, 100_000),
+            })?;
+            let cname = t.name.ok_or("missing key `outputs.curves.name`")?;
+            let Some((_, cols)) = decl.curves.iter().find(|(n, _)| *n == cname) else {
+                let avail: Vec<&str> = decl.curves.iter().map(|c| c.0).collect();
+                return Err(format!(
+                    "key `outputs.curves.name`: scene {name} has no curve \"{cname}\"; available: {}",
+                    avail.join(", ")
+                ));
+            };
+            let columns = match t.columns {
+                None => cols.iter().map(|c| c.to_string()).collect(),
+                Some(columns) => {
+                    if let Some(x) = columns.iter().find(|x| !cols.contains(&x.as_str())) {
+                        return Err(format!(
+                            "key `outputs.curves.columns`: curve {cname} has no column \"{x}\"; available: {}",
+                            cols.join(", ")
+                        ));
                     }
-                };
-                // A resampled curve needs both ends.
-                let points = int_in(t, "points", "outputs.curves", Some(32), 2, 100_000)? as usize;
-                curves.push(CurveOut { name: cname.to_string(), columns, points });
-            }
+                    columns
+                }
+            };
+            // A resampled curve needs both ends.
+            let points = bounded_in(t.points, "outputs.curves.points", Some(32), 2, 100_000)? as usize;
+            curves.push(CurveOut { name: cname, columns, points });
         }
         let mut field_defs = Vec::new();
-        if let Some(v) = o.get("fields") {
-            let arr = v.as_array().ok_or("key `outputs.fields`: expected a list of { name, snapshot } tables")?;
-            for f in arr {
-                let t = f.as_table().ok_or("key `outputs.fields`: expected { name, snapshot } tables")?;
-                check_keys(t, "outputs.fields", &["name", "snapshot"])?;
-                let fname =
-                    get(t, "name", "outputs.fields")?.as_str().ok_or("key `outputs.fields.name`: expected a string")?;
-                let snap = match t.get("snapshot") {
-                    None => -1,
-                    Some(x) => x
-                        .as_integer()
-                        .ok_or_else(|| format!("key `outputs.fields.snapshot`: expected an integer, found `{x}`"))?,
-                };
-                field_defs.push((fname.to_string(), snap));
-            }
+        for f in o.fields.unwrap_or_default() {
+            let t = f.as_table().ok_or("key `outputs.fields`: expected { name, snapshot } tables")?;
+            let t: FieldSection = section(t, "outputs.fields", |k, v| match k {
+                "name" => "key `outputs.fields.name`: expected a string".to_string(),
+                _ => format!("key `outputs.fields.snapshot`: expected an integer, found `{v}`"),
+            })?;
+            let fname = t.name.ok_or("missing key `outputs.fields.name`")?;
+            field_defs.push((fname, t.snapshot.unwrap_or(-1)));
         }
         let mut arrays = Vec::new();
-        if let Some(v) = o.get("arrays") {
+        if let Some(arr) = o.arrays {
             let decls = scene.arrays();
             let avail: Vec<&str> = decls.iter().map(|d| d.name).collect();
-            let arr = v.as_array().ok_or("key `outputs.arrays`: expected a list of names")?;
-            for a in arr {
-                let a = a.as_str().ok_or("key `outputs.arrays`: expected a list of names")?;
-                let decl = decls.iter().find(|d| d.name == a).ok_or_else(|| {
+            for a in &arr {
+                let decl = decls.iter().find(|d| d.name == a.as_str()).ok_or_else(|| {
                     format!(
                         "key `outputs.arrays`: scene {name} has no array \"{a}\"; available: {}",
                         if avail.is_empty() { "none".to_string() } else { avail.join(", ") }
@@ -448,14 +575,18 @@ impl Campaign {
         let mut split = [0.8, 0.1, 0.1];
         if let Some(v) = root.get("split") {
             let t = v.as_table().ok_or("key `split`: expected a [split] section")?;
-            check_keys(t, "split", &["train", "val", "test"])?;
-            for (i, k) in ["train", "val", "test"].iter().enumerate() {
-                if let Some(x) = t.get(*k) {
-                    let f = x.as_float().or_else(|| x.as_integer().map(|i| i as f64));
-                    split[i] = f
-                        .filter(|f| (0.0..=1.0).contains(f))
-                        .ok_or_else(|| format!("key `split.{k}`: value `{x}` is out of range; allowed [0, 1]"))?;
+            let out_of_range =
+                |k: &str, v: &toml::Value| format!("key `split.{k}`: value `{v}` is out of range; allowed [0, 1]");
+            let s: SplitSection = section(t, "split", out_of_range)?;
+            for (i, (k, x)) in [("train", s.train), ("val", s.val), ("test", s.test)].into_iter().enumerate() {
+                let Some(x) = x else { continue };
+                if !(0.0..=1.0).contains(&x) {
+                    return Err(t.get(k).map_or_else(
+                        || format!("key `split.{k}`: value {x} is out of range; allowed [0, 1]"),
+                        |v| out_of_range(k, v),
+                    ));
                 }
+                split[i] = x;
             }
             let sum: f64 = split.iter().sum();
             if (sum - 1.0).abs() > 1e-9 {
@@ -529,7 +660,7 @@ impl Campaign {
         let mut p = self.base.clone();
         let mut at = 0;
         for s in &self.sampled {
-            let spec = self.spec(&s.key);
+            let spec = &s.spec;
             let d = s.dist.dims();
             // Structured samplers draw beyond their coordinates from their own stream.
             let mut rng = None;
@@ -553,9 +684,9 @@ impl Campaign {
         Ok(p)
     }
 
-    pub fn spec(&self, key: &str) -> &Spec {
-        // Keys were checked against the specs when parsing.
-        self.specs.iter().find(|s| s.key == key).unwrap_or(&self.specs[0])
+    /// The declaration of `key` (a sampled one's is also `Sampled::spec`).
+    pub fn spec(&self, key: &str) -> Result<&Spec, ParamError> {
+        self.specs.iter().find(|s| s.key == key).ok_or_else(|| ParamError::Undeclared { key: key.to_string() })
     }
 
     pub fn n_shards(&self) -> u64 {
@@ -676,40 +807,32 @@ fn fixed_keys_of(fixed: &toml::Table) -> Vec<String> {
     crate::params::table_keys(fixed)
 }
 
-/// The `[table]` section: `columns` and `rows` of cell strings.
+/// The `[table]` section: `columns` and `rows` of cell strings; `only` the keys
+/// `campaign.table_keys` picks.
 fn parse_inline_table(
     v: &toml::Value,
     specs: &[Spec],
-    c: &toml::Table,
+    only: Option<&[String]>,
     scene: &str,
 ) -> Result<super::table::DesignTable, String> {
     let t = v.as_table().ok_or("key `table`: expected a [table] section with `columns` and `rows`")?;
-    check_keys(t, "table", &["columns", "rows"])?;
-    let strings = |x: &toml::Value, what: &str| -> Result<Vec<String>, String> {
-        x.as_array()
-            .and_then(|a| a.iter().map(|c| c.as_str().map(String::from)).collect::<Option<Vec<_>>>())
-            .ok_or_else(|| format!("key `table.{what}`: expected a list of strings"))
-    };
-    let header = strings(get(t, "columns", "table")?, "columns")?;
-    let rows = get(t, "rows", "table")?
-        .as_array()
-        .ok_or("key `table.rows`: expected a list of rows")?
-        .iter()
-        .map(|r| strings(r, "rows"))
-        .collect::<Result<Vec<_>, _>>()?;
-    let only = match c.get("table_keys") {
-        None => None,
-        Some(v) => Some(
-            strings(v, "table_keys")
-                .map_err(|_| "key `campaign.table_keys`: expected a list of parameter keys".to_string())?,
-        ),
-    };
-    super::table::parse_rows(&header, &rows, specs, only.as_deref(), scene)
+    let t: TableSection = section(t, "table", |k, v| match (k, v.as_array()) {
+        ("rows", None) => "key `table.rows`: expected a list of rows".to_string(),
+        _ => format!("key `table.{k}`: expected a list of strings"),
+    })?;
+    let header = t.columns.ok_or("missing key `table.columns`")?;
+    let rows = t.rows.ok_or("missing key `table.rows`")?;
+    super::table::parse_rows(&header, &rows, specs, only, scene)
 }
 
-fn real_bound(spec: &Spec, def: &toml::Table, name: &str) -> Result<f64, String> {
+/// Value `k` of `def` as the campaign file writes it (for messages).
+fn shown(def: &toml::Table, k: &str) -> String {
+    def.get(k).map_or_else(String::new, |v| v.to_string())
+}
+
+fn real_bound(spec: &Spec, v: Option<&toml::Value>, name: &str) -> Result<f64, String> {
     let ctx = format!("sample.\"{}\".{name}", spec.key);
-    let v = def.get(name).ok_or_else(|| format!("missing key `{ctx}`"))?;
+    let v = v.ok_or_else(|| format!("missing key `{ctx}`"))?;
     match spec.read(v).map_err(|e| e.replace(&format!("key `{}`", spec.key), &format!("key `{ctx}`")))? {
         Value::Real(x) => Ok(x),
         Value::Integer(i) => Ok(i as f64),
@@ -736,17 +859,32 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
     check_keys(def, &ctx, allowed)?;
     let Some([rk, ck]) = spec.grid_shape() else { return Err(format!("key `{key}` is not a voxel map")) };
     let (rows, cols) = (base.integer(rk) as usize, base.integer(ck) as usize);
-    if let Some(v) = def.get("shape") {
-        let shape: Option<Vec<i64>> = v.as_array().and_then(|a| a.iter().map(|x| x.as_integer()).collect());
-        if shape.as_deref() != Some(&[rows as i64, cols as i64]) {
-            return Err(format!(
-                "key `{ctx}.shape`: value `{v}` does not match the scene's map ({rk} = {rows}, {ck} = {cols}); allowed [{rows}, {cols}]"
-            ));
+    let shape_error = |v: &dyn std::fmt::Display| {
+        format!(
+            "key `{ctx}.shape`: value `{v}` does not match the scene's map ({rk} = {rows}, {ck} = {cols}); allowed [{rows}, {cols}]"
+        )
+    };
+    let mean_run_error = |v: &dyn std::fmt::Display| {
+        format!("key `{ctx}.mean_run`: value `{v}` is out of range; allowed [1, {cols}] voxels")
+    };
+    let s: SampleSection = section(def, &ctx, |k, v| match k {
+        "shape" => shape_error(v),
+        "probabilities" => {
+            format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}")
         }
-    }
-    let pv = get(def, "probabilities", &ctx)?.as_table().ok_or_else(|| {
-        format!("key `{ctx}.probabilities`: expected a table of letter = probability, e.g. {{ x = 0.5, p = 0.5 }}")
+        "symmetry" => {
+            format!("key `{ctx}.symmetry`: value `{v}` is not allowed; allowed one of none, thickness, length")
+        }
+        "uniform_rows" => format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"),
+        "mean_run" => mean_run_error(v),
+        _ => format!("key `{ctx}.{k}`: value `{v}` is not allowed"),
     })?;
+    if let Some(shape) = &s.shape
+        && shape[..] != [rows as i64, cols as i64]
+    {
+        return Err(shape_error(&shown(def, "shape")));
+    }
+    let pv = s.probabilities.as_ref().ok_or_else(|| format!("missing key `{ctx}.probabilities`"))?;
     let mut letters = Vec::new();
     let mut probs = Vec::new();
     for (letter, p) in pv {
@@ -764,33 +902,25 @@ fn parse_map_dist(spec: &Spec, alphabet: &str, def: &toml::Table, base: &Params)
     if (sum - 1.0).abs() > 1e-9 {
         return Err(format!("key `{ctx}.probabilities`: the probabilities sum to {sum}; allowed: they must sum to 1"));
     }
-    let symmetry = match def.get("symmetry").map(|v| v.as_str()) {
-        None | Some(Some("none")) => Symmetry::None,
-        Some(Some("thickness")) => Symmetry::Thickness,
-        Some(Some("length")) => Symmetry::Length,
-        Some(_) => {
+    let symmetry = match s.symmetry.as_deref() {
+        None | Some("none") => Symmetry::None,
+        Some("thickness") => Symmetry::Thickness,
+        Some("length") => Symmetry::Length,
+        Some(other) => {
             return Err(format!(
-                "key `{ctx}.symmetry`: value `{}` is not allowed; allowed one of none, thickness, length",
-                def["symmetry"]
+                "key `{ctx}.symmetry`: value `\"{other}\"` is not allowed; allowed one of none, thickness, length"
             ));
         }
     };
     let letters = Letters { letters, probs };
     if dist == "categorical_grid" {
-        let uniform_rows = match def.get("uniform_rows") {
-            None => false,
-            Some(v) => {
-                v.as_bool().ok_or_else(|| format!("key `{ctx}.uniform_rows`: value `{v}`; allowed true or false"))?
-            }
-        };
+        let uniform_rows = s.uniform_rows.unwrap_or(false);
         return Ok(Distribution::CategoricalGrid { letters, rows, cols, symmetry, uniform_rows });
     }
-    let mv = get(def, "mean_run", &ctx)?;
-    let mean_run = mv
-        .as_float()
-        .or_else(|| mv.as_integer().map(|i| i as f64))
-        .filter(|m| *m >= 1.0 && *m <= cols as f64)
-        .ok_or_else(|| format!("key `{ctx}.mean_run`: value `{mv}` is out of range; allowed [1, {cols}] voxels"))?;
+    let mean_run = s.mean_run.ok_or_else(|| format!("missing key `{ctx}.mean_run`"))?;
+    if !(mean_run >= 1.0 && mean_run <= cols as f64) {
+        return Err(mean_run_error(&shown(def, "mean_run")));
+    }
     Ok(Distribution::CategoricalRuns { letters, rows, cols, mean_run, symmetry })
 }
 
@@ -806,9 +936,10 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
                 ));
             }
             check_keys(def, &ctx, &["dist", "element"])?;
-            let el = get(def, "element", &ctx)?.as_table().ok_or_else(|| {
+            let s: SampleSection = section(def, &ctx, |_, _| {
                 format!("key `{ctx}.element`: expected a table such as {{ dist = \"uniform\", low = …, high = … }}")
             })?;
+            let el = s.element.as_ref().ok_or_else(|| format!("missing key `{ctx}.element`"))?;
             let one =
                 Spec { kind: Kind::Real { unit, min, max, open: false }, default: Value::Real(min), ..spec.clone() };
             let element = parse_dist(&one, el, base).map_err(|e| e.replace(&ctx, &format!("{ctx}.element")))?;
@@ -848,7 +979,20 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             ));
         }
     };
-    check_keys(def, &format!("sample.\"{key}\""), allowed)?;
+    let ctx = format!("sample.\"{key}\"");
+    check_keys(def, &ctx, allowed)?;
+    let std_error = |v: &dyn std::fmt::Display| {
+        format!("key `{ctx}.std`: value `{v}` must be a positive number in {}", spec.unit().si())
+    };
+    let n_error = |v: &dyn std::fmt::Display| {
+        format!("key `{ctx}.n`: value `{v}` is out of range; allowed integer in [1, 1000000]")
+    };
+    let s: SampleSection = section(def, &ctx, |k, v| match k {
+        "std" => std_error(v),
+        "n" => n_error(v),
+        "values" => format!("key `{ctx}.values`: expected a non-empty list"),
+        _ => format!("key `{ctx}.{k}`: value `{v}` is not allowed"),
+    })?;
     let real_kind = matches!(spec.kind, Kind::Real { .. });
     if matches!(dist, "uniform" | "log_uniform" | "truncated_normal" | "grid") && !real_kind {
         return Err(format!(
@@ -856,8 +1000,8 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             spec.range()
         ));
     }
-    let bounds = |d: &toml::Table| -> Result<(f64, f64), String> {
-        let (lo, hi) = (real_bound(spec, d, "low")?, real_bound(spec, d, "high")?);
+    let bounds = |s: &SampleSection| -> Result<(f64, f64), String> {
+        let (lo, hi) = (real_bound(spec, s.low.as_ref(), "low")?, real_bound(spec, s.high.as_ref(), "high")?);
         if lo >= hi {
             let u =
                 if spec.unit() == crate::params::Unit::None { String::new() } else { format!(" {}", spec.unit().si()) };
@@ -870,11 +1014,11 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
     };
     Ok(match dist {
         "uniform" => {
-            let (low, high) = bounds(def)?;
+            let (low, high) = bounds(&s)?;
             Distribution::Uniform { low, high }
         }
         "log_uniform" => {
-            let (low, high) = bounds(def)?;
+            let (low, high) = bounds(&s)?;
             if low <= 0.0 {
                 return Err(format!(
                     "key `sample.\"{key}\".low`: value {low} must be > 0 for log_uniform; allowed (0, high)"
@@ -883,28 +1027,24 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             Distribution::LogUniform { low, high }
         }
         "truncated_normal" => {
-            let (low, high) = bounds(def)?;
-            let mean = real_bound(spec, def, "mean")?;
+            let (low, high) = bounds(&s)?;
+            let mean = real_bound(spec, s.mean.as_ref(), "mean")?;
             // A spread has no offset (°C vs K), so it is a plain number in the
             // parameter's SI unit.
-            let sv = def.get("std").ok_or_else(|| format!("missing key `sample.\"{key}\".std`"))?;
-            let std = sv.as_float().or_else(|| sv.as_integer().map(|i| i as f64)).unwrap_or(f64::NAN);
+            let std = s.std.ok_or_else(|| format!("missing key `sample.\"{key}\".std`"))?;
             if !(std > 0.0 && std.is_finite()) {
-                return Err(format!(
-                    "key `sample.\"{key}\".std`: value `{sv}` must be a positive number in {}",
-                    spec.unit().si()
-                ));
+                return Err(std_error(&shown(def, "std")));
             }
             Distribution::TruncatedNormal { mean, std, low, high }
         }
         "grid" => {
-            let (low, high) = bounds(def)?;
-            let nv = def
-                .get("n")
-                .ok_or_else(|| format!("missing key `sample.\"{key}\".n` (grid points, integer in [1, 1000000])"))?;
-            let n = nv.as_integer().filter(|n| *n >= 1 && *n <= 1_000_000).ok_or_else(|| {
-                format!("key `sample.\"{key}\".n`: value `{nv}` is out of range; allowed integer in [1, 1000000]")
-            })? as usize;
+            let (low, high) = bounds(&s)?;
+            let n =
+                s.n.ok_or_else(|| format!("missing key `sample.\"{key}\".n` (grid points, integer in [1, 1000000])"))?;
+            if !(1..=1_000_000).contains(&n) {
+                return Err(n_error(&n));
+            }
+            let n = n as usize;
             Distribution::Grid { low, high, n }
         }
         "integer" => {
@@ -914,12 +1054,12 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
                     spec.range()
                 ));
             }
-            let int = |n: &str| -> Result<i64, String> {
-                let v = def.get(n).ok_or_else(|| format!("missing key `sample.\"{key}\".{n}`"))?;
+            let int = |n: &str, v: Option<&toml::Value>| -> Result<i64, String> {
+                let v = v.ok_or_else(|| format!("missing key `sample.\"{key}\".{n}`"))?;
                 spec.read(v).map_err(|e| e.replace(&format!("key `{key}`"), &format!("key `sample.\"{key}\".{n}`")))?;
                 v.as_integer().ok_or_else(|| format!("key `sample.\"{key}\".{n}`: expected an integer"))
             };
-            let (low, high) = (int("low")?, int("high")?);
+            let (low, high) = (int("low", s.low.as_ref())?, int("high", s.high.as_ref())?);
             if low > high {
                 return Err(format!(
                     "key `sample.\"{key}\"`: inverted bounds low = {low} > high = {high}; allowed low ≤ high within {}",
@@ -929,9 +1069,9 @@ fn parse_dist(spec: &Spec, def: &toml::Table, base: &Params) -> Result<Distribut
             Distribution::Integer { low, high }
         }
         _ => {
-            let vals = def
-                .get("values")
-                .and_then(|v| v.as_array())
+            let vals = s
+                .values
+                .as_ref()
                 .filter(|a| !a.is_empty())
                 .ok_or_else(|| format!("key `sample.\"{key}\".values`: expected a non-empty list"))?;
             for v in vals {

@@ -53,7 +53,9 @@ pub fn planned(p: &Params) -> Result<Vec<Planned>, String> {
             unit: "K",
         });
     }
-    if has("laser.c") && has("laser.speed") && has("time.steps_per_spot") && p.text("cure.source") != "uniform" {
+    // A scene without `cure.source` always scans its laser.
+    if has("laser.c") && has("laser.speed") && has("time.steps_per_spot") && p.try_text("cure.source") != Ok("uniform")
+    {
         let c = p.real("laser.c");
         let (steps, over) = crate::scene::photo::cure::program_steps(p)?;
         out.push(Planned {
