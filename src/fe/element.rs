@@ -1,8 +1,11 @@
-//! Quadrilateral shape functions, Gauss quadrature and the per-element values
+//! Tensor-product Lagrange shape functions and Gauss quadrature on the reference square
+//! (D = 2: Q4, Q9, Q16) and cube (D = 3: Q8, Q27, Q64), and the per-element values
 //! (shape gradients in the reference configuration, integration weights) computed once
-//! per mesh and reused by every assembly.
+//! per mesh and reused by every assembly. The dimension is a const parameter, so one
+//! code path serves both and each is monomorphised; it defaults to 2, the plane-stress
+//! body's.
 
-use crate::fe::mesh::{MAX_NODES, Mesh, Order};
+use crate::fe::mesh::{Grid, MAX_NODES, Order};
 
 /// Gauss–Legendre points and weights on [−1, 1].
 pub fn gauss_1d(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -26,11 +29,42 @@ pub fn gauss_1d(n: usize) -> (Vec<f64>, Vec<f64>) {
     }
 }
 
-/// Tensor-product rule on the reference square.
+/// Tensor-product rule on the reference square (D = 2) or cube (D = 3).
 #[derive(Clone, Debug)]
-pub struct Quadrature {
-    pub points: Vec<[f64; 2]>,
+pub struct Quadrature<const D: usize = 2> {
+    pub points: Vec<[f64; D]>,
     pub weights: Vec<f64>,
+}
+
+impl<const D: usize> Quadrature<D> {
+    /// The n^D-point Gauss rule, the first coordinate running fastest; the weight is the
+    /// product of the 1-D weights taken in axis order (so D = 2 is [`Quadrature::gauss`]).
+    pub fn tensor(n: usize) -> Self {
+        let (p, w) = gauss_1d(n);
+        let total = n.pow(D as u32);
+        let mut points = Vec::with_capacity(total);
+        let mut weights = Vec::with_capacity(total);
+        for flat in 0..total {
+            let mut idx = [0usize; D];
+            let mut r = flat;
+            for v in idx.iter_mut() {
+                *v = r % n;
+                r /= n;
+            }
+            points.push(idx.map(|i| p[i]));
+            let mut wt = w[idx[0]];
+            for &i in &idx[1..] {
+                wt *= w[i];
+            }
+            weights.push(wt);
+        }
+        Self { points, weights }
+    }
+
+    /// The full-integration rule of an element order in dimension D.
+    pub fn full(order: Order) -> Self {
+        Self::tensor(order.step() + 1)
+    }
 }
 
 impl Quadrature {
@@ -109,59 +143,132 @@ pub fn shape(order: Order, xi: [f64; 2]) -> ([f64; MAX_NODES], [[f64; 2]; MAX_NO
     (n, d)
 }
 
+/// Shape values and reference gradients of the element of `order` in dimension D at ξ,
+/// in the node order of [`Order::cell_grid`]: the 2-D elements are exactly [`shape`],
+/// the 3-D ones the products of the 1-D Lagrange polynomials.
+pub fn shape_nd<const D: usize>(order: Order, xi: &[f64; D]) -> (Vec<f64>, Vec<[f64; D]>) {
+    if D == 2 {
+        let (n, d) = shape(order, [xi[0], xi[1]]);
+        let npe = order.nodes_per_element();
+        let grads = d[..npe]
+            .iter()
+            .map(|g| {
+                let mut o = [0.0; D];
+                o[0] = g[0];
+                o[1] = g[1];
+                o
+            })
+            .collect();
+        return (n[..npe].to_vec(), grads);
+    }
+    let p = order.step();
+    let l: Vec<([f64; 4], [f64; 4])> = xi.iter().map(|&x| lagrange_1d(p, x)).collect();
+    let grid = order.cell_grid::<D>();
+    let mut n = Vec::with_capacity(grid.len());
+    let mut d = Vec::with_capacity(grid.len());
+    for ijk in &grid {
+        let mut v = 1.0;
+        let mut g = [1.0; D];
+        for (ax, &i) in ijk.iter().enumerate() {
+            v *= l[ax].0[i];
+            for (m, gm) in g.iter_mut().enumerate() {
+                *gm *= if m == ax { l[ax].1[i] } else { l[ax].0[i] };
+            }
+        }
+        n.push(v);
+        d.push(g);
+    }
+    (n, d)
+}
+
+/// Determinant and inverse of a D × D Jacobian (D = 2 or 3), the 2-D one written out as
+/// it always was so plane results stay bit-identical.
+#[inline]
+pub fn det_inverse<const D: usize>(j: &[[f64; D]; D]) -> (f64, [[f64; D]; D]) {
+    let mut inv = [[0.0; D]; D];
+    if D == 2 {
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        inv[0][0] = j[1][1] / det;
+        inv[0][1] = -j[0][1] / det;
+        inv[1][0] = -j[1][0] / det;
+        inv[1][1] = j[0][0] / det;
+        return (det, inv);
+    }
+    let c = |r: usize, s: usize| {
+        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+        let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
+        j[r1][s1] * j[r2][s2] - j[r1][s2] * j[r2][s1]
+    };
+    let det = j[0][0] * c(0, 0) + j[0][1] * c(0, 1) + j[0][2] * c(0, 2);
+    for (r, row) in inv.iter_mut().enumerate() {
+        for (s, v) in row.iter_mut().enumerate() {
+            // inverse = adjugate / det, adjugate = cofactorᵀ
+            *v = c(s, r) / det;
+        }
+    }
+    (det, inv)
+}
+
 /// Geometry of every element at its quadrature points, computed once per mesh.
 #[derive(Clone, Debug)]
-pub struct ElementValues {
+pub struct ElementValues<const D: usize = 2> {
     pub nodes_per_element: usize,
     pub n_qp: usize,
     /// Shape values, `[q][a]` (identical for every element).
     pub n: Vec<f64>,
     /// Reference shape gradients ∂N_a/∂X, `[e][q][a]`.
-    pub dndx: Vec<[f64; 2]>,
+    pub dndx: Vec<[f64; D]>,
     /// det(∂X/∂ξ) × weight, `[e][q]`.
     pub jxw: Vec<f64>,
     /// Reference coordinates of the quadrature points, `[e][q]`.
-    pub xq: Vec<[f64; 2]>,
+    pub xq: Vec<[f64; D]>,
 }
 
-impl ElementValues {
-    pub fn new(mesh: &Mesh, quad: &Quadrature) -> Result<Self, String> {
-        let npe = mesh.order.nodes_per_element();
+impl<const D: usize> ElementValues<D> {
+    pub fn new(mesh: &impl Grid<D>, quad: &Quadrature<D>) -> Result<Self, String> {
+        let order = mesh.order();
+        let npe = order.nodes_per_cell(D);
         let nq = quad.points.len();
         let mut n = Vec::with_capacity(nq * npe);
-        let shapes: Vec<_> = quad.points.iter().map(|p| shape(mesh.order, *p)).collect();
+        let shapes: Vec<_> = quad.points.iter().map(|p| shape_nd::<D>(order, p)).collect();
         for (sv, _) in &shapes {
             n.extend_from_slice(&sv[..npe]);
         }
-        let ne = mesh.n_elements();
+        let ne = mesh.n_cells();
+        let nodes = mesh.points();
         let mut dndx = Vec::with_capacity(ne * nq * npe);
         let mut jxw = Vec::with_capacity(ne * nq);
         let mut xq = Vec::with_capacity(ne * nq);
         for e in 0..ne {
-            let conn = mesh.element(e);
+            let conn = mesh.cell(e);
             for (q, (sv, dv)) in shapes.iter().enumerate() {
-                let mut jac = [[0.0; 2]; 2];
-                let mut x = [0.0; 2];
+                let mut jac = [[0.0; D]; D];
+                let mut x = [0.0; D];
                 for a in 0..npe {
-                    let p = mesh.nodes[conn[a]];
-                    for i in 0..2 {
+                    let p = nodes[conn[a]];
+                    for i in 0..D {
                         x[i] += sv[a] * p[i];
-                        for k in 0..2 {
+                        for k in 0..D {
                             jac[i][k] += p[i] * dv[a][k];
                         }
                     }
                 }
-                let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
+                let (det, inv) = det_inverse(&jac);
                 if det <= 0.0 {
                     return Err(format!("element {e} has a non-positive Jacobian ({det:e}) in the reference mesh"));
                 }
-                let inv = [[jac[1][1] / det, -jac[0][1] / det], [-jac[1][0] / det, jac[0][0] / det]];
                 for a in 0..npe {
-                    // ∂N/∂X_k = ∂N/∂ξ_m (∂ξ_m/∂X_k)
-                    dndx.push([
-                        dv[a][0] * inv[0][0] + dv[a][1] * inv[1][0],
-                        dv[a][0] * inv[0][1] + dv[a][1] * inv[1][1],
-                    ]);
+                    // ∂N/∂X_k = ∂N/∂ξ_m (∂ξ_m/∂X_k), summed from the first term (not
+                    // from 0.0, which would turn −0 into +0)
+                    let mut g = [0.0; D];
+                    for (k, gk) in g.iter_mut().enumerate() {
+                        let mut s = dv[a][0] * inv[0][k];
+                        for m in 1..D {
+                            s += dv[a][m] * inv[m][k];
+                        }
+                        *gk = s;
+                    }
+                    dndx.push(g);
                 }
                 jxw.push(det * quad.weights[q]);
                 xq.push(x);
@@ -170,7 +277,7 @@ impl ElementValues {
         Ok(Self { nodes_per_element: npe, n_qp: nq, n, dndx, jxw, xq })
     }
 
-    pub fn grads(&self, e: usize, q: usize) -> &[[f64; 2]] {
+    pub fn grads(&self, e: usize, q: usize) -> &[[f64; D]] {
         let s = (e * self.n_qp + q) * self.nodes_per_element;
         &self.dndx[s..s + self.nodes_per_element]
     }
@@ -200,7 +307,7 @@ impl ElementValues {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fe::mesh::Axis;
+    use crate::fe::mesh::{Axis, Mesh};
 
     #[test]
     fn partition_of_unity_and_quadrature_exactness() {
@@ -305,5 +412,125 @@ mod tests {
         assert!((ev.cell_means(&f)[0] - exact).abs() < 1e-12);
         let plain = f.iter().sum::<f64>() / f.len() as f64;
         assert!((plain - exact).abs() > 1e-2, "the unweighted mean {plain} would pass too");
+    }
+
+    /// The hexahedra (Q8, Q27, Q64): partition of unity, the Kronecker property at their
+    /// nodes, and reference gradients equal to central differences of the values.
+    #[test]
+    fn hex_shape_functions() {
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
+            let p = order.step();
+            let npe = order.nodes_per_cell(3);
+            for xi in [[0.3, -0.7, 0.1], [-1.0, 1.0, 0.5], [0.0, 0.0, 0.0], [0.9, 0.2, -0.6]] {
+                let (n, d) = shape_nd::<3>(order, &xi);
+                assert_eq!((n.len(), d.len()), (npe, npe));
+                assert!((n.iter().sum::<f64>() - 1.0).abs() < 1e-13, "{order:?}");
+                for k in 0..3 {
+                    assert!(d.iter().map(|g| g[k]).sum::<f64>().abs() < 1e-12, "{order:?}");
+                }
+                let h = 1e-6;
+                for k in 0..3 {
+                    let (mut a, mut b) = (xi, xi);
+                    a[k] += h;
+                    b[k] -= h;
+                    let (na, nb) = (shape_nd::<3>(order, &a).0, shape_nd::<3>(order, &b).0);
+                    for m in 0..npe {
+                        let fd = (na[m] - nb[m]) / (2.0 * h);
+                        assert!((fd - d[m][k]).abs() < 1e-8, "{order:?} node {m} axis {k}: {fd} vs {}", d[m][k]);
+                    }
+                }
+            }
+            for (a, ijk) in order.cell_grid::<3>().iter().enumerate() {
+                let xi = ijk.map(|i| -1.0 + 2.0 * i as f64 / p as f64);
+                let (n, _) = shape_nd::<3>(order, &xi);
+                for (b, v) in n.iter().enumerate() {
+                    assert!((v - if a == b { 1.0 } else { 0.0 }).abs() < 1e-14, "{order:?} {a} {b}");
+                }
+            }
+        }
+    }
+
+    /// The 2-D path of the generic shape functions and rule is the plane one, bit for bit.
+    #[test]
+    fn generic_2d_is_the_plane_element() {
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
+            let (q, g) = (Quadrature::for_order(order), Quadrature::<2>::full(order));
+            assert_eq!((q.points.clone(), q.weights.clone()), (g.points, g.weights));
+            for xi in &q.points {
+                let (n, d) = shape(order, *xi);
+                let (gn, gd) = shape_nd::<2>(order, xi);
+                let npe = order.nodes_per_element();
+                assert_eq!(&n[..npe], &gn[..]);
+                assert_eq!(&d[..npe], &gd[..]);
+            }
+        }
+    }
+
+    /// The n³-point rule integrates x^a y^b z^c exactly for a, b, c ≤ 2n − 1 (and not
+    /// beyond: the 2n-th power is missed).
+    #[test]
+    fn hex_gauss_rules_integrate_polynomials_exactly() {
+        let exact_1d = |a: i32| if a % 2 == 1 { 0.0 } else { 2.0 / (a as f64 + 1.0) };
+        for n in 1..=4 {
+            let q = Quadrature::<3>::tensor(n);
+            assert_eq!(q.points.len(), n * n * n);
+            let top = 2 * n as i32 - 1;
+            for (a, b, c) in [(top, 0, 0), (0, top, 1), (top - 1, 1, top - 1), (top, top, top - 1)] {
+                let v: f64 =
+                    q.points.iter().zip(&q.weights).map(|(x, w)| w * x[0].powi(a) * x[1].powi(b) * x[2].powi(c)).sum();
+                let want = exact_1d(a) * exact_1d(b) * exact_1d(c);
+                assert!((v - want).abs() < 1e-13, "n = {n}, x^{a} y^{b} z^{c}: {v} vs {want}");
+            }
+            let v: f64 = q.points.iter().zip(&q.weights).map(|(x, w)| w * x[2].powi(2 * n as i32)).sum();
+            assert!((v - exact_1d(2 * n as i32) * 4.0).abs() > 1e-6, "n = {n}");
+        }
+    }
+
+    /// A hexahedron distorted by a trilinear map (one corner pulled out) has the volume
+    /// of that map, integrated exactly by every order; a linear field's gradient is exact.
+    #[test]
+    fn volume_of_a_distorted_hex() {
+        use crate::fe::mesh::HexMesh;
+        // Unit cube with corner (1, 1, 1) moved to (1.3, 1.2, 1.4): X = ξ-cube + δ·(xyz).
+        let delta = [0.3, 0.2, 0.4];
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
+            let ax = Axis::uniform(0.0, 1.0, 1);
+            let mut m = HexMesh::structured([&ax, &ax, &ax], order, |_, _, _| 0);
+            for n in &mut m.nodes {
+                let w = n[0] * n[1] * n[2];
+                for d in 0..3 {
+                    n[d] += delta[d] * w;
+                }
+            }
+            let ev = ElementValues::<3>::new(&m, &Quadrature::<3>::full(order)).unwrap();
+            // The reference: the closed-form det J of the map, of degree ≤ 2 in each
+            // coordinate, integrated by a 4-point rule per axis (exact for it).
+            let detj = |x: f64, y: f64, z: f64| {
+                let j = [
+                    [1.0 + delta[0] * y * z, delta[0] * x * z, delta[0] * x * y],
+                    [delta[1] * y * z, 1.0 + delta[1] * x * z, delta[1] * x * y],
+                    [delta[2] * y * z, delta[2] * x * z, 1.0 + delta[2] * x * y],
+                ];
+                det_inverse(&j).0
+            };
+            let g = Quadrature::<3>::tensor(4);
+            let want: f64 = g
+                .points
+                .iter()
+                .zip(&g.weights)
+                .map(|(p, w)| w / 8.0 * detj(0.5 * (p[0] + 1.0), 0.5 * (p[1] + 1.0), 0.5 * (p[2] + 1.0)))
+                .sum();
+            let vol: f64 = ev.jxw.iter().sum();
+            assert!((vol - want).abs() < 1e-13, "{order:?}: {vol} vs {want}");
+            assert!(want > 1.2, "the distortion changes the volume ({want})");
+            let f: Vec<f64> = m.nodes.iter().map(|p| 2.0 * p[0] - p[1] + 0.5 * p[2]).collect();
+            for q in 0..ev.n_qp {
+                let gr = ev.grads(0, q);
+                for (k, want) in [2.0, -1.0, 0.5].iter().enumerate() {
+                    let v: f64 = gr.iter().zip(m.element(0)).map(|(d, &a)| d[k] * f[a]).sum();
+                    assert!((v - want).abs() < 1e-12, "{order:?}");
+                }
+            }
+        }
     }
 }

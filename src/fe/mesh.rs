@@ -1,4 +1,6 @@
-//! Structured meshes of rectangles built from tagged blocks.
+//! Structured meshes of rectangles (`Mesh`) and of bricks (`HexMesh`) built from tagged
+//! blocks; both are a [`Grid`] of dimension D, which is what element values, DOF maps and
+//! writers need to know of a mesh.
 //!
 //! A mesh is a tensor grid: the x axis is cut into segments at `breaks` (block edges),
 //! each segment divided into equal cells; likewise y. Every cell takes the tag of the
@@ -46,7 +48,83 @@ const Q16_GRID: [(usize, usize); 16] = [
 /// The most nodes an element has (Q16), for fixed-size element scratch.
 pub const MAX_NODES: usize = 16;
 
+/// What the dimension-generic toolkit reads of a mesh: reference node positions and the
+/// connectivity of its tensor-product Lagrange cells of one order, node order
+/// [`Order::cell_grid`] (VTK's Lagrange numbering).
+pub trait Grid<const D: usize> {
+    fn order(&self) -> Order;
+    fn points(&self) -> &[[f64; D]];
+    fn n_cells(&self) -> usize;
+    fn cell(&self, e: usize) -> &[usize];
+}
+
+impl Grid<2> for Mesh {
+    fn order(&self) -> Order {
+        self.order
+    }
+    fn points(&self) -> &[[f64; 2]] {
+        &self.nodes
+    }
+    fn n_cells(&self) -> usize {
+        self.n_elements()
+    }
+    fn cell(&self, e: usize) -> &[usize] {
+        self.element(e)
+    }
+}
+
 impl Order {
+    /// Nodes of the cell in dimension `dim`: (p + 1)^dim.
+    pub fn nodes_per_cell(self, dim: usize) -> usize {
+        (self.step() + 1).pow(dim as u32)
+    }
+
+    /// Local grid position of each cell node in dimension D, in connectivity order (VTK's
+    /// Lagrange numbering). D = 2 is [`Order::local_grid`]. D = 3: the corners (bottom
+    /// face counter-clockwise, then the top), the edges (bottom: along x at y = 0, along y
+    /// at x = 1, along x at y = 1, along y at x = 0; the same on top; then the vertical
+    /// edges from corners 0–3), each in increasing parameter; the faces x = 0, x = 1,
+    /// y = 0, y = 1, z = 0, z = 1, each with its lower axis fastest; the interior with x
+    /// fastest. Q8 is VTK's hexahedron and Q27 its triquadratic hexahedron in this order.
+    pub fn cell_grid<const D: usize>(self) -> Vec<[usize; D]> {
+        let p = self.step();
+        let put = |v: [usize; 3]| {
+            let mut o = [0; D];
+            o.copy_from_slice(&v[..D]);
+            o
+        };
+        if D == 2 {
+            return self.local_grid().iter().map(|&(i, j)| put([i, j, 0])).collect();
+        }
+        let inner: Vec<usize> = (1..p).collect();
+        let mut g: Vec<[usize; 3]> = Vec::with_capacity(self.nodes_per_cell(3));
+        for k in [0, p] {
+            g.extend([[0, 0, k], [p, 0, k], [p, p, k], [0, p, k]]);
+        }
+        for k in [0, p] {
+            g.extend(inner.iter().map(|&t| [t, 0, k]));
+            g.extend(inner.iter().map(|&t| [p, t, k]));
+            g.extend(inner.iter().map(|&t| [t, p, k]));
+            g.extend(inner.iter().map(|&t| [0, t, k]));
+        }
+        for (i, j) in [(0, 0), (p, 0), (p, p), (0, p)] {
+            g.extend(inner.iter().map(|&t| [i, j, t]));
+        }
+        for i in [0, p] {
+            g.extend(inner.iter().flat_map(|&k| inner.iter().map(move |&j| [i, j, k])));
+        }
+        for j in [0, p] {
+            g.extend(inner.iter().flat_map(|&k| inner.iter().map(move |&i| [i, j, k])));
+        }
+        for k in [0, p] {
+            g.extend(inner.iter().flat_map(|&j| inner.iter().map(move |&i| [i, j, k])));
+        }
+        for &k in &inner {
+            g.extend(inner.iter().flat_map(|&j| inner.iter().map(move |&i| [i, j, k])));
+        }
+        g.into_iter().map(put).collect()
+    }
+
     pub fn nodes_per_element(self) -> usize {
         match self {
             Order::Linear => 4,
@@ -306,9 +384,252 @@ impl Mesh {
     }
 }
 
+/// Faces of the brick domain of a [`HexMesh`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Face {
+    XMin,
+    XMax,
+    YMin,
+    YMax,
+    ZMin,
+    ZMax,
+}
+
+/// A structured mesh of bricks: the tensor grid of three [`Axis`], each cell tagged by the
+/// block (x, y, z segment) it lies in, as [`Mesh`] is in the plane. Nodes are numbered x
+/// fastest, then y, then z.
+#[derive(Clone, Debug)]
+pub struct HexMesh {
+    pub order: Order,
+    pub nodes: Vec<[f64; 3]>,
+    /// Connectivity, `(p + 1)³` entries per element in [`Order::cell_grid`] order.
+    pub connectivity: Vec<usize>,
+    pub tags: Vec<u32>,
+    /// Node grid size along x, y, z.
+    pub grid: [usize; 3],
+    /// Cell grid size along x, y, z.
+    pub cells: [usize; 3],
+}
+
+impl HexMesh {
+    /// Builds the mesh; `tag(ix, iy, iz)` gives the tag of block (ix, iy, iz).
+    pub fn structured(axes: [&Axis; 3], order: Order, tag: impl Fn(usize, usize, usize) -> u32) -> Self {
+        let st = order.step();
+        let mut coords = Vec::new();
+        let mut segments = Vec::new();
+        for ax in axes {
+            let (edges, seg) = ax.cell_edges();
+            let mut c = Vec::with_capacity((edges.len() - 1) * st + 1);
+            for w in edges.windows(2) {
+                for k in 0..st {
+                    c.push(w[0] + (w[1] - w[0]) * k as f64 / st as f64);
+                }
+            }
+            c.push(edges[edges.len() - 1]);
+            coords.push(c);
+            segments.push(seg);
+        }
+        let grid = [coords[0].len(), coords[1].len(), coords[2].len()];
+        let cells = [segments[0].len(), segments[1].len(), segments[2].len()];
+        let mut nodes = Vec::with_capacity(grid.iter().product());
+        for z in &coords[2] {
+            for y in &coords[1] {
+                for x in &coords[0] {
+                    nodes.push([*x, *y, *z]);
+                }
+            }
+        }
+        let id = |i: usize, j: usize, k: usize| (k * grid[1] + j) * grid[0] + i;
+        let local = order.cell_grid::<3>();
+        let mut connectivity = Vec::with_capacity(cells.iter().product::<usize>() * local.len());
+        let mut tags = Vec::with_capacity(cells.iter().product());
+        for cz in 0..cells[2] {
+            for cy in 0..cells[1] {
+                for cx in 0..cells[0] {
+                    let (i, j, k) = (cx * st, cy * st, cz * st);
+                    connectivity.extend(local.iter().map(|&[a, b, c]| id(i + a, j + b, k + c)));
+                    tags.push(tag(segments[0][cx], segments[1][cy], segments[2][cz]));
+                }
+            }
+        }
+        HexMesh { order, nodes, connectivity, tags, grid, cells }
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn n_elements(&self) -> usize {
+        self.tags.len()
+    }
+
+    pub fn element(&self, e: usize) -> &[usize] {
+        let n = self.order.nodes_per_cell(3);
+        &self.connectivity[e * n..(e + 1) * n]
+    }
+
+    /// Node index at grid position (i, j, k).
+    pub fn grid_node(&self, i: usize, j: usize, k: usize) -> usize {
+        (k * self.grid[1] + j) * self.grid[0] + i
+    }
+
+    /// Nodes on one face of the domain, its lower axis fastest.
+    pub fn face_nodes(&self, face: Face) -> Vec<usize> {
+        let [gx, gy, gz] = self.grid;
+        let (axis, at) = match face {
+            Face::XMin => (0, 0),
+            Face::XMax => (0, gx - 1),
+            Face::YMin => (1, 0),
+            Face::YMax => (1, gy - 1),
+            Face::ZMin => (2, 0),
+            Face::ZMax => (2, gz - 1),
+        };
+        let mut out = Vec::new();
+        for k in 0..gz {
+            for j in 0..gy {
+                for i in 0..gx {
+                    if [i, j, k][axis] == at {
+                        out.push(self.grid_node(i, j, k));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Bounding box [xmin, xmax, ymin, ymax, zmin, zmax] of the reference configuration.
+    pub fn bounds(&self) -> [f64; 6] {
+        let mut b =
+            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+        for n in &self.nodes {
+            for d in 0..3 {
+                b[2 * d] = b[2 * d].min(n[d]);
+                b[2 * d + 1] = b[2 * d + 1].max(n[d]);
+            }
+        }
+        b
+    }
+
+    /// Smallest cell edge, for reporting mesh density and scaling tolerances.
+    pub fn min_cell_size(&self) -> f64 {
+        let st = self.order.step();
+        let mut h = f64::INFINITY;
+        for (d, &g) in self.grid.iter().enumerate() {
+            for c in 0..(g - 1) / st {
+                let mut ijk = [0, 0, 0];
+                ijk[d] = c * st;
+                let a = self.nodes[self.grid_node(ijk[0], ijk[1], ijk[2])][d];
+                ijk[d] += st;
+                let b = self.nodes[self.grid_node(ijk[0], ijk[1], ijk[2])][d];
+                h = h.min((b - a).abs());
+            }
+        }
+        h
+    }
+}
+
+impl Grid<3> for HexMesh {
+    fn order(&self) -> Order {
+        self.order
+    }
+    fn points(&self) -> &[[f64; 3]] {
+        &self.nodes
+    }
+    fn n_cells(&self) -> usize {
+        self.n_elements()
+    }
+    fn cell(&self, e: usize) -> &[usize] {
+        self.element(e)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// VTK's point index of node (i, j, k) of a Lagrange hexahedron of degree p (the rule
+    /// of `vtkHigherOrderHexahedron::PointIndexFromIJK`, restated), against which the
+    /// enumeration of [`Order::cell_grid`] is checked.
+    fn vtk_hex_index(i: usize, j: usize, k: usize, p: usize) -> usize {
+        let (ib, jb, kb) = (i == 0 || i == p, j == 0 || j == p, k == 0 || k == p);
+        let nb = ib as usize + jb as usize + kb as usize;
+        let corner = |i: usize, j: usize| match (i != 0, j != 0) {
+            (false, false) => 0,
+            (true, false) => 1,
+            (true, true) => 2,
+            (false, true) => 3,
+        };
+        if nb == 3 {
+            return corner(i, j) + if k != 0 { 4 } else { 0 };
+        }
+        let e = p - 1;
+        let mut off = 8;
+        if nb == 2 {
+            let top = if k != 0 { 4 * e } else { 0 };
+            if !ib {
+                return off + (i - 1) + if j != 0 { 2 * e } else { 0 } + top;
+            }
+            if !jb {
+                return off + (j - 1) + if i != 0 { e } else { 3 * e } + top;
+            }
+            off += 8 * e;
+            return off + (k - 1) + e * corner(i, j);
+        }
+        off += 12 * e;
+        if nb == 1 {
+            if ib {
+                return off + (j - 1) + e * (k - 1) + if i != 0 { e * e } else { 0 };
+            }
+            off += 2 * e * e;
+            if jb {
+                return off + (i - 1) + e * (k - 1) + if j != 0 { e * e } else { 0 };
+            }
+            off += 2 * e * e;
+            return off + (i - 1) + e * (j - 1) + if k != 0 { e * e } else { 0 };
+        }
+        off += 6 * e * e;
+        off + (i - 1) + e * ((j - 1) + e * (k - 1))
+    }
+
+    #[test]
+    fn hex_cell_grids_follow_the_vtk_lagrange_numbering() {
+        for order in [Order::Linear, Order::Quadratic, Order::Cubic] {
+            let g = order.cell_grid::<3>();
+            assert_eq!(g.len(), order.nodes_per_cell(3));
+            for (a, &[i, j, k]) in g.iter().enumerate() {
+                assert_eq!(vtk_hex_index(i, j, k, order.step()), a, "{order:?} node ({i}, {j}, {k})");
+            }
+        }
+        // The 2-D grids are the quadrilateral ones.
+        let q: Vec<(usize, usize)> = Order::Cubic.cell_grid::<2>().iter().map(|&[i, j]| (i, j)).collect();
+        assert_eq!(q, Order::Cubic.local_grid());
+        // VTK's triquadratic hexahedron (type 29): node 20 is the centre of face x = 0,
+        // 24 of face z = 0, 26 the body centre; 11 the midpoint of edge 3–0.
+        let g = Order::Quadratic.cell_grid::<3>();
+        assert_eq!((g[20], g[24], g[26], g[11]), ([0, 1, 1], [1, 1, 0], [1, 1, 1], [0, 1, 0]));
+    }
+
+    #[test]
+    fn hex_mesh_blocks_faces_and_counts() {
+        let x = Axis::from_widths(0.0, &[1.0, 2.0], &[1, 2]);
+        let y = Axis::uniform(0.0, 0.5, 2);
+        let z = Axis::from_widths(0.0, &[0.125, 0.25], &[1, 1]);
+        let m = HexMesh::structured([&x, &y, &z], Order::Quadratic, |i, j, k| (100 * i + 10 * j + k) as u32);
+        assert_eq!(m.cells, [3, 2, 2]);
+        assert_eq!(m.grid, [7, 5, 5]);
+        assert_eq!(m.n_elements(), 12);
+        assert_eq!(m.tags[0], 0);
+        assert_eq!(m.tags[1], 100);
+        assert_eq!(m.tags[11], 101);
+        let e = m.element(0);
+        assert_eq!(m.nodes[e[6]], [1.0, 0.25, 0.125]);
+        assert_eq!(m.nodes[e[26]], [0.5, 0.125, 0.0625]);
+        assert_eq!(m.face_nodes(Face::XMax).len(), 25);
+        assert!(m.face_nodes(Face::ZMax).iter().all(|&n| m.nodes[n][2] == 0.375));
+        assert_eq!(m.face_nodes(Face::YMin).len(), 35);
+        assert_eq!(m.bounds(), [0.0, 3.0, 0.0, 0.5, 0.0, 0.375]);
+        assert_eq!(m.min_cell_size(), 0.125);
+    }
 
     #[test]
     fn block_tags_and_counts() {
