@@ -1,4 +1,5 @@
-//! Constitutive laws, all reduced to plane-stress incompressible 2D energies (docs/model.md §1).
+//! Constitutive laws: the plane-stress incompressible 2D energies of the plane body
+//! (docs/model.md §1), and the 3-D laws of the solid body (`solid3d`).
 
 pub mod inks;
 pub mod isotropic;
@@ -6,6 +7,7 @@ pub mod law;
 pub mod lce;
 pub mod neo_classical;
 pub mod point;
+pub mod solid3d;
 
 pub use isotropic::{ArrudaBoyce, MooneyRivlin};
 pub use law::{Law, PlaneStressLaw};

@@ -9,7 +9,7 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
-use crate::fe::mesh::{Mesh, Order};
+use crate::fe::mesh::{Grid, HexMesh, Mesh, Order};
 
 /// A named data array attached to points or cells, `components` values per entry.
 pub struct Field<'a> {
@@ -22,6 +22,10 @@ const VTK_QUAD: u8 = 9;
 const VTK_BIQUADRATIC_QUAD: u8 = 28;
 /// Arbitrary-order Lagrange quadrilateral; its node order is the one [`Mesh`] uses.
 const VTK_LAGRANGE_QUADRILATERAL: u8 = 70;
+const VTK_HEXAHEDRON: u8 = 12;
+const VTK_TRIQUADRATIC_HEXAHEDRON: u8 = 29;
+/// Arbitrary-order Lagrange hexahedron; its node order is the one [`HexMesh`] uses.
+const VTK_LAGRANGE_HEXAHEDRON: u8 = 72;
 
 fn invalid_input(msg: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidInput, msg)
@@ -42,18 +46,58 @@ pub fn write_vtu(
     cell_fields: &[Field],
 ) -> io::Result<()> {
     check_mesh(mesh)?;
-    let (n_nodes, n_cells) = (mesh.n_nodes(), mesh.n_elements());
-    let displacement_field = Field { name: "displacement", components: 2, values: displacement };
+    let cell_type = match mesh.order {
+        Order::Linear => VTK_QUAD,
+        Order::Quadratic => VTK_BIQUADRATIC_QUAD,
+        Order::Cubic => VTK_LAGRANGE_QUADRILATERAL,
+    };
+    write_grid(path, mesh, &mesh.tags, cell_type, displacement, point_fields, cell_fields)
+}
+
+/// [`write_vtu`] for a brick mesh: hexahedra as VTK's hexahedron (Q8), triquadratic
+/// hexahedron (Q27) or Lagrange hexahedron (Q64), whose node orders are the one
+/// [`HexMesh`] uses; `displacement` holds ux, uy, uz per node.
+pub fn write_vtu_3d(
+    path: &Path,
+    mesh: &HexMesh,
+    displacement: &[f64],
+    point_fields: &[Field],
+    cell_fields: &[Field],
+) -> io::Result<()> {
+    check_grid(mesh)?;
+    let cell_type = match mesh.order {
+        Order::Linear => VTK_HEXAHEDRON,
+        Order::Quadratic => VTK_TRIQUADRATIC_HEXAHEDRON,
+        Order::Cubic => VTK_LAGRANGE_HEXAHEDRON,
+    };
+    write_grid(path, mesh, &mesh.tags, cell_type, displacement, point_fields, cell_fields)
+}
+
+/// The writer of both dimensions: a 2-D mesh is written in the plane z = 0.
+fn write_grid<const D: usize>(
+    path: &Path,
+    mesh: &impl Grid<D>,
+    tags: &[u32],
+    cell_type: u8,
+    displacement: &[f64],
+    point_fields: &[Field],
+    cell_fields: &[Field],
+) -> io::Result<()> {
+    let (n_nodes, n_cells) = (mesh.points().len(), mesh.n_cells());
+    let displacement_field = Field { name: "displacement", components: D, values: displacement };
     check_field(&displacement_field, n_nodes, "point")?;
     check_fields(point_fields, n_nodes, "point", "displacement")?;
     check_fields(cell_fields, n_cells, "cell", "tag")?;
-    let tags: Vec<i32> = mesh
-        .tags
+    let tags: Vec<i32> = tags
         .iter()
         .map(|&t| {
             i32::try_from(t).map_err(|_| invalid_data(format!("element tag {t} does not fit the Int32 \"tag\" array")))
         })
         .collect::<io::Result<_>>()?;
+    // Three components per point whatever D is: VTK's points and vectors are 3-D.
+    let padded = |w: &mut BufWriter<File>, v: &[f64]| -> io::Result<()> {
+        write_line(w, (0..3).map(|i| v.get(i).map_or_else(|| "0".to_string(), |x| Num(*x).to_string())))
+    };
 
     write_atomically(path, |w| {
         writeln!(w, "<?xml version=\"1.0\"?>")?;
@@ -66,8 +110,8 @@ pub fn write_vtu(
 
         writeln!(w, "      <PointData Vectors=\"displacement\">")?;
         begin_array(w, "Float64", Some("displacement"), 3)?;
-        for u in displacement.chunks_exact(2) {
-            writeln!(w, "{} {} 0", Num(u[0]), Num(u[1]))?;
+        for u in displacement.chunks_exact(D) {
+            padded(w, u)?;
         }
         end_array(w)?;
         for f in point_fields {
@@ -86,21 +130,18 @@ pub fn write_vtu(
 
         writeln!(w, "      <Points>")?;
         begin_array(w, "Float64", Some("Points"), 3)?;
-        for p in &mesh.nodes {
-            writeln!(w, "{} {} 0", Num(p[0]), Num(p[1]))?;
+        for p in mesh.points() {
+            padded(w, p)?;
         }
         end_array(w)?;
         writeln!(w, "      </Points>")?;
 
-        let npe = mesh.order.nodes_per_element();
-        let cell_type = match mesh.order {
-            Order::Linear => VTK_QUAD,
-            Order::Quadratic => VTK_BIQUADRATIC_QUAD,
-            Order::Cubic => VTK_LAGRANGE_QUADRILATERAL,
-        };
+        let npe = mesh.order().nodes_per_cell(D);
         writeln!(w, "      <Cells>")?;
         begin_array(w, "Int64", Some("connectivity"), 1)?;
-        write_rows(w, &mesh.connectivity, npe)?;
+        for e in 0..n_cells {
+            write_line(w, mesh.cell(e).iter())?;
+        }
         end_array(w)?;
         begin_array(w, "Int64", Some("offsets"), 1)?;
         let offsets: Vec<usize> = (1..=n_cells).map(|e| e * npe).collect();
@@ -154,6 +195,22 @@ fn write_atomically(path: &Path, body: impl FnOnce(&mut BufWriter<File>) -> io::
         w.into_inner().map_err(io::IntoInnerError::into_error)?;
         Ok(())
     })
+}
+
+/// [`check_mesh`] for a grid of any dimension.
+fn check_grid<const D: usize>(mesh: &impl Grid<D>) -> io::Result<()> {
+    let n_nodes = mesh.points().len();
+    for e in 0..mesh.n_cells() {
+        if let Some(&bad) = mesh.cell(e).iter().find(|&&n| n >= n_nodes) {
+            return Err(invalid_input(format!(
+                "mesh connectivity refers to node {bad} but the mesh has {n_nodes} nodes"
+            )));
+        }
+    }
+    if let Some(i) = mesh.points().iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+        return Err(invalid_data(format!("mesh node {i} has non-finite coordinates {:?}", mesh.points()[i])));
+    }
+    Ok(())
 }
 
 fn check_mesh(mesh: &Mesh) -> io::Result<()> {
