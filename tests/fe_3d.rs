@@ -291,3 +291,66 @@ fn vtu_hexahedra_follow_vtk_numbering() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The 3-D neo-classical law: stress and tangent are derivatives (anisotropic A), A = I
+/// is the compressible neo-Hookean solid, and with κ = 10⁴ G under plane stress (F33
+/// from P33 = 0) its in-plane stress is the plane-stress incompressible law's to
+/// O(G/κ): the 3-D interface and the plane reduction describe one material.
+#[test]
+fn neo_classical_3d_is_consistent_with_its_plane_stress_reduction() {
+    use morphgen::material::NeoClassical;
+    use morphgen::material::solid3d::NeoClassical3D;
+    let g = 3e5;
+    let a = [[1.3, 0.2, 0.0], [0.2, 0.8, 0.0], [0.0, 0.0, 1.1]];
+    let l = NeoClassical3D { g, a, kappa: 1e4 * g };
+    let f: Tensor3 = [[1.1, 0.12, -0.03], [0.04, 0.93, 0.08], [-0.05, 0.02, 0.98]];
+    let (p, c) = l.stress_tangent(&f, true).unwrap();
+    let h = 1e-7;
+    for k in 0..3 {
+        for m in 0..3 {
+            let (mut fa, mut fb) = (f, f);
+            fa[k][m] += h;
+            fb[k][m] -= h;
+            let dw = (l.energy(&fa).unwrap() - l.energy(&fb).unwrap()) / (2.0 * h);
+            assert!((dw - p[k][m]).abs() < 1e-5 * g, "P[{k}][{m}]: {dw} vs {}", p[k][m]);
+            let (pa, pb) = (l.stress_tangent(&fa, false).unwrap().0, l.stress_tangent(&fb, false).unwrap().0);
+            for i in 0..3 {
+                for j in 0..3 {
+                    let fd = (pa[i][j] - pb[i][j]) / (2.0 * h);
+                    let exact = c[3 * i + j][3 * k + m];
+                    assert!((fd - exact).abs() < 1e-5 * exact.abs().max(g), "C[{i}{j}][{k}{m}]: {fd} vs {exact}");
+                }
+            }
+        }
+    }
+    let iso = NeoClassical3D { g, a: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], kappa: 4e6 };
+    let nh = CompressibleNeoHookean { mu: g, lambda: 4e6 };
+    let (pi, ci) = iso.stress_tangent(&f, true).unwrap();
+    let (pn, cn) = nh.stress_tangent(&f, true).unwrap();
+    for i in 0..3 {
+        for j in 0..3 {
+            assert!((pi[i][j] - pn[i][j]).abs() < 1e-9 * g);
+        }
+    }
+    assert!(ci.iter().flatten().zip(cn.iter().flatten()).all(|(x, y)| (x - y).abs() < 1e-6 * g));
+    // Plane stress: F = diag(F2, f33), f33 from P33 = 0.
+    let f2: [[f64; 2]; 2] = [[1.15, 0.1], [0.05, 0.9]];
+    let j2 = f2[0][0] * f2[1][1] - f2[0][1] * f2[1][0];
+    let mut f33 = 1.0 / j2;
+    for _ in 0..50 {
+        let lj = (j2 * f33).ln();
+        let r = g * a[2][2] * f33 - g / f33 + l.kappa * lj / f33;
+        let dr = g * a[2][2] + g / (f33 * f33) + l.kappa * (1.0 - lj) / (f33 * f33);
+        f33 -= r / dr;
+    }
+    let f3 = [[f2[0][0], f2[0][1], 0.0], [f2[1][0], f2[1][1], 0.0], [0.0, 0.0, f33]];
+    let p3 = l.stress_tangent(&f3, false).unwrap().0;
+    assert!(p3[2][2].abs() < 1e-6 * g);
+    assert!((j2 * f33 - 1.0).abs() < 1e-3, "volume error O(G/κ): J = {}", j2 * f33);
+    let p2 = NeoClassical { g, a: [a[0][0], a[0][1], a[1][1]], a33: a[2][2] }.stress(&f2).unwrap();
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!((p3[i][j] - p2[i][j]).abs() < 1e-3 * g, "P{i}{j}: 3-D {} vs plane stress {}", p3[i][j], p2[i][j]);
+        }
+    }
+}

@@ -99,3 +99,73 @@ impl Law3D for CompressibleNeoHookean {
         self.mu
     }
 }
+
+/// The neo-classical LCE law in 3-D with incompressibility by a penalty on ln J:
+/// W = G/2 [tr(F A Fᵀ) − 3] − G ln J + κ/2 (ln J)², so
+/// P = G (F A − F⁻ᵀ) + κ ln J F⁻ᵀ and
+/// ∂P_iJ/∂F_kL = G δ_ik A_LJ + (G − κ ln J) F⁻¹_Jk F⁻¹_Li + κ F⁻¹_Ji F⁻¹_Lk.
+/// On J = 1 it is the incompressible law G/2 [tr(F A Fᵀ) − 3] (the −G ln J term only
+/// makes F = I stress free for A = I); the volume error is O(G/κ), so κ = 10³ G keeps
+/// J within about 10⁻³ of 1. With A = I it is [`CompressibleNeoHookean`] with λ = κ.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NeoClassical3D {
+    /// Shear modulus G, Pa.
+    pub g: f64,
+    /// The step-length tensor A, symmetric.
+    pub a: Tensor3,
+    /// Bulk penalty κ, Pa.
+    pub kappa: f64,
+}
+
+impl Law3D for NeoClassical3D {
+    fn energy(&self, f: &Tensor3) -> Option<f64> {
+        let j = det3(f);
+        if j <= 0.0 || !j.is_finite() {
+            return None;
+        }
+        let mut tr = 0.0;
+        for row in f {
+            for k in 0..3 {
+                for l in 0..3 {
+                    tr += row[k] * self.a[k][l] * row[l];
+                }
+            }
+        }
+        let lj = j.ln();
+        Some(0.5 * self.g * (tr - 3.0) - self.g * lj + 0.5 * self.kappa * lj * lj)
+    }
+
+    fn stress_tangent(&self, f: &Tensor3, with_tangent: bool) -> Option<(Tensor3, Tangent3)> {
+        let (fi, j) = inverse3(f);
+        if j <= 0.0 || !j.is_finite() {
+            return None;
+        }
+        let lj = j.ln();
+        let mut p = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for jj in 0..3 {
+                let fa: f64 = (0..3).map(|k| f[i][k] * self.a[k][jj]).sum();
+                p[i][jj] = self.g * (fa - fi[jj][i]) + self.kappa * lj * fi[jj][i];
+            }
+        }
+        let mut c = [[0.0; 9]; 9];
+        if with_tangent {
+            let b = self.g - self.kappa * lj;
+            for i in 0..3 {
+                for jj in 0..3 {
+                    for k in 0..3 {
+                        for l in 0..3 {
+                            let d = if i == k { self.g * self.a[l][jj] } else { 0.0 };
+                            c[3 * i + jj][3 * k + l] = d + b * fi[jj][k] * fi[l][i] + self.kappa * fi[jj][i] * fi[l][k];
+                        }
+                    }
+                }
+            }
+        }
+        Some((p, c))
+    }
+
+    fn modulus(&self) -> f64 {
+        self.g
+    }
+}
