@@ -34,7 +34,7 @@ pub fn inverse3(f: &Tensor3) -> (Tensor3, f64) {
     (inv, j)
 }
 
-/// Compressible neo-Hookean solid (Ogden's form, docs/model.md):
+/// Compressible neo-Hookean solid (docs/model.md §1, the 3-D body):
 /// W = μ/2 (tr FᵀF − 3) − μ ln J + λ/2 (ln J)², so P = μ (F − F⁻ᵀ) + λ ln J F⁻ᵀ and
 /// ∂P_iJ/∂F_kL = μ δ_ik δ_JL + (μ − λ ln J) F⁻¹_Jk F⁻¹_Li + λ F⁻¹_Ji F⁻¹_Lk.
 /// Near-incompressibility is a large λ/μ (a penalty on ln J); the volume error is then
