@@ -125,15 +125,15 @@ fn patch_body(order: Order, h: &Tensor3) -> Solid3D<CompressibleNeoHookean> {
     // The interior starts off the answer (90 % of it, perturbed) so Newton has work to do.
     let mut seed = 3;
     for (n, x) in s.mesh.nodes.iter().enumerate() {
-        for i in 0..3 {
-            s.u[3 * n + i] = 0.9 * (0..3).map(|j| h[i][j] * x[j]).sum::<f64>() + 0.01 * lcg(&mut seed);
+        for (i, hi) in h.iter().enumerate() {
+            s.u[3 * n + i] = 0.9 * (0..3).map(|j| hi[j] * x[j]).sum::<f64>() + 0.01 * lcg(&mut seed);
         }
     }
     for face in [Face::XMin, Face::XMax, Face::YMin, Face::YMax, Face::ZMin, Face::ZMax] {
         for n in s.mesh.face_nodes(face) {
             let x = s.mesh.nodes[n];
-            for i in 0..3 {
-                s.u[3 * n + i] = (0..3).map(|j| h[i][j] * x[j]).sum();
+            for (i, hi) in h.iter().enumerate() {
+                s.u[3 * n + i] = (0..3).map(|j| hi[j] * x[j]).sum();
             }
         }
     }
@@ -152,8 +152,8 @@ fn patch_test_reproduces_a_homogeneous_deformation() {
         let hist = s.solve(1e-12, 20).unwrap();
         assert!(hist.len() <= 8, "{order:?}: {hist:?}");
         for (n, x) in s.mesh.nodes.iter().enumerate() {
-            for i in 0..3 {
-                let want: f64 = (0..3).map(|j| h[i][j] * x[j]).sum();
+            for (i, hi) in h.iter().enumerate() {
+                let want: f64 = (0..3).map(|j| hi[j] * x[j]).sum();
                 assert!((s.u[3 * n + i] - want).abs() < 1e-12, "{order:?} node {n}: {} vs {want}", s.u[3 * n + i]);
             }
         }
@@ -353,4 +353,33 @@ fn neo_classical_3d_is_consistent_with_its_plane_stress_reduction() {
             assert!((p3[i][j] - p2[i][j]).abs() < 1e-3 * g, "P{i}{j}: 3-D {} vs plane stress {}", p3[i][j], p2[i][j]);
         }
     }
+}
+
+/// A 3-D body is drawn as its 12 deformed outer edges projected on two axes: a sheared
+/// brick's x–z view has its edges where the shear puts them, and the picture renders.
+#[test]
+fn a_3d_body_is_drawn_by_its_outline() {
+    use morphgen::output::plot::{hex_outline, shape_plot};
+    use morphgen::scene::Quantity;
+    let mesh = HexMesh::structured(
+        [&Axis::uniform(0.0, 2e-3, 2), &Axis::uniform(0.0, 1e-3, 1), &Axis::uniform(0.0, 5e-4, 1)],
+        Order::Quadratic,
+        |_, _, _| 0,
+    );
+    // u_x = 0.5 z: the top face moves +x by 0.25 mm.
+    let u: Vec<f64> = mesh.nodes.iter().flat_map(|x| [0.5 * x[2], 0.0, 0.0]).collect();
+    let edges = hex_outline(&mesh, &u, (0, 2));
+    assert_eq!(edges.len(), 12);
+    assert!(edges.iter().all(|s| s.points.len() >= 3), "through every node along an edge");
+    let ends: Vec<(f64, f64)> = edges.iter().flat_map(|s| [s.points[0], *s.points.last().unwrap()]).collect();
+    for corner in [(0.0, 0.0), (2e-3, 0.0), (2.25e-3, 5e-4), (0.25e-3, 5e-4)] {
+        assert!(ends.iter().any(|p| (p.0 - corner.0).abs() < 1e-15 && (p.1 - corner.1).abs() < 1e-15), "{corner:?}");
+    }
+    let dir = std::env::temp_dir().join(format!("morphgen-fe3d-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("body.png");
+    let drawn = shape_plot(&path, "sheared brick", &Quantity::mm("x"), &Quantity::mm("z"), &edges).unwrap();
+    assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+    assert!(drawn.title.is_empty() || drawn.title == "sheared brick");
+    let _ = std::fs::remove_dir_all(&dir);
 }

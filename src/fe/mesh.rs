@@ -502,9 +502,9 @@ impl HexMesh {
         let mut b =
             [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
         for n in &self.nodes {
-            for d in 0..3 {
-                b[2 * d] = b[2 * d].min(n[d]);
-                b[2 * d + 1] = b[2 * d + 1].max(n[d]);
+            for (d, &v) in n.iter().enumerate() {
+                b[2 * d] = b[2 * d].min(v);
+                b[2 * d + 1] = b[2 * d + 1].max(v);
             }
         }
         b

@@ -21,7 +21,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::fe::mesh::Mesh;
+use crate::fe::mesh::{HexMesh, Mesh};
 use crate::scene::Quantity;
 
 /// A named polyline or data series.
@@ -181,6 +181,34 @@ pub fn field_plot(
         draw_field_plot(root, font(), title, &polygons, &values, [&x.label(), &y.label(), &field.label()])
     })?;
     Ok(drawn)
+}
+
+/// The 12 outer edges of a brick mesh's domain, deformed by `u` (ux, uy, uz per node) and
+/// projected onto the reference axes `axes` (0 = x, 1 = y, 2 = z), through every node
+/// along each edge so curved edges stay curved: the series [`shape_plot`] draws a 3-D
+/// body with (a side view x–z shows a plate's bending, x–y its plan).
+pub fn hex_outline(mesh: &HexMesh, u: &[f64], axes: (usize, usize)) -> Vec<Series> {
+    let [gx, gy, gz] = mesh.grid;
+    let last = [gx - 1, gy - 1, gz - 1];
+    let mut out = Vec::with_capacity(12);
+    for along in 0..3 {
+        let (a, b) = ((along + 1) % 3, (along + 2) % 3);
+        for (ea, eb) in [(0, 0), (last[a], 0), (last[a], last[b]), (0, last[b])] {
+            let points = (0..=last[along])
+                .map(|t| {
+                    let mut ijk = [0; 3];
+                    ijk[along] = t;
+                    ijk[a] = ea;
+                    ijk[b] = eb;
+                    let n = mesh.grid_node(ijk[0], ijk[1], ijk[2]);
+                    let x = mesh.nodes[n];
+                    (x[axes.0] + u[3 * n + axes.0], x[axes.1] + u[3 * n + axes.1])
+                })
+                .collect();
+            out.push(Series { label: String::new(), points });
+        }
+    }
+    out
 }
 
 /// Several polylines (e.g. beam midlines at chosen temperatures) with equal aspect ratio.
