@@ -31,17 +31,15 @@ import argparse
 import json
 import os
 import subprocess
-import sys
 import time
 import tomllib
 
 import numpy as np
 
+import morphgen_data  # scripts/, this script's folder, is first on the import path
+from inverse_design.campaign import toml_value
+
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, HERE)
-sys.path.insert(0, os.path.join(HERE, "inverse_design"))
-import morphgen_data  # noqa: E402
-from common import toml_value  # noqa: E402
 
 LEVELS = {
     "draft": ("draft", None),

@@ -145,20 +145,20 @@ fn doc_quick_table_matches(report: &Value) {
     assert_eq!(rows, report["targets"].as_array().unwrap().len(), "one quick-table row per target");
 }
 
-/// The leak guard of voxel_invert.py: a training set that holds a held-out target's true
+/// The leak guard of inverse_design.voxel_invert: a training set that holds a held-out target's true
 /// design, or its FE shape under another design, is refused; the clean one passes.
 #[test]
 fn the_leak_guard_refuses_a_training_set_that_holds_a_held_out_target() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let o = common::python()
-        .current_dir(root.join("scripts/inverse_design"))
+        .current_dir(root.join("scripts"))
         .env("JAX_PLATFORMS", "cpu")
         .env("PYTHONDONTWRITEBYTECODE", "1")
         .args([
             "-c",
             r#"
 import numpy as np
-import voxel_invert as vi
+from inverse_design import voxel_invert as vi
 rng = np.random.default_rng(0)
 x = rng.integers(0, 3, (20, 2, 2, 8)).astype(np.int32)
 y = rng.normal(size=(20, 2, 17, 2))

@@ -3,7 +3,7 @@
 "Target F–δ design"): a surrogate of the deflection array from the per-layer program,
 inverted for prescribed F–δ curves, each proposal verified by `morphgen run`.
 
-    python3 scripts/inverse_design/fdelta_design.py --dataset DIR --out DIR --bin MORPHGEN
+    PYTHONPATH=scripts python3 -m inverse_design.fdelta_design --dataset DIR --out DIR --bin MORPHGEN
 
 Dataset: a program campaign (configs/photo_program_cantilever.toml,
 configs/photo_program_tension.toml): inputs `layers.speeds` and `layers.intensities` (one
@@ -30,17 +30,14 @@ import argparse
 import json
 import math
 import os
-import sys
 import time
-import tomllib
 
+import morphgen_data as md
 import numpy as np
 
-sys.dont_write_bytecode = True  # no __pycache__ in the source tree
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))  # scripts/, for morphgen_data
-import morphgen_data as md  # noqa: E402
-import common  # noqa: E402
+from . import campaign as camp
+from .campaign import quantity as si
+from .runner import morphgen
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import jax  # noqa: E402
@@ -50,13 +47,7 @@ import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import optax  # noqa: E402
 
-UNITS = {"mm/s": 1e-3, "m/s": 1.0, "W/m2": 1.0, "N": 1.0, "mm": 1e-3, "m": 1.0}
 KEYS = ("layers.speeds", "layers.intensities")
-
-
-def si(text: str) -> float:
-    num, unit = str(text).split()
-    return float(num) * UNITS[unit]
 
 
 def read_box(campaign: dict):
@@ -102,8 +93,7 @@ CURVES = {"photo_cantilever": ("load_deflection.csv", "delta_y"), "photo_tension
 
 
 def load(dataset):
-    with open(os.path.join(dataset, "campaign.toml"), "rb") as fh:
-        campaign = tomllib.load(fh)
+    campaign = camp.read(dataset)
     n, box = read_box(campaign)
     array = "array." + campaign["outputs"]["arrays"][0]
     out = {}
@@ -172,39 +162,21 @@ def invert(model, mu, sd, objective, dim, starts, steps, seed):
     return np.asarray(us[k]), float(ls[k])
 
 
-def scene_lines(campaign, extra):
-    """The campaign's [fixed] parameters plus `extra` ({section: {key: value}}), as the
-    lines of a scene config."""
-    sections = {sec: dict(t) for sec, t in campaign["fixed"].items()}
-    for sec, t in extra.items():
-        sections.setdefault(sec, {}).update(t)
-    lines = ["# Design proposal: the campaign's [fixed] parameters and the design.",
-             f"scene = {json.dumps(campaign['campaign']['scene'])}", ""]
-    for sec, table in sections.items():
-        lines.append(f"[{sec}]")
-        lines += [f"{k} = {json.dumps(v)}" for k, v in table.items()]
-        lines.append("")
-    return lines
-
-
-def scene_config(campaign, speeds, intens):
-    return "\n".join(scene_lines(campaign, {"layers": {
-        "speeds": [f"{x * 1e3:.9g} mm/s" for x in speeds], "intensities": [f"{x:.9g} W/m2" for x in intens]}}))
+def scene_config(campaign, design):
+    """The campaign's [fixed] parameters plus `design` ({"section.key": value})."""
+    return camp.scene_config(campaign, design, "Design proposal: the campaign's [fixed] parameters and the design.")
 
 
 def simulate(binary, campaign, speeds, intens, folder):
-    os.makedirs(folder, exist_ok=True)
-    cfg = os.path.join(folder, "design.toml")
-    with open(cfg, "w") as fh:
-        fh.write(scene_config(campaign, speeds, intens))
-    sim = os.path.join(folder, "sim")
-    summary, wall = common.morphgen_run(binary, cfg, sim)
+    run = morphgen(binary, "run", scene_config(campaign, {
+        "layers.speeds": [f"{x * 1e3:.9g} mm/s" for x in speeds], "layers.intensities": [f"{x:.9g} W/m2" for x in intens]}),
+        folder, config="design.toml", out="sim")
     name, col = CURVES[campaign["campaign"]["scene"]]
-    with open(os.path.join(sim, name)) as fh:
+    with open(os.path.join(run.out, name)) as fh:
         header = fh.readline().strip().split(",")
-    rows = np.loadtxt(os.path.join(sim, name), delimiter=",", skiprows=1)
-    return {"config": cfg, "status": summary["solve"]["status"], "wall_time_s": wall,
-            "delta": rows[1:, header.index(col)], "Gamma": summary["scalars"]["Gamma"]}
+    rows = np.loadtxt(os.path.join(run.out, name), delimiter=",", skiprows=1)
+    return {"config": run.config, "status": run.summary["solve"]["status"], "wall_time_s": run.wall_s,
+            "delta": rows[1:, header.index(col)], "Gamma": run.summary["scalars"]["Gamma"]}
 
 
 def rel_rms(a, b):

@@ -3,7 +3,7 @@
 surrogate and compared with `photo_optimize`'s projected modified Newton search
 (docs/photopolymerization.md, "Target F–δ design").
 
-    python3 scripts/inverse_design/fdelta_energy.py --dataset DIR --optimize DIR --out DIR --bin MORPHGEN
+    PYTHONPATH=scripts python3 -m inverse_design.fdelta_energy --dataset DIR --optimize DIR --out DIR --bin MORPHGEN
 
 --dataset: a configs/photo_energy_tension.toml dataset (single-pass tension part, the
 optimizer's forward model, Sobol over its (v, I_m) box). --optimize: the output folder of
@@ -25,17 +25,14 @@ import csv
 import json
 import math
 import os
-import subprocess
-import sys
 import time
-import tomllib
 
+import morphgen_data as md
 import numpy as np
 
-sys.dont_write_bytecode = True  # no __pycache__ in the source tree
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))  # scripts/, for morphgen_data
-import morphgen_data as md  # noqa: E402
+from . import campaign as camp
+from .campaign import quantity as si
+from .runner import morphgen
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import jax  # noqa: E402
@@ -44,8 +41,6 @@ jax.config.update("jax_enable_x64", True)
 import equinox as eqx  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import optax  # noqa: E402
-
-from fdelta_design import si, scene_lines  # noqa: E402
 
 
 def main():
@@ -59,8 +54,7 @@ def main():
     args = ap.parse_args()
     t0 = time.perf_counter()
     os.makedirs(args.out, exist_ok=True)
-    with open(os.path.join(args.dataset, "campaign.toml"), "rb") as fh:
-        campaign = tomllib.load(fh)
+    campaign = camp.read(args.dataset)
     sv, si_ = campaign["sample"]["laser.speed"], campaign["sample"]["laser.intensity"]
     v_lo, v_hi, i_lo, i_hi = si(sv["low"]), si(sv["high"]), si(si_["low"]), si(si_["high"])
     # Box coordinates of the surrogate: logarithmic for a log-uniform sampler (the dose I/v
@@ -168,18 +162,12 @@ def main():
 
 
 def simulate(binary, campaign, v, i, folder):
-    os.makedirs(folder, exist_ok=True)
-    cfg = os.path.join(folder, "design.toml")
-    extra = {"laser": {"speed": f"{v * 1e3:.9g} mm/s", "intensity": f"{i:.9g} W/m2"}}
-    with open(cfg, "w") as fh:
-        fh.write("\n".join(scene_lines(campaign, extra)))
-    sim = os.path.join(folder, "sim")
-    p = subprocess.run([binary, "run", cfg, "--out", sim], capture_output=True, text=True)
-    if p.returncode not in (0, 1):
-        raise RuntimeError(f"morphgen run {cfg} exited {p.returncode}:\n{p.stdout}\n{p.stderr}")
-    with open(os.path.join(sim, "summary.json")) as fh:
-        summary = json.load(fh)
-    return {"status": summary["solve"]["status"], "delta_prime": summary["scalars"].get("delta_prime_end", 1.0)}
+    """δ' of the part at (v, I_m); a failed solve is reported as morphgen reports it (δ' = 1)."""
+    design = {"laser.speed": f"{v * 1e3:.9g} mm/s", "laser.intensity": f"{i:.9g} W/m2"}
+    run = morphgen(binary, "run", camp.scene_config(campaign, design, "Design proposal: the campaign's [fixed] "
+                                                   "parameters and the design."),
+                   folder, config="design.toml", out="sim", failed_ok=True)
+    return {"status": run.summary["solve"]["status"], "delta_prime": run.summary["scalars"].get("delta_prime_end", 1.0)}
 
 
 if __name__ == "__main__":

@@ -60,12 +60,12 @@ for c in cantilever tension energy; do
 done
 t=$(now)
 echo "== cantilever: linear and stiffening targets, least-Γ program"
-"$py" "$here/fdelta_design.py" --dataset "$out/cantilever/dataset" --out "$out/cantilever/design" --bin "$bin" \
+"$py" -m inverse_design.fdelta_design --dataset "$out/cantilever/dataset" --out "$out/cantilever/design" --bin "$bin" \
   --targets linear,power:0.99 --energy "${design_args[@]}"
 lap "$t" "cantilever design"
 t=$(now)
 echo "== tension: softening target"
-"$py" "$here/fdelta_design.py" --dataset "$out/tension/dataset" --out "$out/tension/design" --bin "$bin" \
+"$py" -m inverse_design.fdelta_design --dataset "$out/tension/dataset" --out "$out/tension/design" --bin "$bin" \
   --targets power:1.055 "${design_args[@]}"
 lap "$t" "tension design"
 t=$(now)
@@ -74,7 +74,7 @@ echo "== photo_optimize (the reference search)"
 lap "$t" "photo_optimize"
 t=$(now)
 echo "== energy-optimal process through the surrogate"
-"$py" "$here/fdelta_energy.py" --dataset "$out/energy/dataset" --optimize "$out/energy/photo_optimize" \
+"$py" -m inverse_design.fdelta_energy --dataset "$out/energy/dataset" --optimize "$out/energy/photo_optimize" \
   --out "$out/energy/design" --bin "$bin" "${energy_args[@]}"
 lap "$t" "energy design"
 echo "-> $out/{cantilever,tension}/design/report.json, $out/energy/design/report.json"

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Inverse design through the surrogate, verified by forward simulation.
 
-    python3 scripts/inverse_design/invert.py --dataset datasets/inverse_hinge \
+    PYTHONPATH=scripts python3 -m inverse_design.invert --dataset datasets/inverse_hinge \
         --model out/inverse/model --bin target/release/morphgen --out out/inverse/invert \
         --heldout 2 --spec "60 deg at 70 degC=70:60"
 
@@ -35,47 +35,24 @@ import argparse
 import csv
 import json
 import os
-import shutil
-import sys
 import time
 
 import numpy as np
 
-sys.dont_write_bytecode = True  # no __pycache__ in the source tree
-import common  # noqa: E402
+from . import campaign as camp
+from . import hinge
+from .hinge import jax, jnp  # jax with float64 on the CPU
+from .runner import morphgen
 
 
-def scene_config(campaign: dict, box: common.Box, x: np.ndarray) -> str:
-    """The campaign's fixed parameters plus the design x, as a scene config."""
-    sections = {}
-    for sec, table in campaign.get("fixed", {}).items():
-        sections.setdefault(sec, {}).update(table)
-    design = {}
-    for name, value, unit in zip(box.names, x, box.units):
-        sec, key = name.split(".", 1)
-        sections.setdefault(sec, {})[key] = common.format_value(float(value), unit)
-        design[name] = sections[sec][key]
-    lines = ["# Inverse-design proposal: the campaign's [fixed] parameters plus the design",
-             "# (" + ", ".join(f"{k} = {v}" for k, v in design.items()) + ").",
-             f"scene = {json.dumps(campaign['campaign']['scene'])}", ""]
-    for sec, table in sections.items():
-        lines.append(f"[{sec}]")
-        lines += [f"{k} = {common.toml_value(v)}" for k, v in table.items()]
-        lines.append("")
-    return "\n".join(lines)
-
-
-def simulate(binary: str, campaign: dict, box: common.Box, x: np.ndarray, folder: str, curve: str, xcol: str,
+def simulate(binary: str, campaign: dict, box: hinge.Box, x: np.ndarray, folder: str, curve: str, xcol: str,
              ycol: str) -> dict:
     """Write the config, run `morphgen run`, read the curve; check the parameters it used."""
-    os.makedirs(folder, exist_ok=True)
-    cfg = os.path.join(folder, "design.toml")
-    with open(cfg, "w") as fh:
-        fh.write(scene_config(campaign, box, x))
-    sim = os.path.join(folder, "sim")
-    if os.path.exists(sim):
-        shutil.rmtree(sim)
-    summary, wall = common.morphgen_run(binary, cfg, sim)
+    design = {n: camp.format_value(float(v), un) for n, v, un in zip(box.names, x, box.units)}
+    text = camp.scene_config(campaign, design, "Inverse-design proposal: the campaign's [fixed] parameters plus the "
+                             "design (" + ", ".join(f"{k} = {v}" for k, v in design.items()) + ").")
+    run = morphgen(binary, "run", text, folder, config="design.toml", out="sim")
+    summary, wall, cfg, sim = run.summary, run.wall_s, run.config, run.out
     # The simulated parameters are the proposed ones (up to the 7 digits written).
     for name, value in zip(box.names, x):
         used = summary["parameters"][name]["value"]
@@ -119,22 +96,20 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
 
-    jax = common.setup_jax()
-    import jax.numpy as jnp
     import optax
 
     binary = os.path.abspath(args.bin)
     if not os.access(binary, os.X_OK):
         raise SystemExit(f"morphgen binary {binary} not found or not executable (--bin or $MORPHGEN)")
     t_all = time.perf_counter()
-    campaign = common.read_campaign(args.dataset)
-    curve, xcol, ycol = common.curve_spec(campaign)
-    sur = common.Surrogate.load(args.model)
+    campaign = camp.read(args.dataset)
+    curve, xcol, ycol = hinge.curve_spec(campaign)
+    sur = hinge.Surrogate.load(args.model)
     box, grid = sur.box, sur.grid
     mask = np.asarray(sur.mask) > 0
     mean_curve = np.asarray(sur.y_mean)
-    x_tr, y_tr, _, idx_tr = common.load_split(args.dataset, box, curve, xcol, ycol, "train")
-    x_te, y_te, _, idx_te = common.load_split(args.dataset, box, curve, xcol, ycol, "test")
+    x_tr, y_tr, _, idx_tr = hinge.load_split(args.dataset, box, curve, xcol, ycol, "train")
+    x_te, y_te, _, idx_te = hinge.load_split(args.dataset, box, curve, xcol, ycol, "test")
     u_tr = box.to_unit(x_tr)
 
     targets = []
@@ -210,7 +185,7 @@ def main():
             verified.append({
                 "rank": rank,
                 "design": {n: float(v) for n, v in zip(box.names, x)},
-                "design_written": {n: common.format_value(float(v), un) for n, v, un in zip(box.names, x, box.units)},
+                "design_written": {n: camp.format_value(float(v), un) for n, v, un in zip(box.names, x, box.units)},
                 "design_box_coords": u_opt[i].tolist(),
                 "at_box_bound": [n for n, uu in zip(box.names, u_opt[i]) if uu <= 1e-9 or uu >= 1 - 1e-9],
                 "surrogate_rmse_deg": float(np.sqrt(fit[i])),

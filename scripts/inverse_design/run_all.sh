@@ -45,10 +45,10 @@ echo "== generate ($(basename "$campaign"))"
 "$bin" "${gen_args[@]}"
 t1=$(now)
 echo "== train"
-"$py" "$here/train.py" --dataset "$out/dataset" --out "$out/model" "${train_args[@]}"
+"$py" -m inverse_design.train --dataset "$out/dataset" --out "$out/model" "${train_args[@]}"
 t2=$(now)
 echo "== invert + verify"
-"$py" "$here/invert.py" --dataset "$out/dataset" --model "$out/model" --bin "$bin" --out "$out/invert" \
+"$py" -m inverse_design.invert --dataset "$out/dataset" --model "$out/model" --bin "$bin" --out "$out/invert" \
   "${invert_args[@]}"
 t3=$(now)
 

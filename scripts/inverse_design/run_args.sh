@@ -7,7 +7,8 @@
 # `own_option NAME VALUE`, which stores VALUE and returns 0 for its options (each takes
 # one value) and 1 otherwise. Sets quick, out, bin (--bin, else $MORPHGEN, else
 # $root/target/release/morphgen), threads (kept when not given), py ($MORPHGEN_PYTHON or
-# python3), and stops with exit 2 on an unknown argument or a missing binary.
+# python3; the examples run as modules of the package inverse_design, so scripts/ goes on
+# PYTHONPATH), and stops with exit 2 on an unknown argument or a missing binary.
 parse_run_args() {
   local help_lines=$1
   shift
@@ -34,5 +35,6 @@ parse_run_args() {
   done
   py="${MORPHGEN_PYTHON:-python3}"
   export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the source tree
+  export PYTHONPATH="$root/scripts${PYTHONPATH:+:$PYTHONPATH}"
   [ -x "$bin" ] || { echo "morphgen binary not found: $bin (build with cargo build --release, or --bin)" >&2; exit 2; }
 }

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Train an MLP surrogate of a morphgen curve (default: the hinge's rotation vs T_B) in
-JAX: jax.numpy + jax.grad, trained with optax's Adam (cosine-decayed step).
+JAX: an equinox MLP, trained with optax's Adam (cosine-decayed step).
 
-    python3 scripts/inverse_design/train.py --dataset datasets/inverse_hinge --out out/inverse/model
+    PYTHONPATH=scripts python3 -m inverse_design.train --dataset datasets/inverse_hinge --out out/inverse/model
 
 Inputs: the campaign's sampled parameters, mapped to box coordinates u in [0, 1]
 (log for log-uniform ones; the box is read from the dataset's campaign.toml).
@@ -23,13 +23,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import sys
 import time
 
 import numpy as np
 
-sys.dont_write_bytecode = True  # no __pycache__ in the source tree
-import common  # noqa: E402
+from . import campaign as camp
+from . import hinge
+from .hinge import jax, jnp  # jax with float64 on the CPU
 
 
 def main():
@@ -45,15 +45,13 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
 
-    jax = common.setup_jax()
-    import jax.numpy as jnp
     import optax
 
     t0 = time.perf_counter()
-    campaign = common.read_campaign(args.dataset)
-    box = common.Box.from_dataset(args.dataset, campaign)
-    curve, xcol, ycol = common.curve_spec(campaign)
-    data = {s: common.load_split(args.dataset, box, curve, xcol, ycol, s) for s in ("train", "val", "test")}
+    campaign = camp.read(args.dataset)
+    box = hinge.Box.from_dataset(args.dataset, campaign)
+    curve, xcol, ycol = hinge.curve_spec(campaign)
+    data = {s: hinge.load_split(args.dataset, box, curve, xcol, ycol, s) for s in ("train", "val", "test")}
     x_tr, y_tr, g_tr, _ = data["train"]
     if len(x_tr) < 4:
         raise SystemExit(f"only {len(x_tr)} train rows in {args.dataset}")
@@ -75,12 +73,12 @@ def main():
     n_out = int(len(grid))
 
     sizes = [len(box.names)] + [args.hidden] * args.depth + [n_out]
-    params = jax.tree_util.tree_map(jnp.asarray, common.init_mlp(sizes, args.seed))
+    params = hinge.MLP.init(sizes, args.seed)
 
     def loss(p, uu, yy):
-        r = (common.mlp(p, uu) - yy) * mask_j
+        r = (p(uu) - yy) * mask_j
         mse = (r ** 2).sum() / (mask_j.sum() * uu.shape[0])
-        l2 = sum((layer["w"] ** 2).sum() for layer in p)
+        l2 = sum((w ** 2).sum() for w in p.ws)
         return mse + args.weight_decay * l2
 
     grad = jax.grad(loss)
@@ -103,7 +101,7 @@ def main():
     def rmse_deg(p, s):
         if u[s].shape[0] == 0:
             return float("nan")
-        r = (common.mlp(p, u[s]) - yn[s]) * mask_j
+        r = (p(u[s]) - yn[s]) * mask_j
         return float(jnp.sqrt((r ** 2).sum() / (mask_j.sum() * u[s].shape[0]))) * y_scale
 
     state = (params, opt.init(params))
@@ -123,7 +121,7 @@ def main():
 
     # Held-out error on the test split, in degrees over the learned (non-constant) points.
     x_te, y_te, _, idx_te = data["test"]
-    sur = common.Surrogate(params, jnp.asarray(y_mean), y_scale, mask_j, box, grid, {})
+    sur = hinge.Surrogate(params, jnp.asarray(y_mean), y_scale, mask_j, box, grid, {})
     pred = np.asarray(sur.curve(u["test"])) if len(x_te) else np.zeros((0, n_out))
     sel = mask > 0
     err = (pred - y_te)[:, sel]

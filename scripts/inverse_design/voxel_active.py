@@ -29,7 +29,8 @@ import time
 
 import numpy as np
 
-import voxel_common as vc
+from . import plot
+from . import voxel as vc
 
 jax = vc.jax
 
@@ -138,25 +139,11 @@ def main():
     with open(os.path.join(args.out, "report.json"), "w") as fh:
         json.dump(report, fh, indent=2)
 
-    # The curve as a picture: error (y, from 0) against FE samples (x, from 0), axes only;
-    # the seed mean thick, each seed thin.
-    xs = [c["fe_samples"] for c in report["random"]]
-    ys = [c["mean_pct_L"] for r in runs for a in ("random", "active") for c in r[a]]
-    xlim, ylim = (0, max(xs) * 1.05), (0, max(ys) * 1.1)
-    c = vc.Canvas(480, 320, (0, 1.5), (0, 1))
-    sx = lambda v: 1.5 * v / xlim[1]  # noqa: E731
-    sy = lambda v: v / ylim[1]  # noqa: E731
-    c.line(np.array([[0, 0], [1.5, 0]]), (0, 0, 0), 1)
-    c.line(np.array([[0, 0], [0, 1]]), (0, 0, 0), 1)
-    for name, col, light in (("random", (150, 150, 150), (210, 210, 210)), ("active", (31, 119, 180), (160, 200, 230))):
-        if len(runs) > 1:
-            for r in runs:
-                c.line(np.array([[sx(p["fe_samples"]), sy(p["mean_pct_L"])] for p in r[name]]), light, 1)
-        pts = np.array([[sx(p["fe_samples"]), sy(p["mean_pct_L"])] for p in report[name]])
-        c.line(pts, col, 2)
-        for q in c.px(pts):
-            c.dot(q[0], q[1], col, 5)
-    c.save(os.path.join(args.out, "active_learning.png"))
+    # The curve as a picture: the seed mean thick, each seed thin.
+    plot.learning_curves(os.path.join(args.out, "active_learning.png"), {
+        name: {"color": color, "mean": [(p["fe_samples"], p["mean_pct_L"]) for p in report[name]],
+               "seeds": [[(p["fe_samples"], p["mean_pct_L"]) for p in r[name]] for r in runs] if len(runs) > 1 else []}
+        for name, color in (("random", "0.5"), ("active", "#1f77b4"))})
 
 
 if __name__ == "__main__":

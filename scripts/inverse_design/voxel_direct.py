@@ -25,8 +25,8 @@ import time
 
 import numpy as np
 
-import voxel_common as vc
-import voxel_invert as vi
+from . import voxel as vc
+from . import voxel_invert as vi
 
 
 def main():

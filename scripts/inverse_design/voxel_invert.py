@@ -48,7 +48,7 @@ import time
 
 import numpy as np
 
-import voxel_common as vc
+from . import voxel as vc
 
 jax, jnp, eqx, optax = vc.jax, vc.jnp, vc.eqx, vc.optax
 

@@ -77,10 +77,10 @@ use_or_generate() {  # variable campaign default-dir name
 
 use_or_generate dataset "$campaign" "$out/dataset" generate
 t=$(now); echo "== train (conv, mlp)"
-"$py" "$here/voxel_train.py" --dataset "$dataset" --out "$out/model" "${train_args[@]}"
+"$py" -m inverse_design.voxel_train --dataset "$dataset" --out "$out/model" "${train_args[@]}"
 wall[train]=$(since "$t")
 t=$(now); echo "== invert + verify"
-"$py" "$here/voxel_invert.py" --dataset "$dataset" --model "$out/model" --bin "$bin" --out "$out/invert" \
+"$py" -m inverse_design.voxel_invert --dataset "$dataset" --model "$out/model" --bin "$bin" --out "$out/invert" \
   --threads "$threads" "${invert_args[@]}"
 wall[invert]=$(since "$t")
 
@@ -99,12 +99,12 @@ EOF
 )"
 pipeline_s=$(awk -v a="$gen_s" -v b="${wall[train]}" -v c="${wall[invert]}" 'BEGIN { printf "%.2f", a + b + c }')
 t=$(now); echo "== direct FE search (budget $pipeline_s s)"
-"$py" "$here/voxel_direct.py" --dataset "$dataset" --bin "$bin" --out "$out/direct" --threads "$threads" \
+"$py" -m inverse_design.voxel_direct --dataset "$dataset" --bin "$bin" --out "$out/direct" --threads "$threads" \
   --surrogate-report "$out/invert/report.json" --pipeline-seconds "$pipeline_s" --pipeline-fe-samples "$fe_n" \
   "${direct_args[@]}"
 wall[direct]=$(since "$t")
 t=$(now); echo "== active learning"
-"$py" "$here/voxel_active.py" --dataset "$dataset" --bin "$bin" --out "$out/active" --threads "$threads" \
+"$py" -m inverse_design.voxel_active --dataset "$dataset" --bin "$bin" --out "$out/active" --threads "$threads" \
   "${active_args[@]}"
 wall[active]=$(since "$t")
 
@@ -112,8 +112,8 @@ wall[active]=$(since "$t")
 if [ "$quick" = 0 ]; then
   use_or_generate inks_dataset "$root/configs/voxel_beam_inks.toml" "$out/inks/dataset" inks_generate
   t=$(now); echo "== inks: train + invert the two-temperature target"
-  "$py" "$here/voxel_train.py" --dataset "$inks_dataset" --out "$out/inks/model" --models conv "${train_args[@]}"
-  "$py" "$here/voxel_invert.py" --dataset "$inks_dataset" --model "$out/inks/model" --bin "$bin" \
+  "$py" -m inverse_design.voxel_train --dataset "$inks_dataset" --out "$out/inks/model" --models conv "${train_args[@]}"
+  "$py" -m inverse_design.voxel_invert --dataset "$inks_dataset" --model "$out/inks/model" --bin "$bin" \
     --out "$out/inks/invert" --threads "$threads" "${invert_args[@]}" --targets two,reachable --reachable 1
   wall[inks]=$(since "$t")
 fi

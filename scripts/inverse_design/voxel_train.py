@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-import voxel_common as vc
+from . import voxel as vc
 
 
 def held_out(pred, true, temps):

@@ -1,5 +1,5 @@
-"""Shared pieces of the inverse-design example: the campaign's design box, the input
-transform, the MLP surrogate (pure JAX) and saving/loading its parameters.
+"""The hinge example's pieces (docs/inverse-design.md): the campaign's design box, the
+input transform, the MLP surrogate (an equinox module) and saving/loading it.
 
 The design box comes from the campaign TOML stored in the dataset folder
 (`campaign.toml`): every `[sample."section.key"]` with a `uniform` or `log_uniform`
@@ -13,56 +13,21 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
-import subprocess
-import sys
-import time
-import tomllib
 from typing import List, Sequence
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))  # scripts/, for morphgen_data
+import morphgen_data
 
-import morphgen_data  # noqa: E402
+from .campaign import quantity
 
-# Unit strings accepted in a campaign, per unit of the dataset column (the field
-# metadata): value_in_dataset_unit = factor * number + offset.
-_UNITS = {
-    "m": {"m": (1.0, 0.0), "cm": (1e-2, 0.0), "mm": (1e-3, 0.0), "um": (1e-6, 0.0), "µm": (1e-6, 0.0)},
-    "Pa": {"Pa": (1.0, 0.0), "kPa": (1e3, 0.0), "MPa": (1e6, 0.0), "GPa": (1e9, 0.0)},
-    "degC": {"degC": (1.0, 0.0), "°C": (1.0, 0.0), "C": (1.0, 0.0), "K": (1.0, -273.15)},
-    "K": {"K": (1.0, 0.0), "degC": (1.0, 0.0), "°C": (1.0, 0.0), "C": (1.0, 0.0)},
-    "1": {"": (1.0, 0.0)},
-}
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
+import equinox as eqx  # noqa: E402
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
 
-# How a design value is written into a scene config: dataset unit -> (unit, factor).
-DISPLAY = {"m": ("mm", 1e3), "Pa": ("MPa", 1e-6), "degC": ("degC", 1.0), "K": ("K", 1.0)}
-
-
-def quantity(value, unit: str) -> float:
-    """A campaign value ("0.5 mm", "40 degC", a bare number) in the dataset column's unit."""
-    if isinstance(value, (int, float)):
-        if unit not in ("1", ""):
-            raise ValueError(f"bare number {value} for a quantity in {unit}")
-        return float(value)
-    m = re.fullmatch(r"\s*([-+0-9.eE]+)\s*(\S*)\s*", str(value))
-    if not m:
-        raise ValueError(f"cannot read quantity {value!r}")
-    table = _UNITS.get(unit)
-    if table is None or m.group(2) not in table:
-        raise ValueError(f"unit {m.group(2)!r} in {value!r} not convertible to the dataset unit {unit!r}")
-    f, off = table[m.group(2)]
-    return float(m.group(1)) * f + off
-
-
-def format_value(x: float, unit: str) -> str:
-    """A design value for a scene config, with its unit ("1.234 mm", "0.7 MPa")."""
-    if unit in ("1", ""):
-        return repr(float(x))
-    u, f = DISPLAY.get(unit, (unit, 1.0))
-    return f"{x * f:.7g} {u}"
+# Float64: the problem is tiny and double precision keeps the gradients clean.
+jax.config.update("jax_enable_x64", True)
 
 
 class Box:
@@ -116,11 +81,6 @@ class Box:
         return cls(list(d["names"]), np.array(d["low"]), np.array(d["high"]), np.array(d["log"]), list(d["units"]))
 
 
-def read_campaign(path: str) -> dict:
-    with open(os.path.join(path, "campaign.toml"), "rb") as fh:
-        return tomllib.load(fh)
-
-
 def curve_spec(campaign: dict) -> tuple:
     """(curve name, x column, y column) of the campaign's first curve output."""
     curves = campaign.get("outputs", {}).get("curves", [])
@@ -137,92 +97,61 @@ def load_split(path: str, box: Box, curve: str, xcol: str, ycol: str, split: str
     return x, a[f"curve.{curve}.{ycol}"].astype(np.float64), a[f"curve.{curve}.{xcol}"].astype(np.float64), a["index"]
 
 
-# ---------------------------------------------------------------- the MLP (pure JAX)
+# ---------------------------------------------------------------- the MLP
 
 
-def init_mlp(sizes: Sequence[int], seed: int) -> List[dict]:
-    """Glorot-uniform weights, zero biases (numpy; converted to jax by the caller)."""
-    rng = np.random.default_rng(seed)
-    layers = []
-    for n_in, n_out in zip(sizes[:-1], sizes[1:]):
-        lim = math.sqrt(6.0 / (n_in + n_out))
-        layers.append({"w": rng.uniform(-lim, lim, (n_in, n_out)), "b": np.zeros(n_out)})
-    return layers
-
-
-def mlp(params, u):
+class MLP(eqx.Module):
     """Box coordinates u (…, d) in [0, 1] -> normalised outputs (…, m); tanh hidden layers."""
-    import jax.numpy as jnp
 
-    h = 2.0 * u - 1.0
-    for layer in params[:-1]:
-        h = jnp.tanh(h @ layer["w"] + layer["b"])
-    return h @ params[-1]["w"] + params[-1]["b"]
+    ws: tuple
+    bs: tuple
+
+    @classmethod
+    def init(cls, sizes: Sequence[int], seed: int) -> "MLP":
+        """Glorot-uniform weights, zero biases, drawn with numpy's generator of `seed`."""
+        rng = np.random.default_rng(seed)
+        ws, bs = [], []
+        for n_in, n_out in zip(sizes[:-1], sizes[1:]):
+            lim = math.sqrt(6.0 / (n_in + n_out))
+            ws.append(jnp.asarray(rng.uniform(-lim, lim, (n_in, n_out))))
+            bs.append(jnp.asarray(np.zeros(n_out)))
+        return cls(tuple(ws), tuple(bs))
+
+    def __call__(self, u):
+        h = 2.0 * u - 1.0
+        for w, b in zip(self.ws[:-1], self.bs[:-1]):
+            h = jnp.tanh(h @ w + b)
+        return h @ self.ws[-1] + self.bs[-1]
 
 
 class Surrogate:
-    """Parameters + normalisation: curve(u) = mean + scale * mask * mlp(u)."""
+    """The MLP + normalisation: curve(u) = mean + scale * mask * params(u)."""
 
     def __init__(self, params, y_mean, y_scale, mask, box: Box, grid, meta: dict):
         self.params, self.y_mean, self.y_scale, self.mask = params, y_mean, y_scale, mask
         self.box, self.grid, self.meta = box, grid, meta
 
     def curve(self, u):
-        return self.y_mean + self.y_scale * self.mask * mlp(self.params, u)
+        return self.y_mean + self.y_scale * self.mask * self.params(u)
 
     def save(self, out_dir: str):
         os.makedirs(out_dir, exist_ok=True)
         arrays = {"y_mean": np.asarray(self.y_mean), "y_scale": np.asarray(self.y_scale),
                   "mask": np.asarray(self.mask), "grid": np.asarray(self.grid)}
-        for i, layer in enumerate(self.params):
-            arrays[f"w{i}"] = np.asarray(layer["w"])
-            arrays[f"b{i}"] = np.asarray(layer["b"])
+        for i, (w, b) in enumerate(zip(self.params.ws, self.params.bs)):
+            arrays[f"w{i}"] = np.asarray(w)
+            arrays[f"b{i}"] = np.asarray(b)
         np.savez(os.path.join(out_dir, "surrogate.npz"), **arrays)
         with open(os.path.join(out_dir, "surrogate.json"), "w") as fh:
-            json.dump({"box": self.box.to_json(), "layers": len(self.params), **self.meta}, fh, indent=2)
+            json.dump({"box": self.box.to_json(), "layers": len(self.params.ws), **self.meta}, fh, indent=2)
 
     @classmethod
     def load(cls, out_dir: str) -> "Surrogate":
-        import jax.numpy as jnp
-
         with open(os.path.join(out_dir, "surrogate.json")) as fh:
             meta = json.load(fh)
         z = np.load(os.path.join(out_dir, "surrogate.npz"))
-        params = [{"w": jnp.asarray(z[f"w{i}"]), "b": jnp.asarray(z[f"b{i}"])} for i in range(meta["layers"])]
+        params = MLP(tuple(jnp.asarray(z[f"w{i}"]) for i in range(meta["layers"])),
+                     tuple(jnp.asarray(z[f"b{i}"]) for i in range(meta["layers"])))
         box = Box.from_json(meta.pop("box"))
         return cls(params, jnp.asarray(z["y_mean"]), float(z["y_scale"]), jnp.asarray(z["mask"]), box,
                    np.asarray(z["grid"]), meta)
-
-
-def setup_jax():
-    """Float64 on the CPU (the problem is tiny; double precision keeps gradients clean)."""
-    os.environ.setdefault("JAX_PLATFORMS", "cpu")
-    import jax
-
-    jax.config.update("jax_enable_x64", True)
-    return jax
-
-
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(type(v))
-
-
-def morphgen_run(binary: str, cfg: str, sim: str):
-    """`morphgen run CFG --out SIM`: its summary.json and the wall time; raises on failure."""
-    t0 = time.perf_counter()
-    p = subprocess.run([binary, "run", cfg, "--out", sim], capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if p.returncode != 0:
-        raise RuntimeError(f"morphgen run {cfg} exited {p.returncode}:\n{p.stdout}\n{p.stderr}")
-    with open(os.path.join(sim, "summary.json")) as fh:
-        return json.load(fh), wall

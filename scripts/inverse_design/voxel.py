@@ -1,7 +1,7 @@
 """Shared pieces of the voxel-beam inverse design (docs/inverse-design.md, "Voxel beams"):
 the design encoding read from a dataset's campaign, the shape metrics, the two
 surrogates (equinox modules trained with optax), the targets, FE verification through a
-`table` campaign, and a small PNG writer for the target-vs-FE pictures.
+`table` campaign, and the target-vs-FE pictures.
 
 A design is one categorical choice per voxel and factor: the director code of
 `design.voxels` and, where the campaign samples it, the ink of `design.inks`. Only the
@@ -16,20 +16,16 @@ from __future__ import annotations
 
 import json
 import os
-import struct
-import subprocess
-import sys
-import tomllib
-import zlib
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))  # scripts/, for morphgen_data
+import morphgen_data
 
-import morphgen_data  # noqa: E402
-from common import toml_value  # noqa: E402
+from . import plot
+from .campaign import read as read_campaign
+from .campaign import toml_value
+from .runner import morphgen
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 import equinox as eqx  # noqa: E402
@@ -38,11 +34,6 @@ import jax.numpy as jnp  # noqa: E402
 import optax  # noqa: E402
 
 FACTORS = ("design.voxels", "design.inks")
-
-
-def read_campaign(path: str) -> dict:
-    with open(os.path.join(path, "campaign.toml"), "rb") as fh:
-        return tomllib.load(fh)
 
 
 class Space:
@@ -415,8 +406,6 @@ def simulate(space: Space, designs, out_dir: str, binary: str, threads: Optional
     """FE shapes of designs (M, F, ny, nx) through one `table` campaign (at the dataset's
     fidelity unless `fidelity` / `mesh` say otherwise); failed rows NaN.
     Returns (shapes (M, K, N, 2) / L, status list, wall seconds)."""
-    import time
-
     os.makedirs(out_dir, exist_ok=True)
     keys = list(space.factors)
     with open(os.path.join(out_dir, "designs.csv"), "w") as fh:
@@ -424,114 +413,22 @@ def simulate(space: Space, designs, out_dir: str, binary: str, threads: Optional
         for d in designs:
             r = space.rows(d)
             fh.write(",".join("/".join(r[k]) for k in keys) + "\n")
-    with open(os.path.join(out_dir, "campaign.toml"), "w") as fh:
-        fh.write(table_campaign(space, name, "designs.csv", fidelity, mesh))
-    data = os.path.join(out_dir, "dataset")
-    args = [binary, "generate", os.path.join(out_dir, "campaign.toml"), "--out", data, "--quiet", "--resume"]
-    if threads:
-        args += ["--threads", str(threads)]
-    t0 = time.time()
-    p = subprocess.run(args, capture_output=True, text=True)
-    wall = time.time() - t0
-    if p.returncode != 0:
-        raise SystemExit(f"verification campaign failed ({' '.join(args)}):\n{p.stdout}\n{p.stderr}")
-    a = morphgen_data.load_numpy(data, ["array.shape", "status"], status=None)
+    run = morphgen(binary, "generate", table_campaign(space, name, "designs.csv", fidelity, mesh), out_dir,
+                   config="campaign.toml", out="dataset", args=["--threads", str(threads)] if threads else [],
+                   columns=["array.shape"])
+    a = run.rows
     shapes = np.full((len(designs), len(space.temps), space.n_points, 2), np.nan)
     shapes[a["index"].astype(int)] = a["array.shape"] / space.length
     status = ["missing"] * len(designs)
     for i, s in zip(a["index"].astype(int), a["status"]):
         status[i] = str(s)
-    return shapes, status, wall
+    return shapes, status, run.wall_s
 
 
 # ------------------------------------------------------------------- pictures
 
 
-class Canvas:
-    """An RGB raster with data-to-pixel mapping, thick anti-aliasing-free lines and a
-    PNG writer (zlib + struct: no imaging library is pinned in scripts/requirements.txt)."""
-
-    def __init__(self, width: int, height: int, xlim, ylim, margin: int = 12):
-        self.w, self.h, self.m = width, height, margin
-        self.img = np.full((height, width, 3), 255, np.uint8)
-        (x0, x1), (y0, y1) = xlim, ylim
-        sx = (width - 2 * margin) / (x1 - x0)
-        sy = (height - 2 * margin) / (y1 - y0)
-        self.s = min(sx, sy)  # equal aspect
-        self.cx = margin + 0.5 * ((width - 2 * margin) - self.s * (x1 - x0)) - self.s * x0
-        self.cy = height - margin - 0.5 * ((height - 2 * margin) - self.s * (y1 - y0)) + self.s * y0
-
-    def px(self, p):
-        p = np.asarray(p, float)
-        return np.stack([self.cx + self.s * p[..., 0], self.cy - self.s * p[..., 1]], -1)
-
-    def dot(self, x, y, color, r: int):
-        x0, x1 = max(int(x - r), 0), min(int(x + r) + 1, self.w)
-        y0, y1 = max(int(y - r), 0), min(int(y + r) + 1, self.h)
-        if x0 >= x1 or y0 >= y1:
-            return
-        yy, xx = np.mgrid[y0:y1, x0:x1]
-        mask = (xx - x) ** 2 + (yy - y) ** 2 <= r * r
-        self.img[y0:y1, x0:x1][mask] = color
-
-    def line(self, pts, color, width: int = 2, dashed: bool = False):
-        q = self.px(pts)
-        total = 0.0
-        for a, b in zip(q[:-1], q[1:]):
-            n = int(np.ceil(np.linalg.norm(b - a))) + 1
-            for t in np.linspace(0, 1, n):
-                if dashed and (total + t * np.linalg.norm(b - a)) % 12 > 7:
-                    continue
-                p = a + t * (b - a)
-                self.dot(p[0], p[1], color, width)
-            total += np.linalg.norm(b - a)
-
-    def rect(self, x0, y0, x1, y1, color):
-        self.img[max(y0, 0):max(y1, 0), max(x0, 0):max(x1, 0)] = color
-
-    def save(self, path: str):
-        raw = b"".join(b"\x00" + self.img[i].tobytes() for i in range(self.h))
-
-        def chunk(tag, data):
-            return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
-
-        png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", self.w, self.h, 8, 2, 0, 0, 0))
-        png += chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
-        with open(path, "wb") as fh:
-            fh.write(png)
-
-
-LETTER_COLORS = {"x": (214, 39, 40), "y": (31, 119, 180), "z": (44, 160, 44), "p": (190, 190, 190)}
-TEMP_COLORS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (148, 103, 189)]
-
-
 def picture(path: str, space: Space, design, target, fe, temps_idx: Sequence[int]):
-    """Target (dashed black) and FE midline (solid, one colour per temperature) at the
-    target's temperatures, the clamp as a grey bar, and the voxel map below (director
-    colours; an ink map's h voxels darkened)."""
-    pts = [target[k] for k in range(len(target))] + [fe[k] for k in temps_idx if np.isfinite(fe[k]).all()]
-    allp = np.concatenate(pts)
-    lo, hi = allp.min(0) - 0.05, allp.max(0) + 0.05
-    lo[0] = min(lo[0], -0.05)
-    c = Canvas(480, 360, (lo[0], hi[0]), (lo[1], hi[1]))
-    a, b = c.px([0.0, lo[1]]), c.px([0.0, hi[1]])
-    c.rect(int(a[0]) - 4, int(b[1]), int(a[0]), int(a[1]), (120, 120, 120))
-    for j, k in enumerate(temps_idx):
-        col = TEMP_COLORS[k % len(TEMP_COLORS)]
-        if np.isfinite(fe[k]).all():
-            c.line(fe[k], col, 2)
-        c.line(target[j], (0, 0, 0), 1, dashed=True)
-    # The design strip: one cell per voxel, bottom row at the bottom.
-    rows = space.rows(design)
-    cell = max(min(480 // space.nx, 12), 4)
-    strip = np.full((space.ny * cell * len(space.factors) + 4, 480, 3), 255, np.uint8)
-    for f, key in enumerate(space.factors):
-        for j, row in enumerate(rows[key]):
-            for i, ch in enumerate(row):
-                col = LETTER_COLORS.get(ch, (0, 0, 0)) if key == "design.voxels" else \
-                    ((250, 220, 120) if ch == "l" else (120, 60, 20) if ch == "h" else (220, 220, 220))
-                y0 = (len(space.factors) - f) * space.ny * cell - (j + 1) * cell
-                strip[y0 + 1:y0 + cell, i * cell + 1:(i + 1) * cell] = col
-    c.img = np.concatenate([c.img, strip], 0)
-    c.h = c.img.shape[0]
-    c.save(path)
+    """Target and FE midlines at the target's temperatures over the design's voxel maps
+    (plot.shape_picture)."""
+    plot.shape_picture(path, space.rows(design), target, fe, temps_idx, space.temps)
