@@ -1,7 +1,7 @@
 """Active learning of the voxel shape surrogate against random sampling (docs/inverse-design.md,
 "Active learning").
 
-    python voxel_active.py --dataset DIR --bin MORPHGEN --out OUT [--start 100 --add 100 --rounds 4]
+    PYTHONPATH=scripts python -m inverse_design.voxel_active --dataset DIR --bin MORPHGEN --out OUT [--start 100 --add 100 --rounds 4]
 
 Both arms start from the same `--start` random designs (a random subset of the training
 rows, drawn from the seed) and add `--add` designs per round. The pool is the rest of the training split, its FE shapes

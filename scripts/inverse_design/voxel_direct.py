@@ -1,7 +1,7 @@
 """The same genetic search run directly on the FE model (docs/inverse-design.md, "Cost
 against direct search").
 
-    python voxel_direct.py --dataset DIR --bin MORPHGEN --out OUT --target arc \
+    PYTHONPATH=scripts python -m inverse_design.voxel_direct --dataset DIR --bin MORPHGEN --out OUT --target arc \
         --surrogate-report INVERT/report.json [--pop 32] [--budget-s 600] [--max-evals 640]
 
 Every generation is one `table` campaign of `--pop` designs simulated with the FE model

@@ -1,6 +1,6 @@
 """Inverse design of voxel beams for target shapes (docs/inverse-design.md, "Voxel beams").
 
-    python voxel_invert.py --dataset DIR --model MODEL_DIR --bin MORPHGEN --out OUT \
+    PYTHONPATH=scripts python -m inverse_design.voxel_invert --dataset DIR --model MODEL_DIR --bin MORPHGEN --out OUT \
         [--targets reachable,arc,s,hook,drawn,two,loop] [--reachable 3] [--pop 384 --gens 120]
 
 For every target: a genetic search on the surrogate (tournament selection, uniform voxel

@@ -1,7 +1,7 @@
 """Markdown tables of a voxel_run.sh report (the numbers of docs/inverse-design.md,
 "Voxel beams"), and the pictures copied next to the document.
 
-    python voxel_report.py OUT [--figures docs/figures/voxel_inverse]
+    PYTHONPATH=scripts python -m inverse_design.voxel_report OUT [--figures docs/figures/voxel_inverse]
 """
 
 from __future__ import annotations

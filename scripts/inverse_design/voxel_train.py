@@ -1,6 +1,6 @@
 """Train the voxel-beam shape surrogates (docs/inverse-design.md, "Voxel beams").
 
-    python voxel_train.py --dataset DIR --out MODEL_DIR [--steps 4000] [--models conv,mlp]
+    PYTHONPATH=scripts python -m inverse_design.voxel_train --dataset DIR --out MODEL_DIR [--steps 4000] [--models conv,mlp]
 
 Both models map a design (n_y × n_x voxels, each a director letter and, where the campaign
 samples inks, an ink letter) to the midline at every shape temperature, (K, N, 2) / L:
