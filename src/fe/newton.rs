@@ -1,4 +1,12 @@
-//! Newton–Raphson with a backtracking line search on the residual norm.
+//! Newton–Raphson with a line search on the energy slope.
+//!
+//! Along the Newton direction du, a step length α is accepted once the slope
+//! g(α) = du·R(u + α du), the directional derivative of the energy of a hyperelastic body,
+//! has come down to at most half of |g(0)|; otherwise α shrinks by a secant towards g = 0
+//! (kept inside [0.1 α, 0.9 α]), or is halved. Where du is no descent direction
+//! (g(0) ≥ 0: an indefinite tangent) the test is instead a sufficient decrease of ‖R‖.
+//! A trial whose assembly fails (an inverted or inadmissible element) halves α; when no
+//! trial is accepted, the one with the smallest ‖R‖ is taken.
 
 use crate::fe::solid::{AssemblyError, Solid};
 
@@ -7,7 +15,9 @@ pub struct NewtonSettings {
     /// Converged when ‖R‖ ≤ rel_tol · max(force scale, G_max t h_min).
     pub rel_tol: f64,
     pub max_iterations: usize,
-    /// Step halvings tried before a Newton step is rejected.
+    /// Step-length reductions tried per iteration after the full step; when none passes
+    /// the line-search test, the trial with the smallest residual is taken (a step fails
+    /// only when no trial could be assembled).
     pub max_backtracks: usize,
 }
 

@@ -3,8 +3,9 @@
 //! G/Ḡ and ρ cell fields, the light map, the centre-column depth profiles, the
 //! uncured-zone depth and the process energy Γ.
 //!
-//! [`process_specs`], [`process_from`] and [`cure_preset`] (with `process::vat::cure_part`)
-//! are the reusable pieces for the mechanics scenes built on the cured field. Speeds,
+//! The mechanics scenes built on the cured field reuse its process keys and presets
+//! (`ProcessParams::specs` / `from_params` and `cure_preset`, in `photo::params`), its
+//! `layers` section ([`layer_specs`], [`layers_from`]) and `process::vat::cure_part`. Speeds,
 //! intensities, absorbances, concentrations and rate constants carry their units in
 //! configs like every dimensional parameter (`"1 mm/s"`, `"150 W/m2"`).
 
@@ -172,7 +173,7 @@ pub fn layer_specs(per_layer: bool) -> Vec<Spec> {
     ]
 }
 
-/// The layers of `p`, or `None` for today's single pass (one layer, one pass, no
+/// The layers of `p`, or `None` for the single pass (one layer, one pass, no
 /// per-layer program). Each layer is h/N thick on mesh.cells_y/N rows; with `uneven` a
 /// row count that N does not divide is shared out (layer k gets ⌊(k+1) n/N⌋ − ⌊k n/N⌋
 /// rows, so the fidelity presets' meshes take any layer count up to their rows).

@@ -1,7 +1,9 @@
 //! Parameter sections shared by the photopolymerization scenes, each declared with its
 //! units and ranges and read into the process model: resin and kinetics (`[resin]`,
-//! `[kinetics]`), integrator, laser, light, absorbance and cure (`process_specs` /
-//! `process_from`), and the fidelity presets of the cure and of the cured-part mechanics.
+//! `[kinetics]`: [`Kinetics::specs`]), the integrator ([`Integrator::specs`]), every
+//! section of the process (laser, light, absorbance, time, cure: [`ProcessParams::specs`] /
+//! [`ProcessParams::from_params`], [`ProcessParams::mechanics_specs`]), and the fidelity
+//! presets of the cure and of the cured-part mechanics.
 
 use crate::params::{Params, Spec, Unit, Value};
 use crate::process::cure::CureLaw;
@@ -217,9 +219,9 @@ impl ProcessParams {
 
     /// The process parameters of `photo_cure`, with the ersatz modulus the mechanics needs.
     ///
-    /// docs/model.md §4.3 sets G_min = 1e-6 Ḡ. Loaded, cells that soft fold over (they cost no energy
-    /// the Newton line search can see next to 267 MPa material) and the solve stalls at a few
-    /// newtons for the thesis' A4 part. At 1e-4 Ḡ every thesis setup converges, and δ moves by
+    /// `photo_cure` keeps G_min = 1e-6 Ḡ (docs/model.md §4.3). Loaded, cells that soft fold
+    /// over (their energy is invisible to the Newton line search's energy slope next to
+    /// 267 MPa material) and the solve stalls at a few newtons for the thesis' A4 part. At 1e-4 Ḡ every thesis setup converges, and δ moves by
     /// at most 0.7 % between 1e-5 and 1e-4 where both converge (at most 0.8 % more at 1e-3):
     /// the ersatz still carries nothing that shows.
     pub fn mechanics_specs() -> Vec<Spec> {
@@ -227,7 +229,7 @@ impl ProcessParams {
         for sp in s.iter_mut() {
             if sp.key == "cure.g_min_ratio" {
                 sp.default = Value::Real(1e-4);
-                sp.doc = "ersatz modulus of uncured material G_min/Ḡ (1e-4 for the mechanics, docs/model.md: 1e-6)";
+                sp.doc = "ersatz modulus of uncured material G_min/Ḡ (1e-4 for the mechanics, 1e-6 for the cure map: docs/model.md §4.3)";
                 sp.assumed = true;
             }
         }

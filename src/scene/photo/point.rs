@@ -2,9 +2,11 @@
 //! resin surface, ρ(t) for several intensities with and without oxygen inhibition.
 //!
 //! The point sits on the surface, so it sees the surface intensity itself and no light
-//! solve is needed. Also home of the resin/kinetics parameter declarations shared by the
-//! other photopolymerization scenes (intensities, concentrations and rate constants carry
-//! their units in configs, e.g. `"20 mol/m3"`, `"0.21 m3/(mol s)"`).
+//! solve is needed. Its resin, kinetics and integrator keys are the ones every
+//! photopolymerization scene declares (`photo::params`; intensities, concentrations and
+//! rate constants carry their units in configs, e.g. `"20 mol/m3"`, `"0.21 m3/(mol s)"`),
+//! with the diffusion-controlled PEGDA-250 law as the default here. [`report_from`] is the
+//! solve report of a cure, shared with the cure map.
 
 use crate::fe::stepping::{ReasonClass, SolveReport, Status};
 use crate::params::{Kind, Params, Spec, Unit, Value};
@@ -90,7 +92,8 @@ impl Scene for PhotoPoint {
         let t_end = t_exp + t_dark;
         let n = p.integer("output.samples").max(2) as usize;
         let times: Vec<f64> = (0..n).map(|k| t_end * k as f64 / (n - 1) as f64).collect();
-        // The light switches off at t_exp: the implicit integrator must not step over it.
+        // The light switches off at t_exp: the error-controlled integrators (implicit,
+        // Rosenbrock) must not step over it.
         let integrator = match integrator {
             Integrator::Implicit(s) => Integrator::Implicit(ImplicitSettings { h_max: t_exp.min(t_end), ..s }),
             Integrator::Rosenbrock(s) => Integrator::Rosenbrock(ImplicitSettings { h_max: t_exp.min(t_end), ..s }),
@@ -215,7 +218,7 @@ mod tests {
             // Fast termination (k_t ≈ 3e3) already bounds Δt to ~7 ms without oxygen, k_O C_O to 0.3 ms with it.
             Status::Ok => panic!("explicit Euler at 10 ms must fail on the PEGDA system"),
         }
-        // Fine explicit steps agree with the implicit default.
+        // Fine explicit steps agree with the default (Rosenbrock) integrator.
         let e = PhotoPoint
             .run(&params(&[
                 ("kinetics.integrator", "\"explicit\""),
