@@ -2,9 +2,13 @@
 //! runs (its first sample, for a campaign) at the draft preset and its headline output is
 //! pinned against an independent value — a closed form where one exists, otherwise a
 //! run of the same input at the reference preset (finest mesh and steps), recorded below
-//! with the date it was measured — within a tolerance of about twice the measured draft
-//! error. Every scene's declared dataset outputs (`Scene::outputs`) are checked against
-//! what its run produces.
+//! with the date it was measured — within the measured draft error plus a quarter (the
+//! runs are deterministic: the draft error is one number, not a spread, and the quarter
+//! leaves room for a better discretisation only). Where the draft error is large (a coarse
+//! draft preset) that check alone would let a change of several percent through, so each
+//! reference-run pin also records the draft value itself: a regression value only, no
+//! independent reference, held to 1e-6 relative. Every scene's declared dataset outputs
+//! (`Scene::outputs`) are checked against what its run produces.
 
 use morphgen::scene::{self, Headline, Scene, SceneOutput};
 use morphgen::studies::fidelity;
@@ -27,7 +31,14 @@ struct Pin {
     /// Allowed |draft − reference| / max(|reference|, floor).
     rel_tol: f64,
     floor: f64,
+    /// The draft run's value (measured 2026-12-19), a regression value held to
+    /// `DRAFT_REL_TOL`; None where the reference is a closed form held tighter.
+    draft: Option<f64>,
 }
+
+/// Allowed |draft − recorded draft| / |recorded draft|: the runs are deterministic, so
+/// this only leaves room for round-off of a reordered sum.
+const DRAFT_REL_TOL: f64 = 1e-6;
 
 /// λ∥ of a free strip from the order law alone: s(T) = Q0 / (1 + exp((T − T_NI)/c)),
 /// λ∥ = [(1 + 2 s)(1 − s_ref) / ((1 + 2 s_ref)(1 − s))]^(1/3), stress-free at T_ref.
@@ -53,68 +64,178 @@ fn crosslink_contraction() -> f64 {
 
 fn pins() -> Vec<Pin> {
     use Reference::*;
-    let pin = |file, output, reference, rel_tol| Pin { file, output, reference, rel_tol, floor: 0.0 };
+    let pin = |file, output, reference, rel_tol, draft| Pin { file, output, reference, rel_tol, floor: 0.0, draft };
     vec![
-        pin("lce_strip.toml", "lambda_par_end", Exact(strip_lambda), 1e-12),
-        pin("lce_strip_crosslink.toml", "contraction_end", Exact(crosslink_contraction), 1e-9),
-        // draft run 1.117841e+02, error 4.9e-03
-        pin("inverse_hinge.toml", "rotation_end_deg", ReferenceRun(112.3306293208675), 1e-2),
-        // draft run 1.117841e+02, error 4.9e-03
-        pin("inverse_hinge_quick.toml", "rotation_end_deg", ReferenceRun(112.3306293208675), 1e-2),
-        // draft run 1.796129e+02, error 2.7e-02
-        pin("quickstart.toml", "rotation_end_deg", ReferenceRun(184.55850939968872), 6e-2),
-        // draft run 1.069538e+02, error 4.4e-03
-        pin("lce_hinge.toml", "rotation_end_deg", ReferenceRun(107.4219192218515), 9e-3),
-        // draft run -5.023573e-03, error 2.0e-02
-        pin("lce_beam.toml", "corner_y_end", ReferenceRun(-0.00512368588036263), 4e-2),
-        // draft run 3.628606e-03, error 1.8e-03
-        pin("lce_crosslink_beam.toml", "corner_y_end", ReferenceRun(0.0036353286376776396), 4e-3),
-        // draft run 1.341516e-03, error 4.9e-03
-        pin("lce_voxel_beam.toml", "tip_y_end", ReferenceRun(0.0013349362668175506), 1e-2),
-        // draft run 1.188323e-03, error 7.0e-02 (one Q9 cell per voxel, 10 K steps)
-        pin("voxel_beam.toml", "tip_y_end", ReferenceRun(0.0011111152039407438), 1e-1),
-        // draft run -2.761624e-03, error 1.8e-01 (8 × 2 voxels curled into a hook at the
-        // campaign's own draft preset: the CI design space of the voxel inverse design)
-        pin("voxel_inverse_quick.toml", "tip_y_end", ReferenceRun(-0.0023474340197883097), 3.5e-1),
-        // draft run 5.794523e-03, error 9.4e-02 (tip_x_end: at one Q9 cell per voxel and 10 K
-        // steps the LTNI transition flips the sign of tip_y_end; the campaign runs standard)
-        pin("voxel_beam_inks.toml", "tip_x_end", ReferenceRun(0.005294566723080363), 2e-1),
-        // draft run 8.334517e-01, error 6.2e-06
-        pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 2e-5),
-        // draft run 2.663211e-01, error 1.9e-04
-        pin("photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.2662695297384721), 4e-4),
-        // draft run 8.312846e-01, error 9.5e-06
-        pin("photo_multilayer.toml", "mean_c_a_ratio", ReferenceRun(0.831292493479593), 2e-5),
-        // draft run 1.232758e+00, error 7.2e-03
-        pin("photo_cantilever.toml", "delta_ratio_end", ReferenceRun(1.2239591197467088), 2e-2),
-        // draft run 5.271088e+00, error 6.1e-03
-        pin("photo_cantilever_sensitivity.toml", "delta_ratio_end", ReferenceRun(5.239313375208288), 2e-2),
-        // draft run 1.300775e+00, error 3.8e-03
-        pin("photo_tension.toml", "delta_ratio_end", ReferenceRun(1.3057296028986072), 8e-3),
-        // draft run 1.014831e+00, error 6.4e-04 (3 layers on 8 × 3 and 60 × 20: rows shared out)
-        pin("photo_program_cantilever.toml", "delta_ratio_end", ReferenceRun(1.015482469072143), 2e-3),
-        // draft run 1.044886e+00, error 3.8e-04
-        pin("photo_program_tension.toml", "delta_ratio_end", ReferenceRun(1.045283884676254), 1e-3),
-        // draft run 2.622081e+00, error 6.1e-02 (a low-dose first sample, 15 × 5 against 60 × 20)
-        pin("photo_energy_tension.toml", "delta_ratio_end", ReferenceRun(2.793619094414184), 1.3e-1),
-        // draft run 8.202986e-02, error 1.4e-02
-        pin("photo_optimize.toml", "h_opt", ReferenceRun(0.0832021402891196), 3e-2),
-        // draft run 3.637506e-03, error 1.8e-03
-        pin("bench/crosslink_beam_uniform.toml", "corner_y_end", ReferenceRun(0.003644082888026419), 4e-3),
-        // draft run 8.319560e-01, error 6.2e-06
-        pin("bench/photo_point_matched.toml", "rho_I50_O2_end", ReferenceRun(0.831961159540243), 2e-5),
-        // draft run -4.943008e-03, error 2.0e-02
-        pin("fidelity/lce_beam.toml", "corner_y_end", ReferenceRun(-0.005045948192128236), 5e-2),
-        // draft run 1.903970e-03, error 1.2e-03
-        // draft run -1.845580e-03, error 5.0e-02 (one Q9 cell per voxel)
-        pin("fidelity/lce_voxel_beam.toml", "tip_y_end", ReferenceRun(-0.001943693727605243), 1e-1),
-        pin("fidelity/lce_crosslink_beam.toml", "corner_y_end", ReferenceRun(0.00190174390636773), 3e-3),
-        // draft run 1.951423e-01, error 2.6e-03
-        pin("fidelity/photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.19463120242886237), 6e-3),
-        // draft run 3.200303e+00, error 5.0e-03
-        pin("fidelity/photo_cantilever.toml", "delta_ratio_end", ReferenceRun(3.184536611663948), 1e-2),
-        // draft run 5.637742e+00, error 4.0e-02
-        pin("fidelity/photo_tension.toml", "delta_ratio_end", ReferenceRun(5.874291747910119), 9e-2),
+        pin("lce_strip.toml", "lambda_par_end", Exact(strip_lambda), 1e-12, None),
+        pin("lce_strip_crosslink.toml", "contraction_end", Exact(crosslink_contraction), 1e-9, None),
+        pin(
+            "inverse_hinge.toml",
+            "rotation_end_deg",
+            ReferenceRun(112.3306293208675),
+            6.1e-3,
+            Some(1.117841848087394e2),
+        ),
+        pin(
+            "inverse_hinge_quick.toml",
+            "rotation_end_deg",
+            ReferenceRun(112.3306293208675),
+            6.1e-3,
+            Some(1.117841848087394e2),
+        ),
+        pin(
+            "quickstart.toml",
+            "rotation_end_deg",
+            ReferenceRun(184.55850939968872),
+            3.4e-2,
+            Some(1.7961290527152215e2),
+        ),
+        pin("lce_hinge.toml", "rotation_end_deg", ReferenceRun(107.4219192218515), 5.5e-3, Some(1.0695383550100205e2)),
+        pin("lce_beam.toml", "corner_y_end", ReferenceRun(-0.00512368588036263), 2.5e-2, Some(-5.023572844717413e-3)),
+        pin(
+            "lce_crosslink_beam.toml",
+            "corner_y_end",
+            ReferenceRun(0.0036353286376776396),
+            2.4e-3,
+            Some(3.6286059557440868e-3),
+        ),
+        pin(
+            "lce_voxel_beam.toml",
+            "tip_y_end",
+            ReferenceRun(0.0013349362668175506),
+            6.2e-3,
+            Some(1.3415163311235312e-3),
+        ),
+        // One Q9 cell per voxel, 10 K steps.
+        pin("voxel_beam.toml", "tip_y_end", ReferenceRun(0.0011111152039407438), 8.7e-2, Some(1.188322852756692e-3)),
+        // 8 × 2 voxels curled into a hook at the campaign's own draft preset: the CI design
+        // space of the voxel inverse design.
+        pin(
+            "voxel_inverse_quick.toml",
+            "tip_y_end",
+            ReferenceRun(-0.0023474340197883097),
+            2.2e-1,
+            Some(-2.761623569672555e-3),
+        ),
+        // tip_x_end: at one Q9 cell per voxel and 10 K steps the LTNI transition flips the
+        // sign of tip_y_end; the campaign runs standard.
+        pin(
+            "voxel_beam_inks.toml",
+            "tip_x_end",
+            ReferenceRun(0.005294566723080363),
+            1.2e-1,
+            Some(5.794522555905924e-3),
+        ),
+        pin("photo_point.toml", "rho_I50_end", ReferenceRun(0.8334568752706906), 7.8e-6, Some(8.334517250175244e-1)),
+        pin("photo_cure.toml", "mean_c_a_ratio", ReferenceRun(0.2662695297384721), 2.5e-4, Some(2.663210740225955e-1)),
+        pin(
+            "photo_multilayer.toml",
+            "mean_c_a_ratio",
+            ReferenceRun(0.831292493479593),
+            1.2e-5,
+            Some(8.312845593079781e-1),
+        ),
+        pin(
+            "photo_cantilever.toml",
+            "delta_ratio_end",
+            ReferenceRun(1.2239591197467088),
+            9e-3,
+            Some(1.2327581535938281e0),
+        ),
+        pin(
+            "photo_cantilever_sensitivity.toml",
+            "delta_ratio_end",
+            ReferenceRun(5.239313375208288),
+            7.6e-3,
+            Some(5.27108781047496e0),
+        ),
+        pin(
+            "photo_tension.toml",
+            "delta_ratio_end",
+            ReferenceRun(1.3057296028986072),
+            4.8e-3,
+            Some(1.300775077062169e0),
+        ),
+        // 3 layers on 8 × 3 and 60 × 20: rows shared out.
+        pin(
+            "photo_program_cantilever.toml",
+            "delta_ratio_end",
+            ReferenceRun(1.015482469072143),
+            8.1e-4,
+            Some(1.0148312882845605e0),
+        ),
+        pin(
+            "photo_program_tension.toml",
+            "delta_ratio_end",
+            ReferenceRun(1.045283884676254),
+            4.8e-4,
+            Some(1.0448863493992613e0),
+        ),
+        // A low-dose first sample, 15 × 5 against 60 × 20.
+        pin(
+            "photo_energy_tension.toml",
+            "delta_ratio_end",
+            ReferenceRun(2.793619094414184),
+            7.7e-2,
+            Some(2.622082611257601e0),
+        ),
+        pin("photo_optimize.toml", "h_opt", ReferenceRun(0.0832021402891196), 1.8e-2, Some(8.202685149552086e-2)),
+        pin(
+            "bench/crosslink_beam_uniform.toml",
+            "corner_y_end",
+            ReferenceRun(0.003644082888026419),
+            2.3e-3,
+            Some(3.6375056392135828e-3),
+        ),
+        pin(
+            "bench/photo_point_matched.toml",
+            "rho_I50_O2_end",
+            ReferenceRun(0.831961159540243),
+            7.9e-6,
+            Some(8.319559619325818e-1),
+        ),
+        pin(
+            "fidelity/lce_beam.toml",
+            "corner_y_end",
+            ReferenceRun(-0.005045948192128236),
+            2.6e-2,
+            Some(-4.943008423838365e-3),
+        ),
+        // One Q9 cell per voxel.
+        pin(
+            "fidelity/lce_voxel_beam.toml",
+            "tip_y_end",
+            ReferenceRun(-0.001943693727605243),
+            6.4e-2,
+            Some(-1.8455795800624002e-3),
+        ),
+        pin(
+            "fidelity/lce_crosslink_beam.toml",
+            "corner_y_end",
+            ReferenceRun(0.00190174390636773),
+            1.5e-3,
+            Some(1.9039697900978642e-3),
+        ),
+        pin(
+            "fidelity/photo_cure.toml",
+            "mean_c_a_ratio",
+            ReferenceRun(0.19463120242886237),
+            3.3e-3,
+            Some(1.951422629390075e-1),
+        ),
+        pin(
+            "fidelity/photo_cantilever.toml",
+            "delta_ratio_end",
+            ReferenceRun(3.184536611663948),
+            6.2e-3,
+            Some(3.200303293634591e0),
+        ),
+        pin(
+            "fidelity/photo_tension.toml",
+            "delta_ratio_end",
+            ReferenceRun(5.874291747910119),
+            5.1e-2,
+            Some(5.637744091404737e0),
+        ),
     ]
 }
 
@@ -163,12 +284,21 @@ fn every_shipped_config_meets_its_pinned_headline() {
             Reference::ReferenceRun(v) => v,
         };
         let err = (got - want).abs() / want.abs().max(pin.floor);
-        println!("{:<40} {:<18} {got:<24e} {want:<24e} {err:.2e} (tol {:.0e})", pin.file, pin.output, pin.rel_tol);
+        println!("{:<40} {:<18} {got:<24e} {want:<24e} {err:.2e} (tol {:.1e})", pin.file, pin.output, pin.rel_tol);
         if err.is_nan() || err > pin.rel_tol {
             failures.push(format!(
-                "{} {}: {got} vs {want} (rel. error {err:.2e} > {:.0e})",
+                "{} {}: {got} vs {want} (rel. error {err:.2e} > {:.1e})",
                 pin.file, pin.output, pin.rel_tol
             ));
+        }
+        if let Some(d) = pin.draft {
+            let drift = (got - d).abs() / d.abs();
+            if drift.is_nan() || drift > DRAFT_REL_TOL {
+                failures.push(format!(
+                    "{} {}: {got:e} vs the recorded draft run {d:e} (rel. change {drift:.2e} > {DRAFT_REL_TOL:.0e})",
+                    pin.file, pin.output
+                ));
+            }
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));

@@ -2,8 +2,10 @@
 //! optimization: closed-form references independent of the FE code, with the tolerance
 //! and its reason next to each check.
 
+mod common;
+
+use common::scene_params as params;
 use morphgen::fe::stepping::Status;
-use morphgen::params::Params;
 use morphgen::scene::photo::part::{LoadCase, Part, segment_weights};
 use morphgen::scene::{self, Scene, SceneOutput};
 
@@ -11,15 +13,6 @@ const G_BAR: f64 = 267e6;
 
 fn scene(name: &str) -> Box<dyn Scene> {
     scene::find(name).unwrap_or_else(|| panic!("scene {name} is registered"))
-}
-
-fn params(sc: &dyn Scene, over: &[(&str, &str)]) -> Params {
-    let specs = sc.specs();
-    let mut p = Params::defaults(&specs);
-    for (k, v) in over {
-        p.set_literal(&specs, k, v).unwrap_or_else(|e| panic!("{k} = {v}: {e}"));
-    }
-    p
 }
 
 fn run(name: &str, over: &[(&str, &str)]) -> SceneOutput {
@@ -210,8 +203,9 @@ fn patch_delta(test: &str, cells: (usize, usize), over: &[(&str, &str)]) -> f64 
 /// gives successive differences that shrink by 2.99 (measured; observed order 1.6, 1.5 on
 /// the next pair, docs/fidelity.md), asserted within [2, 4], i.e. an order between 1 — the
 /// compliance error of the clamped corners' singularity is O(h^2λ), λ > 1/2 — and 2. The
-/// point load's differences do not shrink (ratio 1.07: δ grows like log(1/h)), asserted
-/// below 1.3. The Richardson limit of the patch series is checked against Timoshenko
+/// point load's differences do not shrink (ratio 1.07: δ grows like log(1/h), by about
+/// the same amount per halving), asserted within [0.8, 1.3]: below, the point-load δ
+/// would be diverging faster than the singularity allows, or not growing at all. The Richardson limit of the patch series is checked against Timoshenko
 /// (κ = 5/6) as a consistency check only (L/h = 3 is not slender, the clamped root adds
 /// compliance): measured +0.7 %, within 2 %.
 #[test]
@@ -229,7 +223,8 @@ fn patch_load_deflection_converges_with_the_mesh() {
     println!("patch δ {patch:?}, ratio {:.3}; point δ {point:?}, ratio {:.3}", ratio(&patch), ratio(&point));
     assert!(patch[1] > patch[0] && patch[2] > patch[1], "patch δ not monotone: {patch:?}");
     assert!((2.0..4.0).contains(&ratio(&patch)), "patch: differences shrink by {}", ratio(&patch));
-    assert!(ratio(&point) < 1.3, "point: differences shrink by {}", ratio(&point));
+    assert!(point[1] > point[0] && point[2] > point[1], "point δ not monotone: {point:?}");
+    assert!((0.8..1.3).contains(&ratio(&point)), "point: differences shrink by {}", ratio(&point));
     let order = ratio(&patch).log2();
     let limit = patch[2] + (patch[2] - patch[1]) / (2f64.powf(order) - 1.0);
     let (g, l, t, h, f): (f64, f64, f64, f64, f64) = (G_BAR, 0.03, 1e-3, 0.01, 0.02);
@@ -412,7 +407,7 @@ fn an_impossible_load_is_a_status() {
 fn bad_inputs_are_rejected_with_key_value_and_range() {
     let sc = scene("photo_cantilever");
     let specs = sc.specs();
-    let mut p = Params::defaults(&specs);
+    let mut p = morphgen::params::Params::defaults(&specs);
     for (key, v, range) in [
         ("load.force", toml::Value::String("0 N".into()), "(0, 1000000) N"),
         ("load.force", toml::Value::String("-20 N".into()), "(0, 1000000) N"),

@@ -1,35 +1,12 @@
-//! Scene-level checks: each scene runs from its config, the homogeneous scenes equal the
-//! closed form, and the hinge rotation converges under mesh refinement.
+//! Scene-level checks: the homogeneous scenes equal the closed form, the hinge rotation
+//! converges under mesh refinement, and the beams respect their contact and layers. (Every
+//! shipped config is parsed and run by tests/configs.rs.)
 
+mod common;
+
+use common::scene_params as params;
 use morphgen::material::lce::{OrderLaw, spontaneous_stretch};
-use morphgen::params::Params;
-use morphgen::scene::{self, Scene};
-
-fn params(scene: &dyn Scene, overrides: &[(&str, &str)]) -> Params {
-    let specs = scene.specs();
-    let mut p = Params::defaults(&specs);
-    for (k, v) in overrides {
-        p.set_literal(&specs, k, v).unwrap();
-    }
-    p
-}
-
-#[test]
-fn every_shipped_config_parses() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/configs");
-    let mut n = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml")
-            && path.file_stem().is_some_and(|s| s.to_string_lossy().starts_with("lce_"))
-        {
-            let text = std::fs::read_to_string(&path).unwrap();
-            scene::parse_config(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            n += 1;
-        }
-    }
-    assert!(n >= 5, "expected one config per LCE scene, found {n}");
-}
+use morphgen::scene;
 
 /// lce_strip (material point) equals the Warner–Terentjev closed form at every T.
 #[test]

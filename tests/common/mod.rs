@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests that drive the binary.
+//! Helpers shared by the integration tests that drive the binary or run scenes.
 // Each test crate uses its own subset of these.
 #![allow(dead_code)]
 
@@ -191,4 +191,14 @@ pub fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
         x = &x[*k];
     }
     x.as_f64().unwrap_or_else(|| panic!("report has no number at {path:?}: {v}"))
+}
+
+/// The inputs of one scene run: the declared defaults, then `over` (TOML literals).
+pub fn scene_params(sc: &dyn morphgen::scene::Scene, over: &[(&str, &str)]) -> morphgen::params::Params {
+    let specs = sc.specs();
+    let mut p = morphgen::params::Params::defaults(&specs);
+    for (k, v) in over {
+        p.set_literal(&specs, k, v).unwrap_or_else(|e| panic!("{}: {k} = {v}: {e}", sc.name()));
+    }
+    p
 }
