@@ -34,6 +34,7 @@ import jax.numpy as jnp  # noqa: E402
 import optax  # noqa: E402
 
 FACTORS = ("design.voxels", "design.inks")
+HERE = os.path.dirname(os.path.abspath(__file__))  # the package folder, with its data files
 
 
 class Space:
