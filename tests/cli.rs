@@ -299,7 +299,7 @@ fn campaign_values_of_another_type_and_undeclared_parameters_are_errors() {
         (
             outputs,
             "[outputs]\ncurves = [{ name = \"strain\", points = \"many\" }]",
-            "key `outputs.curves.points`: expected an integer, found `\"many\"`; allowed [1, 100000]",
+            "key `outputs.curves.points`: expected an integer, found `\"many\"`; allowed [2, 100000]",
         ),
         (
             "dist = \"uniform\"",

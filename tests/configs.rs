@@ -173,13 +173,14 @@ fn pins() -> Vec<Pin> {
             4.8e-4,
             Some(1.0448863493992613e0),
         ),
-        // A low-dose first sample, 15 × 5 against 60 × 20.
+        // A low-dose first sample, 15 × 5 against 60 × 20 (reference and draft re-run
+        // 2026-12-19 with uncured material removed from the body).
         pin(
             "photo_energy_tension.toml",
             "delta_ratio_end",
-            ReferenceRun(2.793619094414184),
-            7.7e-2,
-            Some(2.622082611257601e0),
+            ReferenceRun(2.8167383115393227),
+            6.4e-2,
+            Some(2.6730467613936293e0),
         ),
         pin("photo_optimize.toml", "h_opt", ReferenceRun(0.0832021402891196), 1.8e-2, Some(8.202685149552086e-2)),
         pin(
@@ -225,19 +226,20 @@ fn pins() -> Vec<Pin> {
             3.3e-3,
             Some(1.951422629390075e-1),
         ),
+        // Reference and draft re-run 2026-12-19 with uncured material removed from the body.
         pin(
             "fidelity/photo_cantilever.toml",
             "delta_ratio_end",
-            ReferenceRun(3.184536611663948),
-            6.2e-3,
-            Some(3.200303293634591e0),
+            ReferenceRun(3.188093328469564),
+            7e-3,
+            Some(3.2058101619974257e0),
         ),
         pin(
             "fidelity/photo_tension.toml",
             "delta_ratio_end",
-            ReferenceRun(5.874291747910119),
-            5.1e-2,
-            Some(5.637744091404737e0),
+            ReferenceRun(5.887884329799304),
+            5.2e-2,
+            Some(5.646688055693292e0),
         ),
     ]
 }
