@@ -5,50 +5,11 @@
 
 mod common;
 use common::{bin, python};
+use common::{generate, json, ok, sobol, text, write};
 
 use arrow_array::RecordBatch;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Output;
-
-/// Strip rows (a material point: milliseconds each) of an extensible design, in shards of
-/// 4 so that 10 samples end in a partial shard; a 12-point curve per row.
-fn sobol(samples: u64) -> String {
-    common::STRIP_CAMPAIGN
-        .replace("design = \"lhs\"", "design = \"sobol\"")
-        .replace("samples = 40", &format!("samples = {samples}"))
-        .replace("shard_rows = 8", "shard_rows = 4")
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn generate(cfg: &Path, out: &Path, extra: &[&str]) -> Output {
-    bin()
-        .arg("generate")
-        .arg(cfg)
-        .arg("--out")
-        .arg(out)
-        .arg("--quiet")
-        .args(extra)
-        .env_remove("MORPHGEN_FAULT_AT")
-        .output()
-        .unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", text(o));
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
 
 fn sha256_file(p: &Path) -> String {
     use sha2::{Digest, Sha256};

@@ -4,6 +4,7 @@
 
 mod common;
 use common::bin;
+use common::{json, ok, text};
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -42,18 +43,6 @@ fn generate(cfg: &Path, out: &Path, extra: &[&str], fault: Option<&str>) -> Outp
     args.push("--quiet".as_ref());
     args.extend(extra.iter().map(std::ffi::OsStr::new));
     run(&args, fault)
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "{}", text(o));
-}
-
-fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
 fn validate(dir: &Path) -> Output {

@@ -202,3 +202,46 @@ pub fn scene_params(sc: &dyn morphgen::scene::Scene, over: &[(&str, &str)]) -> m
     }
     p
 }
+
+/// Strip rows (a material point: milliseconds each) from an extensible design, in shards of
+/// 4 so that 10 samples end in a partial shard.
+pub fn sobol(samples: u64) -> String {
+    STRIP_CAMPAIGN
+        .replace("design = \"lhs\"", "design = \"sobol\"")
+        .replace("samples = 40", &format!("samples = {samples}"))
+        .replace("shard_rows = 8", "shard_rows = 4")
+}
+
+/// Writes `text` to `dir`/`name` and returns the path.
+pub fn write(dir: &std::path::Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `morphgen generate CFG --out OUT --quiet EXTRA…`, never under a fault plan.
+pub fn generate(cfg: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    bin()
+        .arg("generate")
+        .arg(cfg)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet")
+        .args(extra)
+        .env_remove("MORPHGEN_FAULT_AT")
+        .output()
+        .unwrap()
+}
+
+/// A command's stdout and stderr together.
+pub fn text(o: &std::process::Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+pub fn ok(o: &std::process::Output) {
+    assert!(o.status.success(), "{}", text(o));
+}
+
+pub fn json(p: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
