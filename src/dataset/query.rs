@@ -49,12 +49,8 @@ pub fn load_campaign(dir: &Path) -> Result<(Campaign, Manifest), String> {
     Ok((Campaign::parse(&text)?, m))
 }
 
-/// The stored row(s) matching the selector, one single-row batch each, in file order.
-pub fn find(c: &Campaign, dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>, String> {
-    let (name, v) = match sel {
-        Selector::Index(k) => ("index", *k),
-        Selector::Seed(s) => ("seed", *s),
-    };
+/// The files a reader of `shards/*.parquet` sees, sorted by name.
+fn parquet_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
     let shards = dir.join("shards");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&shards)
         .map_err(|e| format!("cannot read {}: {e}", shards.display()))?
@@ -63,6 +59,16 @@ pub fn find(c: &Campaign, dir: &Path, sel: &Selector) -> Result<Vec<arrow_array:
         .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
         .collect();
     files.sort();
+    Ok(files)
+}
+
+/// The stored row(s) matching the selector, one single-row batch each, in file order.
+pub fn find(c: &Campaign, dir: &Path, sel: &Selector) -> Result<Vec<arrow_array::RecordBatch>, String> {
+    let (name, v) = match sel {
+        Selector::Index(k) => ("index", *k),
+        Selector::Seed(s) => ("seed", *s),
+    };
+    let files = parquet_files(dir)?;
     let mut rows = Vec::new();
     for path in &files {
         for batch in shard_batches(c, path)? {
@@ -222,14 +228,7 @@ pub fn inspect(dir: &Path) -> Result<String, String> {
 /// inside a query.
 #[cfg(feature = "query")]
 fn check_shard_schemas(dir: &Path, c: &Campaign) -> Result<(), String> {
-    let shards = dir.join("shards");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&shards)
-        .map_err(|e| format!("cannot read {}: {e}", shards.display()))?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
-        .collect();
-    files.sort();
+    let files = parquet_files(dir)?;
     for f in &files {
         shard_batches(c, f).map(drop)?;
     }

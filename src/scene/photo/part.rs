@@ -508,20 +508,7 @@ impl Part {
         }
         while let Some(e) = stack.pop() {
             let (cx, cy) = (e % nx, e / nx);
-            let mut nb = Vec::with_capacity(4);
-            if cx > 0 {
-                nb.push(e - 1);
-            }
-            if cx + 1 < nx {
-                nb.push(e + 1);
-            }
-            if cy > 0 {
-                nb.push(e - nx);
-            }
-            if cy + 1 < ny {
-                nb.push(e + nx);
-            }
-            for n in nb {
+            for n in edge_neighbours(cx, cy, nx, ny) {
                 if cured[n] && !kept[n] {
                     kept[n] = true;
                     stack.push(n);
@@ -578,20 +565,7 @@ impl Part {
             if cx == 0 {
                 return (true, load_uncured);
             }
-            let mut nb = Vec::with_capacity(4);
-            if cx > 0 {
-                nb.push(e - 1);
-            }
-            if cx + 1 < nx {
-                nb.push(e + 1);
-            }
-            if cy > 0 {
-                nb.push(e - nx);
-            }
-            if cy + 1 < ny {
-                nb.push(e + nx);
-            }
-            for n in nb {
+            for n in edge_neighbours(cx, cy, nx, ny) {
                 if cured[n] && !seen[n] {
                     seen[n] = true;
                     stack.push(n);
@@ -848,4 +822,12 @@ pub fn relaxation_ratio(field: &PartField, values: &ElementValues, g_bar: f64) -
         .map(|k| if field.uncured[k] { 0.0 } else { values.jxw[k] * (field.g[k] / g_bar).cbrt() })
         .sum();
     s / vol
+}
+
+/// The cells sharing an edge with cell (cx, cy) of an nx × ny grid (row-major index).
+fn edge_neighbours(cx: usize, cy: usize, nx: usize, ny: usize) -> impl Iterator<Item = usize> {
+    let e = cy * nx + cx;
+    [(cx > 0).then(|| e - 1), (cx + 1 < nx).then(|| e + 1), (cy > 0).then(|| e - nx), (cy + 1 < ny).then(|| e + nx)]
+        .into_iter()
+        .flatten()
 }
